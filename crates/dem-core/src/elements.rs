@@ -1,0 +1,221 @@
+//! Element storage, struct-of-arrays, addressed by plain indices.
+
+use serde::{Deserialize, Serialize};
+
+use crate::{Mat3, Quat, Vec3};
+
+/// Constraint of one degree of freedom (a world axis of translation or of
+/// rotation).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
+pub enum Dof {
+    /// Moves under the forces.
+    #[default]
+    Free,
+    /// Held at zero velocity.
+    Fixed,
+    /// Moves at the given velocity: Å/fs for translation, rad/fs for rotation.
+    Driven(f64),
+}
+
+impl Dof {
+    /// The prescribed velocity, or `None` for a free DOF.
+    pub fn target(self) -> Option<f64> {
+        match self {
+            Dof::Free => None,
+            Dof::Fixed => Some(0.0),
+            Dof::Driven(v) => Some(v),
+        }
+    }
+}
+
+/// Everything needed to create one element.
+#[derive(Clone, Debug)]
+pub struct ElementInit {
+    /// Centre of mass, Å.
+    pub pos: Vec3,
+    /// Orientation (body to world); the segment axis is body x.
+    pub orient: Quat,
+    /// Mass, eV·fs²/Å².
+    pub mass: f64,
+    /// Principal moments of inertia about body x, y, z, eV·fs².
+    pub inertia: Vec3,
+    /// Tube identifier.
+    pub tube: u32,
+    /// Row identifier (tubes laid end to end share a row).
+    pub row: u32,
+    /// Index of the segment along its tube.
+    pub index: u32,
+}
+
+/// The state of one element as a force law sees it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BodyState {
+    /// Centre of mass, Å.
+    pub pos: Vec3,
+    /// Velocity, Å/fs.
+    pub vel: Vec3,
+    /// Orientation, body to world.
+    pub orient: Quat,
+    /// World-frame angular velocity, rad/fs.
+    pub omega: Vec3,
+}
+
+impl BodyState {
+    /// A body at rest at `pos` with orientation `orient`.
+    pub fn at_rest(pos: Vec3, orient: Quat) -> Self {
+        Self { pos, vel: Vec3::zeros(), orient, omega: Vec3::zeros() }
+    }
+
+    /// The body x axis in the world frame (the segment axis), unit length.
+    pub fn axis(&self) -> Vec3 {
+        self.orient * Vec3::x()
+    }
+}
+
+/// All elements, one array per quantity.
+///
+/// Angular velocity is stored in the **world** frame (`omega`, rad/fs); the
+/// integrator converts to the body frame internally for the Euler equations.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct Elements {
+    /// Centre of mass, Å.
+    pub pos: Vec<Vec3>,
+    /// Velocity, Å/fs.
+    pub vel: Vec<Vec3>,
+    /// Orientation, body to world; segment axis = body x.
+    pub orient: Vec<Quat>,
+    /// World-frame angular velocity, rad/fs.
+    pub omega: Vec<Vec3>,
+    /// Resultant conservative + dissipative interaction force, eV/Å.
+    pub force: Vec<Vec3>,
+    /// Resultant interaction torque (world frame), eV.
+    pub torque: Vec<Vec3>,
+    /// Part of `force` from dissipative interactions (e.g. viscous), eV/Å.
+    pub force_diss: Vec<Vec3>,
+    /// Part of `torque` from dissipative interactions, eV.
+    pub torque_diss: Vec<Vec3>,
+    /// Local-damping force added to `force` at the last evaluation, eV/Å.
+    pub force_local: Vec<Vec3>,
+    /// Local-damping torque added to `torque` at the last evaluation, eV.
+    pub torque_local: Vec<Vec3>,
+    /// Mass, eV·fs²/Å².
+    pub mass: Vec<f64>,
+    /// Principal body-frame moments of inertia, eV·fs².
+    pub inertia: Vec<Vec3>,
+    /// Constraints of the world x, y, z translation.
+    pub trans_dof: Vec<[Dof; 3]>,
+    /// Constraints of the world x, y, z rotation.
+    pub rot_dof: Vec<[Dof; 3]>,
+    /// Mean constraint force over the last step on constrained DOFs, eV/Å
+    /// (zero on free DOFs).
+    pub reaction_force: Vec<Vec3>,
+    /// Mean constraint torque over the last step on constrained DOFs, eV.
+    pub reaction_torque: Vec<Vec3>,
+    /// Tube identifier.
+    pub tube: Vec<u32>,
+    /// Row identifier.
+    pub row: Vec<u32>,
+    /// Index along the tube.
+    pub index: Vec<u32>,
+    /// Tag id (into `tag_names`); 0 is the empty tag.
+    pub tag: Vec<u16>,
+    /// Names of tags; entry 0 is "".
+    pub tag_names: Vec<String>,
+}
+
+impl Elements {
+    /// An empty set.
+    pub fn new() -> Self {
+        Self { tag_names: vec![String::new()], ..Default::default() }
+    }
+
+    /// Number of elements.
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    /// True when there are no elements.
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    /// Adds an element at rest and returns its index.
+    pub fn push(&mut self, e: ElementInit) -> usize {
+        if self.tag_names.is_empty() {
+            self.tag_names.push(String::new());
+        }
+        self.pos.push(e.pos);
+        self.vel.push(Vec3::zeros());
+        self.orient.push(e.orient);
+        self.omega.push(Vec3::zeros());
+        for v in [
+            &mut self.force,
+            &mut self.torque,
+            &mut self.force_diss,
+            &mut self.torque_diss,
+            &mut self.force_local,
+            &mut self.torque_local,
+            &mut self.reaction_force,
+            &mut self.reaction_torque,
+        ] {
+            v.push(Vec3::zeros());
+        }
+        self.mass.push(e.mass);
+        self.inertia.push(e.inertia);
+        self.trans_dof.push([Dof::Free; 3]);
+        self.rot_dof.push([Dof::Free; 3]);
+        self.tube.push(e.tube);
+        self.row.push(e.row);
+        self.index.push(e.index);
+        self.tag.push(0);
+        self.len() - 1
+    }
+
+    /// Returns the id of tag `name`, creating it if new.
+    pub fn intern_tag(&mut self, name: &str) -> u16 {
+        if let Some(k) = self.tag_names.iter().position(|t| t == name) {
+            return k as u16;
+        }
+        self.tag_names.push(name.to_string());
+        (self.tag_names.len() - 1) as u16
+    }
+
+    /// The id of tag `name`, if it exists.
+    pub fn tag_id(&self, name: &str) -> Option<u16> {
+        self.tag_names.iter().position(|t| t == name).map(|k| k as u16)
+    }
+
+    /// State of element `i` as the force laws see it.
+    #[inline]
+    pub fn state(&self, i: usize) -> BodyState {
+        BodyState { pos: self.pos[i], vel: self.vel[i], orient: self.orient[i], omega: self.omega[i] }
+    }
+
+    /// World-frame inertia tensor of element `i`, eV·fs².
+    pub fn world_inertia(&self, i: usize) -> Mat3 {
+        let r = self.orient[i].to_rotation_matrix().into_inner();
+        r * Mat3::from_diagonal(&self.inertia[i]) * r.transpose()
+    }
+
+    /// Translational kinetic energy of element `i`, eV.
+    pub fn kinetic_translational(&self, i: usize) -> f64 {
+        0.5 * self.mass[i] * self.vel[i].norm_squared()
+    }
+
+    /// Rotational kinetic energy of element `i`, eV.
+    pub fn kinetic_rotational(&self, i: usize) -> f64 {
+        let wb = self.orient[i].inverse_transform_vector(&self.omega[i]);
+        0.5 * wb.component_mul(&self.inertia[i]).dot(&wb)
+    }
+
+    /// World-frame angular momentum of element `i` about its centre, eV·fs.
+    pub fn spin_angular_momentum(&self, i: usize) -> Vec3 {
+        let wb = self.orient[i].inverse_transform_vector(&self.omega[i]);
+        self.orient[i] * wb.component_mul(&self.inertia[i])
+    }
+
+    /// Total mass, eV·fs²/Å².
+    pub fn total_mass(&self) -> f64 {
+        self.mass.iter().sum()
+    }
+}

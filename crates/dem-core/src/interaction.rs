@@ -1,0 +1,232 @@
+//! How force laws plug into the step loop.
+//!
+//! A *pair law* is evaluated on every pair of the Verlet neighbour list that
+//! its own filter admitted; a *bond law* on the fixed entries of a
+//! [`BondList`], which lose an entry when the law reports it broken. dem-core
+//! owns storage, parallelism and the deterministic reduction; the laws only
+//! return forces, torques and energies.
+
+use std::any::Any;
+
+use serde::{de::DeserializeOwned, Deserialize, Serialize};
+
+use crate::{Elements, Vec3};
+
+/// Number of named potential-energy categories the ledger can hold.
+pub const MAX_ENERGY_SLOTS: usize = 8;
+/// Potential energy by category slot, eV.
+pub type Energies = [f64; MAX_ENERGY_SLOTS];
+
+/// Forces (eV/Å) and world-frame torques about each centre (eV) on the two
+/// elements of an interaction.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PairForces {
+    /// Force on element i, eV/Å.
+    pub force_i: Vec3,
+    /// Torque on element i about its centre, eV.
+    pub torque_i: Vec3,
+    /// Force on element j, eV/Å.
+    pub force_j: Vec3,
+    /// Torque on element j about its centre, eV.
+    pub torque_j: Vec3,
+}
+
+impl PairForces {
+    /// All zero.
+    pub const ZERO: Self = Self {
+        force_i: Vec3::new(0.0, 0.0, 0.0),
+        torque_i: Vec3::new(0.0, 0.0, 0.0),
+        force_j: Vec3::new(0.0, 0.0, 0.0),
+        torque_j: Vec3::new(0.0, 0.0, 0.0),
+    };
+
+    /// Sum of two contributions.
+    #[inline]
+    pub fn add(&self, o: &PairForces) -> PairForces {
+        PairForces {
+            force_i: self.force_i + o.force_i,
+            torque_i: self.torque_i + o.torque_i,
+            force_j: self.force_j + o.force_j,
+            torque_j: self.torque_j + o.torque_j,
+        }
+    }
+}
+
+/// What one interaction puts on its two elements: a conservative part (the
+/// gradient of the energy it reports) and a dissipative part (booked in the
+/// ledger's interaction-dissipation channel).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PairOut {
+    /// Conservative forces and torques.
+    pub cons: PairForces,
+    /// Dissipative forces and torques (e.g. viscous damping).
+    pub diss: PairForces,
+}
+
+impl PairOut {
+    /// Nothing.
+    pub const ZERO: Self = Self { cons: PairForces::ZERO, diss: PairForces::ZERO };
+}
+
+/// A pair interaction over the neighbour list.
+pub trait PairLaw: Send + Sync {
+    /// Whether (i, j), i < j, may interact at all; exclusions (bonded
+    /// neighbours, same-tube pairs, ...) are decided here, by the caller.
+    fn is_candidate(&self, elements: &Elements, i: usize, j: usize) -> bool;
+
+    /// Evaluates a candidate pair whose centre distance is below the list
+    /// cutoff. Adds its potential energy (eV) into `energy` slots.
+    fn eval(&self, elements: &Elements, i: usize, j: usize, energy: &mut Energies) -> PairOut;
+}
+
+/// A law evaluated on stored bonds with a per-bond reference state.
+pub trait BondLaw: Send + Sync + 'static {
+    /// Per-bond reference state (rest geometry, anchors, ...).
+    type State: Clone + Send + Sync + Serialize + DeserializeOwned + 'static;
+
+    /// Evaluates bond (i, j). Adds its potential energy (eV) into `energy`
+    /// slots and returns forces plus whether the bond breaks now. A breaking
+    /// bond's energy is booked as released and its force is not applied.
+    fn eval(
+        &self,
+        elements: &Elements,
+        i: usize,
+        j: usize,
+        state: &Self::State,
+        energy: &mut Energies,
+    ) -> (PairOut, bool);
+}
+
+/// A bond that broke.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BrokenBond {
+    /// Step at which it broke.
+    pub step: u64,
+    /// First element.
+    pub i: u32,
+    /// Second element.
+    pub j: u32,
+    /// Elastic energy it held when it broke, eV.
+    pub energy_ev: f64,
+}
+
+/// Object-safe view of a bond list, used by the step loop.
+pub trait BondSet: Send + Sync {
+    /// Name of the set (for reports).
+    fn name(&self) -> &str;
+    /// Bonds currently intact as (i, j).
+    fn pairs(&self) -> &[(u32, u32)];
+    /// Evaluates bond `k`.
+    fn eval_one(&self, elements: &Elements, k: usize, energy: &mut Energies) -> (PairOut, bool);
+    /// Removes bonds at the given ascending indices and logs them as broken.
+    fn remove(&mut self, ks: &[usize], energies_ev: &[f64], step: u64);
+    /// Bonds broken so far.
+    fn broken(&self) -> &[BrokenBond];
+    /// Serialises entries, states and broken log for a checkpoint.
+    fn save_state(&self) -> Result<Vec<u8>, String>;
+    /// Restores what [`BondSet::save_state`] wrote.
+    fn load_state(&mut self, bytes: &[u8]) -> Result<(), String>;
+    /// For downcasting to the concrete [`BondList`].
+    fn as_any(&self) -> &dyn Any;
+}
+
+/// A list of bonds sharing one law.
+#[derive(Clone, Debug)]
+pub struct BondList<L: BondLaw> {
+    /// Name for reports.
+    pub name: String,
+    /// The law.
+    pub law: L,
+    pairs: Vec<(u32, u32)>,
+    states: Vec<L::State>,
+    broken: Vec<BrokenBond>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct BondListState<S> {
+    pairs: Vec<(u32, u32)>,
+    states: Vec<S>,
+    broken: Vec<BrokenBond>,
+}
+
+impl<L: BondLaw> BondList<L> {
+    /// An empty list.
+    pub fn new(name: &str, law: L) -> Self {
+        Self { name: name.to_string(), law, pairs: Vec::new(), states: Vec::new(), broken: Vec::new() }
+    }
+
+    /// Adds a bond between elements i and j.
+    pub fn push(&mut self, i: usize, j: usize, state: L::State) {
+        self.pairs.push((i as u32, j as u32));
+        self.states.push(state);
+    }
+
+    /// Intact bonds' reference states, parallel to [`BondSet::pairs`].
+    pub fn states(&self) -> &[L::State] {
+        &self.states
+    }
+
+    /// Number of intact bonds.
+    pub fn len(&self) -> usize {
+        self.pairs.len()
+    }
+
+    /// True when no bond is intact.
+    pub fn is_empty(&self) -> bool {
+        self.pairs.is_empty()
+    }
+}
+
+impl<L: BondLaw> BondSet for BondList<L> {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn pairs(&self) -> &[(u32, u32)] {
+        &self.pairs
+    }
+    fn eval_one(&self, elements: &Elements, k: usize, energy: &mut Energies) -> (PairOut, bool) {
+        let (i, j) = self.pairs[k];
+        self.law.eval(elements, i as usize, j as usize, &self.states[k], energy)
+    }
+    fn remove(&mut self, ks: &[usize], energies_ev: &[f64], step: u64) {
+        for (&k, &e) in ks.iter().zip(energies_ev) {
+            let (i, j) = self.pairs[k];
+            self.broken.push(BrokenBond { step, i, j, energy_ev: e });
+        }
+        let mut drop = vec![false; self.pairs.len()];
+        for &k in ks {
+            drop[k] = true;
+        }
+        let mut k = 0;
+        self.pairs.retain(|_| {
+            k += 1;
+            !drop[k - 1]
+        });
+        let mut k = 0;
+        self.states.retain(|_| {
+            k += 1;
+            !drop[k - 1]
+        });
+    }
+    fn broken(&self) -> &[BrokenBond] {
+        &self.broken
+    }
+    fn save_state(&self) -> Result<Vec<u8>, String> {
+        let s = BondListState { pairs: self.pairs.clone(), states: self.states.clone(), broken: self.broken.clone() };
+        bincode::serde::encode_to_vec(&s, bincode::config::standard()).map_err(|e| e.to_string())
+    }
+    fn load_state(&mut self, bytes: &[u8]) -> Result<(), String> {
+        let (s, _): (BondListState<L::State>, usize) =
+            bincode::serde::decode_from_slice(bytes, bincode::config::standard()).map_err(|e| e.to_string())?;
+        if s.pairs.len() != s.states.len() {
+            return Err(format!("bond list '{}': {} pairs but {} states", self.name, s.pairs.len(), s.states.len()));
+        }
+        self.pairs = s.pairs;
+        self.states = s.states;
+        self.broken = s.broken;
+        Ok(())
+    }
+    fn as_any(&self) -> &dyn Any {
+        self
+    }
+}

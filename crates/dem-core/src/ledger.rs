@@ -1,0 +1,101 @@
+//! The energy ledger: every energy that enters, leaves or is stored.
+//!
+//! Balance: `K + U + Q_local + Q_interactions + E_released = E_ref + W_ext`,
+//! where `E_ref` is `K + U` at the last [`Ledger::rebase`]. All values eV.
+
+use serde::{Deserialize, Serialize};
+
+use crate::{Energies, MAX_ENERGY_SLOTS};
+
+/// Running energy accounts, eV.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct Ledger {
+    /// Names of the potential-energy slots in use.
+    pub categories: Vec<String>,
+    /// Potential energy by slot at the last force evaluation, eV.
+    pub potential: Energies,
+    /// Translational kinetic energy, eV.
+    pub kinetic_translational: f64,
+    /// Rotational kinetic energy, eV.
+    pub kinetic_rotational: f64,
+    /// Energy removed by local (Cundall) damping since the rebase, eV.
+    pub dissipated_local: f64,
+    /// Energy removed by dissipative interactions (viscous damping) since the rebase, eV.
+    pub dissipated_interactions: f64,
+    /// Work done by the constraint forces of fixed and driven DOFs since the rebase, eV.
+    pub external_work: f64,
+    /// Elastic energy held by bonds when they broke, since the rebase, eV.
+    pub released: f64,
+    /// K + U at the last rebase, eV.
+    pub reference_total: f64,
+}
+
+impl Ledger {
+    /// Registers a potential-energy category and returns its slot.
+    ///
+    /// # Panics
+    /// When more than [`MAX_ENERGY_SLOTS`] categories are registered; this is
+    /// a programming error of the model, not of user input.
+    pub fn add_category(&mut self, name: &str) -> usize {
+        if let Some(k) = self.categories.iter().position(|c| c == name) {
+            return k;
+        }
+        assert!(self.categories.len() < MAX_ENERGY_SLOTS, "at most {MAX_ENERGY_SLOTS} energy categories");
+        self.categories.push(name.to_string());
+        self.categories.len() - 1
+    }
+
+    /// Potential energy in the named category, eV (0 if unknown).
+    pub fn potential_of(&self, name: &str) -> f64 {
+        self.categories.iter().position(|c| c == name).map_or(0.0, |k| self.potential[k])
+    }
+
+    /// Total potential energy, eV.
+    pub fn potential_total(&self) -> f64 {
+        self.potential.iter().sum()
+    }
+
+    /// Total kinetic energy, eV.
+    pub fn kinetic(&self) -> f64 {
+        self.kinetic_translational + self.kinetic_rotational
+    }
+
+    /// K + U, eV.
+    pub fn mechanical(&self) -> f64 {
+        self.kinetic() + self.potential_total()
+    }
+
+    /// All dissipated and released energy, eV.
+    pub fn dissipated_total(&self) -> f64 {
+        self.dissipated_local + self.dissipated_interactions + self.released
+    }
+
+    /// Balance error, eV: (K + U − E_ref) + Q + E_released − W_ext.
+    pub fn balance_error(&self) -> f64 {
+        self.mechanical() - self.reference_total + self.dissipated_total() - self.external_work
+    }
+
+    /// Balance error relative to the largest energy flow since the rebase
+    /// (external work, dissipation, or change of K + U); 0 when nothing flowed.
+    pub fn relative_balance_error(&self) -> f64 {
+        let scale = self
+            .external_work
+            .abs()
+            .max(self.dissipated_total().abs())
+            .max((self.mechanical() - self.reference_total).abs());
+        if scale == 0.0 {
+            0.0
+        } else {
+            self.balance_error().abs() / scale
+        }
+    }
+
+    /// Starts new accounts from the present state.
+    pub fn rebase(&mut self) {
+        self.reference_total = self.mechanical();
+        self.dissipated_local = 0.0;
+        self.dissipated_interactions = 0.0;
+        self.external_work = 0.0;
+        self.released = 0.0;
+    }
+}

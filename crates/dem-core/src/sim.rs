@@ -1,0 +1,597 @@
+//! The step driver.
+//!
+//! One call of [`Simulation::step`] runs, in this order:
+//! 1. **first half**: kick v (and ω, split scheme) by Δt/2 with the stored
+//!    damped force and torque; drift positions by Δt; advance orientations
+//!    by RK4 over Δt;
+//! 2. **rebuild** the Verlet list if some element moved more than skin/2;
+//! 3. **evaluate** every pair law over the list and every bond list, in
+//!    fixed-size chunks on rayon, each result written to its own slot;
+//! 4. **reduce**: each element gathers its contributions in interaction
+//!    order (a fixed order, so any thread count gives identical bits);
+//!    broken bonds are removed in ascending order and their energy booked;
+//! 5. **damp**: local damping F ← F − α|F|sign(v) per free component, using
+//!    the mid-step velocity v(t + Δt/2) and ω likewise;
+//! 6. **second half**: kick v (and ω) by Δt/2 with the new damped resultant;
+//! 7. **ledger**: kinetic and potential energy; dissipation and external work
+//!    are booked in the kicks as F·v̄·h with v̄ the mean velocity of the kick,
+//!    which is exactly the kinetic energy that force added.
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::integrate::{kick_rotation, kick_translation, rk4_rotation};
+use crate::interaction::{BondSet, Energies, PairLaw, PairOut};
+use crate::{checkpoint, io, Elements, Ledger, Vec3, VerletList, MAX_ENERGY_SLOTS};
+
+/// How rotation is advanced.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum RotationScheme {
+    /// Kick L by τΔt/2, RK4 of the torque-free Euler equations (gyroscopic
+    /// term) over Δt, kick by the new τΔt/2. Time-reversible like velocity
+    /// Verlet, so undamped energy stays bounded. Default.
+    #[default]
+    SplitRk4,
+    /// RK4 over Δt of the full Euler equations with the torque of the start
+    /// of the step held constant; first order in the torque, energy drifts
+    /// without damping. Kept for comparison.
+    HeldTorqueRk4,
+}
+
+/// Numerical parameters of the step loop.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StepParams {
+    /// Time step, fs.
+    pub dt_fs: f64,
+    /// Local damping coefficient α (dimensionless, 0 ≤ α < 1).
+    pub local_damping: f64,
+    /// Neighbour-list cutoff on centre distance, Å.
+    pub cutoff_a: f64,
+    /// Verlet skin, Å.
+    pub skin_a: f64,
+    /// Rotation scheme.
+    pub rotation: RotationScheme,
+    /// Interactions per parallel work chunk (fixed, so results do not depend on threads).
+    pub chunk: usize,
+}
+
+impl Default for StepParams {
+    fn default() -> Self {
+        Self {
+            dt_fs: 10.0,
+            local_damping: 0.0,
+            cutoff_a: 54.24,
+            skin_a: 4.0,
+            rotation: RotationScheme::SplitRk4,
+            chunk: 1024,
+        }
+    }
+}
+
+/// Errors of the step loop and checkpoints.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// The state became NaN or infinite.
+    #[error("simulation diverged at step {step}: {what} is not finite")]
+    NonFinite {
+        /// Step number.
+        step: u64,
+        /// Which quantity.
+        what: &'static str,
+    },
+    /// Checkpoint could not be read or does not fit this model.
+    #[error("checkpoint {path}: {msg}")]
+    Checkpoint {
+        /// File.
+        path: String,
+        /// Reason.
+        msg: String,
+    },
+    /// File error.
+    #[error("{path}: {source}")]
+    Io {
+        /// File.
+        path: String,
+        /// Cause.
+        source: std::io::Error,
+    },
+}
+
+/// A DEM simulation: elements, interactions, ledger.
+pub struct Simulation {
+    /// The elements.
+    pub elements: Elements,
+    /// Numerical parameters.
+    pub params: StepParams,
+    /// Verlet list.
+    pub neighbours: VerletList,
+    /// Energy accounts.
+    pub ledger: Ledger,
+    /// Steps done.
+    pub step: u64,
+    pair_law: Option<Box<dyn PairLaw>>,
+    bonds: Vec<Box<dyn BondSet>>,
+    initialized: bool,
+    ledger_started: bool,
+    csr_dirty: bool,
+    outs: Vec<PairOut>,
+    csr_start: Vec<u32>,
+    csr: Vec<u32>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct Snapshot {
+    elements: Elements,
+    params: StepParams,
+    neighbours: VerletList,
+    ledger: Ledger,
+    step: u64,
+    initialized: bool,
+    ledger_started: bool,
+    bond_states: Vec<Vec<u8>>,
+    user: Vec<u8>,
+}
+
+/// Per-chunk sums of booked energies: (external work, local, interaction).
+type Flows = (f64, f64, f64);
+
+fn add_flows(a: Flows, b: Flows) -> Flows {
+    (a.0 + b.0, a.1 + b.1, a.2 + b.2)
+}
+
+impl Simulation {
+    /// A simulation of `elements` with no interactions yet.
+    pub fn new(elements: Elements, params: StepParams) -> Self {
+        let neighbours = VerletList::new(params.cutoff_a, params.skin_a);
+        Self {
+            elements,
+            params,
+            neighbours,
+            ledger: Ledger::default(),
+            step: 0,
+            pair_law: None,
+            bonds: Vec::new(),
+            initialized: false,
+            ledger_started: false,
+            csr_dirty: true,
+            outs: Vec::new(),
+            csr_start: Vec::new(),
+            csr: Vec::new(),
+        }
+    }
+
+    /// Sets the pair law evaluated over the neighbour list.
+    pub fn set_pair_law(&mut self, law: Box<dyn PairLaw>) {
+        self.pair_law = Some(law);
+        self.invalidate();
+    }
+
+    /// Adds a bond list; returns its index.
+    pub fn add_bond_set(&mut self, set: Box<dyn BondSet>) -> usize {
+        self.bonds.push(set);
+        self.invalidate();
+        self.bonds.len() - 1
+    }
+
+    /// Bond list `k`.
+    pub fn bond_set(&self, k: usize) -> &dyn BondSet {
+        self.bonds[k].as_ref()
+    }
+
+    /// Number of bond lists.
+    pub fn bond_set_count(&self) -> usize {
+        self.bonds.len()
+    }
+
+    /// Registers a potential-energy category; returns its slot.
+    pub fn add_energy_category(&mut self, name: &str) -> usize {
+        self.ledger.add_category(name)
+    }
+
+    /// Forces the next step to rebuild the pair list and re-evaluate forces
+    /// (call after moving elements or changing interactions by hand).
+    pub fn invalidate(&mut self) {
+        self.initialized = false;
+        self.neighbours = VerletList::new(self.params.cutoff_a, self.params.skin_a);
+        self.csr_dirty = true;
+    }
+
+    /// Evaluates forces and energies at the present state without moving
+    /// anything and rebases the ledger if this is the first evaluation.
+    pub fn refresh(&mut self) {
+        let first = !self.ledger_started;
+        self.rebuild_if_needed();
+        self.compute_forces();
+        self.apply_local_damping();
+        self.update_kinetic();
+        for e in self.elements.reaction_force.iter_mut().chain(self.elements.reaction_torque.iter_mut()) {
+            *e = Vec3::zeros();
+        }
+        if first {
+            self.ledger.rebase();
+            self.ledger_started = true;
+        }
+        self.initialized = true;
+    }
+
+    /// Advances `n` steps.
+    pub fn run(&mut self, n: u64) -> Result<(), SimError> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    /// Advances one step of `params.dt_fs` (order in the module docs).
+    pub fn step(&mut self) -> Result<(), SimError> {
+        if !self.initialized {
+            self.refresh();
+        }
+        let dt = self.params.dt_fs;
+        self.kick(0.5 * dt, true);
+        self.drift(dt);
+        self.rebuild_if_needed();
+        self.compute_forces();
+        self.apply_local_damping();
+        self.kick(0.5 * dt, false);
+        self.update_kinetic();
+        self.step += 1;
+        if !self.ledger.kinetic().is_finite() {
+            return Err(SimError::NonFinite { step: self.step, what: "kinetic energy" });
+        }
+        if !self.ledger.potential_total().is_finite() {
+            return Err(SimError::NonFinite { step: self.step, what: "potential energy" });
+        }
+        Ok(())
+    }
+
+    fn rebuild_if_needed(&mut self) {
+        if !self.neighbours.needs_rebuild(&self.elements.pos) {
+            return;
+        }
+        let el = &self.elements;
+        match self.pair_law.as_deref() {
+            Some(law) => self.neighbours.build(&el.pos, &|i, j| law.is_candidate(el, i, j)),
+            None => self.neighbours.build(&el.pos, &|_, _| false),
+        }
+        self.csr_dirty = true;
+    }
+
+    fn interaction_pairs(&self) -> impl Iterator<Item = (u32, u32)> + '_ {
+        self.neighbours.pairs.iter().copied().chain(self.bonds.iter().flat_map(|b| b.pairs().iter().copied()))
+    }
+
+    fn rebuild_csr(&mut self) {
+        let n = self.elements.len();
+        let mut start = vec![0u32; n + 1];
+        for (i, j) in self.interaction_pairs() {
+            start[i as usize + 1] += 1;
+            start[j as usize + 1] += 1;
+        }
+        for k in 0..n {
+            start[k + 1] += start[k];
+        }
+        let mut fill = start.clone();
+        let mut csr = vec![0u32; start[n] as usize];
+        for (k, (i, j)) in self.interaction_pairs().enumerate() {
+            csr[fill[i as usize] as usize] = (k as u32) << 1;
+            fill[i as usize] += 1;
+            csr[fill[j as usize] as usize] = ((k as u32) << 1) | 1;
+            fill[j as usize] += 1;
+        }
+        self.csr_start = start;
+        self.csr = csr;
+        self.csr_dirty = false;
+    }
+
+    /// Evaluates all interactions and reduces them onto the elements.
+    fn compute_forces(&mut self) {
+        if self.csr_dirty {
+            self.rebuild_csr();
+        }
+        let chunk = self.params.chunk.max(1);
+        let np = self.neighbours.pairs.len();
+        let total = np + self.bonds.iter().map(|b| b.pairs().len()).sum::<usize>();
+        self.outs.resize(total, PairOut::ZERO);
+        let el = &self.elements;
+        let cut2 = self.params.cutoff_a * self.params.cutoff_a;
+        let mut energy: Energies = [0.0; MAX_ENERGY_SLOTS];
+        let (pair_outs, mut rest) = self.outs.split_at_mut(np);
+        if let Some(law) = self.pair_law.as_deref() {
+            let partial: Vec<Energies> = pair_outs
+                .par_chunks_mut(chunk)
+                .zip(self.neighbours.pairs.par_chunks(chunk))
+                .map(|(outs, pairs)| {
+                    let mut e = [0.0; MAX_ENERGY_SLOTS];
+                    for (o, &(i, j)) in outs.iter_mut().zip(pairs) {
+                        let (i, j) = (i as usize, j as usize);
+                        *o = if (el.pos[j] - el.pos[i]).norm_squared() < cut2 {
+                            law.eval(el, i, j, &mut e)
+                        } else {
+                            PairOut::ZERO
+                        };
+                    }
+                    e
+                })
+                .collect();
+            for e in &partial {
+                add_energies(&mut energy, e);
+            }
+        }
+        let mut broken_all: Vec<(usize, Vec<usize>, Vec<f64>)> = Vec::new();
+        for (s, set) in self.bonds.iter().enumerate() {
+            let len = set.pairs().len();
+            let (mine, tail) = rest.split_at_mut(len);
+            rest = tail;
+            let partial: Vec<(Energies, Vec<(usize, f64)>)> = mine
+                .par_chunks_mut(chunk)
+                .enumerate()
+                .map(|(c, outs)| {
+                    let mut e = [0.0; MAX_ENERGY_SLOTS];
+                    let mut broken = Vec::new();
+                    for (m, o) in outs.iter_mut().enumerate() {
+                        let k = c * chunk + m;
+                        let mut eb = [0.0; MAX_ENERGY_SLOTS];
+                        let (out, is_broken) = set.eval_one(el, k, &mut eb);
+                        if is_broken {
+                            broken.push((k, eb.iter().sum()));
+                            *o = PairOut::ZERO;
+                        } else {
+                            add_energies(&mut e, &eb);
+                            *o = out;
+                        }
+                    }
+                    (e, broken)
+                })
+                .collect();
+            let mut ks = Vec::new();
+            let mut es = Vec::new();
+            for (e, b) in partial {
+                add_energies(&mut energy, &e);
+                for (k, eb) in b {
+                    ks.push(k);
+                    es.push(eb);
+                }
+            }
+            if !ks.is_empty() {
+                broken_all.push((s, ks, es));
+            }
+        }
+        self.ledger.potential = energy;
+        self.gather();
+        for (s, ks, es) in broken_all {
+            self.ledger.released += es.iter().sum::<f64>();
+            self.bonds[s].remove(&ks, &es, self.step);
+            self.csr_dirty = true;
+        }
+    }
+
+    fn gather(&mut self) {
+        let outs = &self.outs;
+        let start = &self.csr_start;
+        let csr = &self.csr;
+        let el = &mut self.elements;
+        (&mut el.force, &mut el.torque, &mut el.force_diss, &mut el.torque_diss).into_par_iter().enumerate().for_each(
+            |(i, (f, t, fd, td))| {
+                let mut acc = [Vec3::zeros(); 4];
+                for &e in &csr[start[i] as usize..start[i + 1] as usize] {
+                    let o = &outs[(e >> 1) as usize];
+                    let (c, d) = if e & 1 == 0 {
+                        ((o.cons.force_i, o.cons.torque_i), (o.diss.force_i, o.diss.torque_i))
+                    } else {
+                        ((o.cons.force_j, o.cons.torque_j), (o.diss.force_j, o.diss.torque_j))
+                    };
+                    acc[0] += c.0 + d.0;
+                    acc[1] += c.1 + d.1;
+                    acc[2] += d.0;
+                    acc[3] += d.1;
+                }
+                *f = acc[0];
+                *t = acc[1];
+                *fd = acc[2];
+                *td = acc[3];
+            },
+        );
+    }
+
+    fn apply_local_damping(&mut self) {
+        let alpha = self.params.local_damping;
+        let el = &mut self.elements;
+        (
+            &mut el.force,
+            &mut el.torque,
+            &mut el.force_local,
+            &mut el.torque_local,
+            &el.vel,
+            &el.omega,
+            &el.trans_dof,
+            &el.rot_dof,
+        )
+            .into_par_iter()
+            .for_each(|(f, t, fl, tl, v, w, td, rd)| {
+                *fl = Vec3::zeros();
+                *tl = Vec3::zeros();
+                if alpha == 0.0 {
+                    return;
+                }
+                for a in 0..3 {
+                    if td[a].target().is_none() {
+                        fl[a] = -alpha * f[a].abs() * sign(v[a]);
+                    }
+                    if rd[a].target().is_none() {
+                        tl[a] = -alpha * t[a].abs() * sign(w[a]);
+                    }
+                }
+                *f += *fl;
+                *t += *tl;
+            });
+    }
+
+    fn kick(&mut self, h: f64, first: bool) {
+        let dt = self.params.dt_fs;
+        let split = self.params.rotation == RotationScheme::SplitRk4;
+        let chunk = self.params.chunk.max(1);
+        let el = &mut self.elements;
+        let flows: Vec<Flows> = (
+            el.vel.par_chunks_mut(chunk),
+            el.omega.par_chunks_mut(chunk),
+            el.reaction_force.par_chunks_mut(chunk),
+            el.reaction_torque.par_chunks_mut(chunk),
+        )
+            .into_par_iter()
+            .enumerate()
+            .map(|(c, (vs, ws, rfs, rts))| {
+                let mut fl: Flows = (0.0, 0.0, 0.0);
+                for m in 0..vs.len() {
+                    let i = c * chunk + m;
+                    let v0 = vs[m];
+                    let (v1, j) = kick_translation(v0, el.force[i], el.mass[i], h, &el.trans_dof[i]);
+                    let vbar = 0.5 * (v0 + v1);
+                    vs[m] = v1;
+                    let mut b = (j.dot(&vbar), -el.force_local[i].dot(&vbar) * h, -el.force_diss[i].dot(&vbar) * h);
+                    let mut jr = Vec3::zeros();
+                    if split {
+                        let w0 = ws[m];
+                        let (w1, l) = kick_rotation(w0, el.torque[i], &el.orient[i], &el.inertia[i], h, &el.rot_dof[i]);
+                        let wbar = 0.5 * (w0 + w1);
+                        ws[m] = w1;
+                        b = add_flows(
+                            b,
+                            (l.dot(&wbar), -el.torque_local[i].dot(&wbar) * h, -el.torque_diss[i].dot(&wbar) * h),
+                        );
+                        jr = l;
+                    }
+                    if first {
+                        rfs[m] = j / dt;
+                        rts[m] = jr / dt;
+                    } else {
+                        rfs[m] += j / dt;
+                        rts[m] += jr / dt;
+                    }
+                    fl = add_flows(fl, b);
+                }
+                fl
+            })
+            .collect();
+        let sum = flows.into_iter().fold((0.0, 0.0, 0.0), add_flows);
+        self.ledger.external_work += sum.0;
+        self.ledger.dissipated_local += sum.1;
+        self.ledger.dissipated_interactions += sum.2;
+    }
+
+    fn drift(&mut self, dt: f64) {
+        let split = self.params.rotation == RotationScheme::SplitRk4;
+        let chunk = self.params.chunk.max(1);
+        let el = &mut self.elements;
+        el.pos.par_iter_mut().zip(el.vel.par_iter()).for_each(|(x, v)| *x += v * dt);
+        let flows: Vec<Flows> = (el.orient.par_chunks_mut(chunk), el.omega.par_chunks_mut(chunk))
+            .into_par_iter()
+            .enumerate()
+            .map(|(c, (qs, ws))| {
+                let mut fl: Flows = (0.0, 0.0, 0.0);
+                for m in 0..qs.len() {
+                    let i = c * chunk + m;
+                    let tau = if split { Vec3::zeros() } else { el.torque[i] };
+                    let w0 = ws[m];
+                    let (q1, w1, work) = rk4_rotation(&qs[m], &w0, &el.inertia[i], &tau, &el.rot_dof[i], dt);
+                    qs[m] = q1;
+                    ws[m] = w1;
+                    fl.0 += work;
+                    if !split {
+                        let wbar = 0.5 * (w0 + w1);
+                        fl.1 -= el.torque_local[i].dot(&wbar) * dt;
+                        fl.2 -= el.torque_diss[i].dot(&wbar) * dt;
+                    }
+                }
+                fl
+            })
+            .collect();
+        let sum = flows.into_iter().fold((0.0, 0.0, 0.0), add_flows);
+        self.ledger.external_work += sum.0;
+        self.ledger.dissipated_local += sum.1;
+        self.ledger.dissipated_interactions += sum.2;
+    }
+
+    fn update_kinetic(&mut self) {
+        let chunk = self.params.chunk.max(1);
+        let el = &self.elements;
+        let parts: Vec<(f64, f64)> = (0..el.len())
+            .collect::<Vec<_>>()
+            .par_chunks(chunk)
+            .map(|ids| {
+                ids.iter()
+                    .fold((0.0, 0.0), |acc, &i| (acc.0 + el.kinetic_translational(i), acc.1 + el.kinetic_rotational(i)))
+            })
+            .collect();
+        let (kt, kr) = parts.into_iter().fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+        self.ledger.kinetic_translational = kt;
+        self.ledger.kinetic_rotational = kr;
+    }
+
+    /// Saves the full state (and the caller's `user` bytes) to `path`, atomically.
+    pub fn save_checkpoint(&self, path: &std::path::Path, user: &[u8]) -> Result<(), SimError> {
+        let ck = |msg: String| SimError::Checkpoint { path: path.display().to_string(), msg };
+        let bond_states = self.bonds.iter().map(|b| b.save_state()).collect::<Result<Vec<_>, _>>().map_err(ck)?;
+        let snap = Snapshot {
+            elements: self.elements.clone(),
+            params: self.params.clone(),
+            neighbours: self.neighbours.clone(),
+            ledger: self.ledger.clone(),
+            step: self.step,
+            initialized: self.initialized,
+            ledger_started: self.ledger_started,
+            bond_states,
+            user: user.to_vec(),
+        };
+        let payload =
+            bincode::serde::encode_to_vec(&snap, bincode::config::standard()).map_err(|e| ck(e.to_string()))?;
+        io::atomic_write(path, &checkpoint::wrap(&payload))
+            .map_err(|source| SimError::Io { path: path.display().to_string(), source })
+    }
+
+    /// Restores a state saved by [`Simulation::save_checkpoint`] into a
+    /// simulation built with the same laws and bond lists; returns the user bytes.
+    pub fn load_checkpoint(&mut self, path: &std::path::Path) -> Result<Vec<u8>, SimError> {
+        let p = path.display().to_string();
+        let bytes = std::fs::read(path).map_err(|source| SimError::Io { path: p.clone(), source })?;
+        let payload = checkpoint::unwrap(&bytes).map_err(|msg| SimError::Checkpoint { path: p.clone(), msg })?;
+        let (snap, _): (Snapshot, usize) = bincode::serde::decode_from_slice(payload, bincode::config::standard())
+            .map_err(|e| SimError::Checkpoint { path: p.clone(), msg: e.to_string() })?;
+        if snap.bond_states.len() != self.bonds.len() {
+            return Err(SimError::Checkpoint {
+                path: p,
+                msg: format!("{} bond lists saved, model has {}", snap.bond_states.len(), self.bonds.len()),
+            });
+        }
+        for (b, s) in self.bonds.iter_mut().zip(&snap.bond_states) {
+            b.load_state(s).map_err(|msg| SimError::Checkpoint { path: p.clone(), msg })?;
+        }
+        self.elements = snap.elements;
+        self.params = snap.params;
+        self.neighbours = snap.neighbours;
+        self.ledger = snap.ledger;
+        self.step = snap.step;
+        self.initialized = snap.initialized;
+        self.ledger_started = snap.ledger_started;
+        self.csr_dirty = true;
+        Ok(snap.user)
+    }
+}
+
+#[inline]
+fn sign(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+#[inline]
+fn add_energies(a: &mut Energies, b: &Energies) {
+    for k in 0..MAX_ENERGY_SLOTS {
+        a[k] += b[k];
+    }
+}
