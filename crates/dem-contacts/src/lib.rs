@@ -1,5 +1,35 @@
 //! # dem-contacts
 //!
-//! Force laws of the CNT DEM model (parallel and EVM bonds, anisotropic and
-//! isotropic vdW contacts, viscous damping, cross-link contact bonds).
-//! Not yet implemented: this crate is filled by the dem-contacts issue.
+//! The force laws of the CNT DEM model, each a small pure function of two
+//! element states (and, for bonds, a stored reference state) that returns
+//! forces and world-frame torques on both elements and the energy:
+//!
+//! * [`parallel_bond`]: intra-tube bond, stretch/shear/bend/twist, conservative and objective;
+//! * [`evm_bond`]: the enhanced vector model bond (Euler–Bernoulli beam element);
+//! * [`vdw_aniso`]: anisotropic segment–segment vdW contact with full-gradient torques;
+//! * [`vdw_iso`]: isotropic vdW contact;
+//! * [`viscous`]: pair dashpot, with its dissipated power;
+//! * [`crosslink`]: breakable shear-spring contact bond between tubes.
+//!
+//! [`adapters`] wraps the bond laws as [`dem_core::BondLaw`]s.
+//! Units: Å, eV, fs, rad; stresses eV/Å³ unless named `_gpa`.
+
+pub mod adapters;
+pub mod crosslink;
+pub mod evm_bond;
+pub mod parallel_bond;
+pub mod so3;
+pub mod vdw_aniso;
+pub mod vdw_iso;
+pub mod viscous;
+
+pub use dem_core::units;
+
+pub use crosslink::{crosslink, CrosslinkOut, CrosslinkParams, CrosslinkState};
+pub use evm_bond::{evm_bond, EvmParams, EvmState};
+pub use parallel_bond::{
+    parallel_bond, BondEnergy, BondSection, BondStrength, ParallelBondOut, ParallelBondParams, ParallelBondState,
+};
+pub use vdw_aniso::{vdw_aniso, AnisoVdwParams};
+pub use vdw_iso::{vdw_iso, IsoVdwParams};
+pub use viscous::{viscous, ViscousParams};

@@ -102,6 +102,10 @@ pub struct Elements {
     pub mass: Vec<f64>,
     /// Principal body-frame moments of inertia, eV·fs².
     pub inertia: Vec<Vec3>,
+    /// Applied (external, constant-in-step) force, eV/Å; its work is booked as external work.
+    pub applied_force: Vec<Vec3>,
+    /// Applied (external) torque, world frame, eV; its work is booked as external work.
+    pub applied_torque: Vec<Vec3>,
     /// Constraints of the world x, y, z translation.
     pub trans_dof: Vec<[Dof; 3]>,
     /// Constraints of the world x, y, z rotation.
@@ -157,6 +161,8 @@ impl Elements {
             &mut self.torque_local,
             &mut self.reaction_force,
             &mut self.reaction_torque,
+            &mut self.applied_force,
+            &mut self.applied_torque,
         ] {
             v.push(Vec3::zeros());
         }

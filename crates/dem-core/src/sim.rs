@@ -14,6 +14,7 @@
 //!    the mid-step velocity v(t + Δt/2) and ω likewise;
 //! 6. **second half**: kick v (and ω) by Δt/2 with the new damped resultant;
 //! 7. **ledger**: kinetic and potential energy; dissipation and external work
+//!    (constraint impulses and applied loads)
 //!    are booked in the kicks as F·v̄·h with v̄ the mean velocity of the kick,
 //!    which is exactly the kinetic energy that force added.
 
@@ -371,9 +372,10 @@ impl Simulation {
         let start = &self.csr_start;
         let csr = &self.csr;
         let el = &mut self.elements;
+        let (fa, ta) = (&el.applied_force, &el.applied_torque);
         (&mut el.force, &mut el.torque, &mut el.force_diss, &mut el.torque_diss).into_par_iter().enumerate().for_each(
             |(i, (f, t, fd, td))| {
-                let mut acc = [Vec3::zeros(); 4];
+                let mut acc = [fa[i], ta[i], Vec3::zeros(), Vec3::zeros()];
                 for &e in &csr[start[i] as usize..start[i + 1] as usize] {
                     let o = &outs[(e >> 1) as usize];
                     let (c, d) = if e & 1 == 0 {
@@ -448,7 +450,11 @@ impl Simulation {
                     let (v1, j) = kick_translation(v0, el.force[i], el.mass[i], h, &el.trans_dof[i]);
                     let vbar = 0.5 * (v0 + v1);
                     vs[m] = v1;
-                    let mut b = (j.dot(&vbar), -el.force_local[i].dot(&vbar) * h, -el.force_diss[i].dot(&vbar) * h);
+                    let mut b = (
+                        (j + el.applied_force[i] * h).dot(&vbar),
+                        -el.force_local[i].dot(&vbar) * h,
+                        -el.force_diss[i].dot(&vbar) * h,
+                    );
                     let mut jr = Vec3::zeros();
                     if split {
                         let w0 = ws[m];
@@ -457,7 +463,11 @@ impl Simulation {
                         ws[m] = w1;
                         b = add_flows(
                             b,
-                            (l.dot(&wbar), -el.torque_local[i].dot(&wbar) * h, -el.torque_diss[i].dot(&wbar) * h),
+                            (
+                                (l + el.applied_torque[i] * h).dot(&wbar),
+                                -el.torque_local[i].dot(&wbar) * h,
+                                -el.torque_diss[i].dot(&wbar) * h,
+                            ),
                         );
                         jr = l;
                     }
@@ -498,6 +508,7 @@ impl Simulation {
                     ws[m] = w1;
                     fl.0 += work;
                     if !split {
+                        fl.0 += el.applied_torque[i].dot(&(0.5 * (w0 + w1))) * dt;
                         let wbar = 0.5 * (w0 + w1);
                         fl.1 -= el.torque_local[i].dot(&wbar) * dt;
                         fl.2 -= el.torque_diss[i].dot(&wbar) * dt;

@@ -1,0 +1,88 @@
+//! The bond laws as [`dem_core::BondLaw`]s: each writes its energy into the
+//! ledger slots it was given.
+
+use dem_core::{BondLaw, Elements, Energies, PairOut};
+use serde::{Deserialize, Serialize};
+
+use crate::{crosslink, evm_bond, parallel_bond, CrosslinkParams, CrosslinkState, EvmParams, EvmState};
+use crate::{ParallelBondParams, ParallelBondState};
+
+/// Ledger slots for a bond's four modes (may all be the same slot).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ModeSlots {
+    /// Slot of the stretch energy.
+    pub stretch: usize,
+    /// Slot of the shear energy.
+    pub shear: usize,
+    /// Slot of the bending energy.
+    pub bend: usize,
+    /// Slot of the twist energy.
+    pub twist: usize,
+}
+
+impl ModeSlots {
+    /// All modes into one slot.
+    pub fn all(slot: usize) -> Self {
+        Self { stretch: slot, shear: slot, bend: slot, twist: slot }
+    }
+}
+
+/// Parallel bond as a bond-list law.
+#[derive(Clone, Debug)]
+pub struct ParallelBondLaw {
+    /// Parameters.
+    pub params: ParallelBondParams,
+    /// Ledger slots.
+    pub slots: ModeSlots,
+}
+
+impl BondLaw for ParallelBondLaw {
+    type State = ParallelBondState;
+    fn eval(&self, el: &Elements, i: usize, j: usize, st: &ParallelBondState, e: &mut Energies) -> (PairOut, bool) {
+        let o = parallel_bond(&self.params, st, &el.state(i), &el.state(j));
+        e[self.slots.stretch] += o.energy.stretch;
+        e[self.slots.shear] += o.energy.shear;
+        e[self.slots.bend] += o.energy.bend;
+        e[self.slots.twist] += o.energy.twist;
+        (PairOut { cons: o.forces, ..PairOut::ZERO }, o.broken)
+    }
+}
+
+/// EVM bond as a bond-list law.
+#[derive(Clone, Debug)]
+pub struct EvmBondLaw {
+    /// Parameters.
+    pub params: EvmParams,
+    /// Ledger slots.
+    pub slots: ModeSlots,
+}
+
+impl BondLaw for EvmBondLaw {
+    type State = EvmState;
+    fn eval(&self, el: &Elements, i: usize, j: usize, st: &EvmState, e: &mut Energies) -> (PairOut, bool) {
+        let (f, en) = evm_bond(&self.params, st, &el.state(i), &el.state(j));
+        e[self.slots.stretch] += en.stretch;
+        e[self.slots.shear] += en.shear;
+        e[self.slots.bend] += en.bend;
+        e[self.slots.twist] += en.twist;
+        (PairOut { cons: f, ..PairOut::ZERO }, false)
+    }
+}
+
+/// Cross-link as a bond-list law.
+#[derive(Clone, Debug)]
+pub struct CrosslinkLaw {
+    /// Parameters.
+    pub params: CrosslinkParams,
+    /// Ledger slot.
+    pub slot: usize,
+}
+
+impl BondLaw for CrosslinkLaw {
+    type State = CrosslinkState;
+    fn eval(&self, el: &Elements, i: usize, j: usize, st: &CrosslinkState, e: &mut Energies) -> (PairOut, bool) {
+        let o = crosslink(&self.params, st, &el.state(i), &el.state(j));
+        e[self.slot] += o.energy;
+        (PairOut { cons: o.forces, ..PairOut::ZERO }, o.broken)
+    }
+}

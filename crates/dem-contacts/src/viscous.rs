@@ -1,0 +1,24 @@
+//! Viscous damping on a pair (dashpot in parallel with the vdW contact),
+//! on centre velocities: F_i = −c(v_i − v_j), τ_i = −c_r(ω_i − ω_j).
+
+use dem_core::{BodyState, PairForces};
+use serde::{Deserialize, Serialize};
+
+/// Dashpot coefficients.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
+pub struct ViscousParams {
+    /// Translational coefficient c, eV·fs/Å².
+    pub c_ev_fs_per_a2: f64,
+    /// Rotational coefficient c_r, eV·fs/rad².
+    pub c_rot_ev_fs: f64,
+}
+
+/// Returns the dashpot forces and the power they dissipate (≥ 0), eV/fs.
+pub fn viscous(p: &ViscousParams, a: &BodyState, b: &BodyState) -> (PairForces, f64) {
+    let dv = a.vel - b.vel;
+    let dw = a.omega - b.omega;
+    let f = -dv * p.c_ev_fs_per_a2;
+    let t = -dw * p.c_rot_ev_fs;
+    let power = p.c_ev_fs_per_a2 * dv.norm_squared() + p.c_rot_ev_fs * dw.norm_squared();
+    (PairForces { force_i: f, torque_i: t, force_j: -f, torque_j: -t }, power)
+}
