@@ -40,7 +40,10 @@ fn chain(model: Model) -> Simulation {
     let s = |sim: &Simulation, k: usize| sim.elements.state(k);
     match model {
         Model::Parallel => {
-            let mut b = BondList::new("pb", ParallelBondLaw { params: ParallelBondParams::default(), slots: ModeSlots::all(slot) });
+            let mut b = BondList::new(
+                "pb",
+                ParallelBondLaw { params: ParallelBondParams::default(), slots: ModeSlots::all(slot) },
+            );
             for k in 0..N - 1 {
                 b.push(k, k + 1, ParallelBondState::new(&s(&sim, k), &s(&sim, k + 1)));
             }

@@ -56,7 +56,9 @@ fn benches(c: &mut Criterion) {
     g.bench_function("evm_bond", |b| {
         b.iter(|| bonded.iter().map(|(x, y, _, s)| evm_bond(&pe, s, x, y).1.total()).sum::<f64>())
     });
-    g.bench_function("crosslink", |b| b.iter(|| links.iter().map(|(x, y, s)| crosslink(&pc, s, x, y).energy).sum::<f64>()));
+    g.bench_function("crosslink", |b| {
+        b.iter(|| links.iter().map(|(x, y, s)| crosslink(&pc, s, x, y).energy).sum::<f64>())
+    });
     g.finish();
     black_box(());
 }

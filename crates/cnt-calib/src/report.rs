@@ -1,0 +1,367 @@
+//! The full calibration: inputs → every parameter, the atomistic
+//! reference, the fit, and the paper/atomistic/fitted comparison.
+
+use dem_contacts::{AnisoVdwParams, IsoVdwParams};
+use serde::{Deserialize, Serialize};
+
+use crate::derive::{annulus, bond_params, crosslink, CrosslinkCalibration};
+use crate::fit::{calibrate, law_tube_tube, Calibration, FitData};
+use crate::geometry::{Chirality, SegmentParams, TubeGeometry};
+use crate::lj::{continuum_tube_tube, golden_min, segment_energy, tube_tube_energy, LjParams, SegmentConfig};
+use crate::params::ModelParams;
+use crate::CalibError;
+
+/// Atomistic inputs, each with the paper's value as default.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CalibInputs {
+    /// Chirality (default (10,10)).
+    pub chirality: Chirality,
+    /// C–C bond length, Å (1.42).
+    pub a_cc_a: f64,
+    /// Wall thickness, Å (3.35).
+    pub wall_a: f64,
+    /// Segment length, Å (None = 2R).
+    pub segment_length_a: Option<f64>,
+    /// Young's modulus of the wall, GPa (1029).
+    pub young_gpa: f64,
+    /// Shear modulus of the wall, GPa (459).
+    pub shear_gpa: f64,
+    /// Cross-link rest gap l0, Å (3.35).
+    pub l0_a: f64,
+    /// Critical bond strain ε_c (0.5).
+    pub eps_c: f64,
+    /// Covalent bond energy E_b, eV (3.6).
+    pub e_b_ev: f64,
+    /// Lennard-Jones reference.
+    pub lj: LjParams,
+    /// Run the vdW fit.
+    pub fit: bool,
+}
+
+impl Default for CalibInputs {
+    fn default() -> Self {
+        Self {
+            chirality: Chirality { n: 10, m: 10 },
+            a_cc_a: 1.42,
+            wall_a: 3.35,
+            segment_length_a: None,
+            young_gpa: 1029.0,
+            shear_gpa: 459.0,
+            l0_a: 3.35,
+            eps_c: 0.5,
+            e_b_ev: 3.6,
+            lj: LjParams::default(),
+            fit: true,
+        }
+    }
+}
+
+/// Equilibrium of two parallel tubes.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TubeTubeEntry {
+    /// Equilibrium centre distance, Å.
+    pub d_eq_a: f64,
+    /// Energy per length at equilibrium, eV/Å.
+    pub e_min_ev_per_a: f64,
+}
+
+/// Everything the calibration computed.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct CalibReport {
+    /// Inputs used.
+    pub inputs: CalibInputs,
+    /// Tube geometry.
+    pub tube: TubeGeometry,
+    /// Segment.
+    pub segment: SegmentParams,
+    /// Cross-link constants.
+    pub crosslink: CrosslinkCalibration,
+    /// Model parameters (written by `--out`).
+    pub model: ModelParams,
+    /// Two parallel tubes: direct LJ summation.
+    pub tt_atomistic: TubeTubeEntry,
+    /// Two parallel tubes: smeared-continuum LJ.
+    pub tt_continuum: TubeTubeEntry,
+    /// Two parallel tubes: the published DEM law summed over a chain.
+    pub tt_paper: TubeTubeEntry,
+    /// Two parallel tubes: the fitted DEM law summed over a chain.
+    pub tt_fitted: Option<TubeTubeEntry>,
+    /// The vdW calibration.
+    pub fit: Option<Calibration>,
+    /// The fit data (segment configurations and atomistic energies).
+    pub fit_data: Option<FitData>,
+    /// Wall time, s.
+    pub wall_seconds: f64,
+}
+
+/// Designed segment–segment configurations: face to face over distance,
+/// axial offsets at several distances, and crossing angles.
+pub fn design_configs(t_a: f64, r_a: f64) -> Vec<SegmentConfig> {
+    let s = r_a / 6.78; // scale the (10,10) design with the tube radius
+    let mut v = Vec::new();
+    for d in [15.4, 15.8, 16.2, 16.6, 17.0, 17.5, 18.0, 19.0, 20.5, 22.5] {
+        v.push(SegmentConfig { distance_a: d * s, offset_a: 0.0, crossing_rad: 0.0 });
+    }
+    for d in [16.5, 17.0, 17.5, 18.5] {
+        for f in [0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0] {
+            v.push(SegmentConfig { distance_a: d * s, offset_a: f * t_a, crossing_rad: 0.0 });
+        }
+    }
+    // Coaxial, end to end (θ = 0): pins Θ(0°), which no side-by-side pair reaches.
+    for gap in [3.2, 3.6, 4.2, 5.5] {
+        v.push(SegmentConfig { distance_a: 0.0, offset_a: t_a + gap * s, crossing_rad: 0.0 });
+    }
+    for g in [30f64, 60.0, 90.0] {
+        for d in [16.0, 16.6, 17.2, 18.0] {
+            v.push(SegmentConfig { distance_a: d * s, offset_a: 0.0, crossing_rad: g.to_radians() });
+        }
+    }
+    v
+}
+
+/// Atomistic fit data: the designed segment configurations whose LJ
+/// energy is below `MAX_FIT_ENERGY_EV` (the steep repulsive wall is left
+/// out: the bundle never goes there and it would dominate the cost), and
+/// tube–tube energies per length around the atomistic equilibrium `d_at`.
+pub fn build_fit_data(lj: &LjParams, tube: &TubeGeometry, t: f64, d_at: f64) -> FitData {
+    let r = tube.radius_a;
+    let segments: Vec<(SegmentConfig, f64)> = design_configs(t, r)
+        .into_iter()
+        .map(|c| (c, segment_energy(lj, tube, t, &c, 4)))
+        .filter(|(_, u)| *u < MAX_FIT_ENERGY_EV)
+        .collect();
+    let tube_tube: Vec<(f64, f64)> = [-0.7, -0.4, -0.2, 0.0, 0.2, 0.5, 1.0, 1.8]
+        .iter()
+        .map(|&dd| {
+            let d = d_at + dd * r / 6.78;
+            (d, tube_tube_energy(lj, tube, d, 4))
+        })
+        .collect();
+    FitData { segment_length_a: t, segments, tube_tube, seg_sigma: (0.01, 0.05), tt_sigma: 5e-4 }
+}
+
+/// Segment configurations more repulsive than this (eV) are not fitted.
+pub const MAX_FIT_ENERGY_EV: f64 = 3.0;
+
+fn law_entry(p: &AnisoVdwParams, t_a: f64, r_a: f64) -> TubeTubeEntry {
+    let (d, e) = golden_min(&|d| law_tube_tube(p, d, t_a), 2.2 * r_a, 3.0 * r_a, 1e-5);
+    TubeTubeEntry { d_eq_a: d, e_min_ev_per_a: e }
+}
+
+/// Runs the calibration.
+pub fn run(inputs: &CalibInputs) -> Result<CalibReport, CalibError> {
+    let t0 = std::time::Instant::now();
+    inputs.lj.validate()?;
+    let tube = TubeGeometry::new(inputs.chirality, inputs.a_cc_a)?;
+    let segment = SegmentParams::new(&tube, inputs.segment_length_a, inputs.wall_a)?;
+    let section = annulus(tube.radius_a, inputs.wall_a);
+    let (pb, evm) = bond_params(inputs.young_gpa, inputs.shear_gpa, section, segment.length_a)?;
+    let xl = crosslink(inputs.l0_a, inputs.eps_c, inputs.e_b_ev)?;
+    let r = tube.radius_a;
+    let t = segment.length_a;
+
+    let (d_at, e_at) = golden_min(&|d| tube_tube_energy(&inputs.lj, &tube, d, 4), 2.1 * r, 3.0 * r, 1e-4);
+    let nu = tube.atoms_per_length / (std::f64::consts::TAU * r);
+    let (d_co, e_co) = golden_min(&|d| continuum_tube_tube(&inputs.lj, r, nu, d, 256), 2.1 * r, 3.0 * r, 1e-4);
+    let paper = AnisoVdwParams::default();
+    let tt_paper = law_entry(&paper, paper.radius_a * 2.0, paper.radius_a);
+
+    // The law for this tube starts from the paper set, scaled to its radius.
+    let start = AnisoVdwParams { radius_a: r, taper_start_a: 6.0 * r, cutoff_a: 8.0 * r, ..paper };
+    let (fit_report, fit_data, tt_fitted) = if inputs.fit {
+        let data = build_fit_data(&inputs.lj, &tube, t, d_at);
+        let rep = calibrate(&start, &data, d_at)?;
+        let entry = law_entry(&rep.report.params, t, r);
+        (Some(rep), Some(data), Some(entry))
+    } else {
+        (None, None, None)
+    };
+
+    let model = ModelParams {
+        source: format!(
+            "cnt-calib: ({},{}), a_cc {} Å, wall {} Å, E {} GPa, G {} GPa, l0 {} Å, eps_c {}, E_b {} eV, LJ eps {} meV sigma {} Å",
+            inputs.chirality.n,
+            inputs.chirality.m,
+            inputs.a_cc_a,
+            inputs.wall_a,
+            inputs.young_gpa,
+            inputs.shear_gpa,
+            inputs.l0_a,
+            inputs.eps_c,
+            inputs.e_b_ev,
+            inputs.lj.eps_ev * 1e3,
+            inputs.lj.sigma_a
+        ),
+        chirality: inputs.chirality,
+        segment,
+        parallel_bond: pb,
+        evm_bond: evm,
+        crosslink: xl.params(),
+        vdw_paper: paper,
+        vdw_fitted: fit_report.as_ref().map(|f| f.report.params),
+        vdw_isotropic: IsoVdwParams { radius_a: r, taper_start_a: 6.0 * r, cutoff_a: 8.0 * r, ..IsoVdwParams::default() },
+    };
+    Ok(CalibReport {
+        inputs: inputs.clone(),
+        tube,
+        segment,
+        crosslink: xl,
+        model,
+        tt_atomistic: TubeTubeEntry { d_eq_a: d_at, e_min_ev_per_a: e_at },
+        tt_continuum: TubeTubeEntry { d_eq_a: d_co, e_min_ev_per_a: e_co },
+        tt_paper,
+        tt_fitted,
+        fit: fit_report,
+        fit_data,
+        wall_seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+impl CalibReport {
+    /// The JSON object of the command's contract (design §5), plus details.
+    pub fn to_json(&self) -> serde_json::Value {
+        let m = &self.model;
+        let entry = |e: &TubeTubeEntry| serde_json::json!({"d_eq_A": e.d_eq_a, "e_min_eV_per_A": e.e_min_ev_per_a});
+        serde_json::json!({
+            "crosslink": {
+                "delta_x_A": self.crosslink.delta_x_a,
+                "k_s_eV_per_A2": self.crosslink.k_s_ev_per_a2,
+                "f_c_eV_per_A": self.crosslink.f_c_ev_per_a,
+            },
+            "segment": {
+                "atoms": self.segment.atoms,
+                "atoms_exact": self.segment.atoms_exact,
+                "mass_amu": self.segment.mass_amu,
+                "length_A": self.segment.length_a,
+                "radius_A": self.segment.radius_a,
+                "inertia_axial_eV_fs2": self.segment.inertia_axial,
+                "inertia_transverse_eV_fs2": self.segment.inertia_transverse,
+            },
+            "tube": {
+                "period_A": self.tube.period_a,
+                "atoms_per_period": self.tube.atoms_per_period,
+                "atoms_per_A": self.tube.atoms_per_length,
+            },
+            "parallel_bond": {
+                "area_A2": m.parallel_bond.section.area_a2,
+                "inertia_A4": m.parallel_bond.section.inertia_a4,
+                "polar_A4": m.parallel_bond.section.polar_a4,
+                "k_axial_eV_per_A2": m.parallel_bond.k_axial_ev_per_a2,
+                "k_shear_eV_per_A2": m.parallel_bond.k_shear_ev_per_a2,
+                "k_bend_eV_per_rad2": m.parallel_bond.k_bend_ev_per_rad2,
+                "k_twist_eV_per_rad2": m.parallel_bond.k_twist_ev_per_rad2,
+            },
+            "evm_bond": {
+                "b1_eV_per_A2": m.evm_bond.b1_ev_per_a2,
+                "b2_eV": m.evm_bond.b2_ev,
+                "b3_eV": m.evm_bond.b3_ev,
+                "b4_eV": m.evm_bond.b4_ev,
+            },
+            "tube_tube": {
+                "atomistic": entry(&self.tt_atomistic),
+                "continuum": entry(&self.tt_continuum),
+                "paper": entry(&self.tt_paper),
+                "fitted": self.tt_fitted.as_ref().map(entry),
+            },
+            "fit": self.fit.as_ref().map(|f| serde_json::json!({
+                "stages": f.stages,
+                "free_final": f.report.free,
+                "fitted_pairs_rms_eV": f.report.seg_rms_ev,
+                "fitted_pairs_max_eV": f.report.seg_max_ev,
+                "tube_tube_rms_eV_per_A": f.report.tt_rms_ev_per_a,
+                "all_pairs_rms_eV": f.all_rms_ev,
+                "all_pairs_max_eV": f.all_max_ev,
+                "params": f.report.params,
+            })),
+            "wall_seconds": self.wall_seconds,
+        })
+    }
+
+    /// Human-readable table of every derived parameter with units.
+    pub fn table(&self) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+        let m = &self.model;
+        let row = |s: &mut String, name: &str, v: String, unit: &str| {
+            let _ = writeln!(s, "  {name:<38} {v:>14}  {unit}");
+        };
+        let _ = writeln!(s, "cnt-calib: ({},{}) tube", self.tube.chirality.n, self.tube.chirality.m);
+        let _ = writeln!(s, "tube and segment");
+        row(&mut s, "radius R", format!("{:.4}", self.tube.radius_a), "Å");
+        row(&mut s, "translational period", format!("{:.4}", self.tube.period_a), "Å");
+        row(&mut s, "atoms per period", format!("{}", self.tube.atoms_per_period), "");
+        row(&mut s, "atoms per length", format!("{:.4}", self.tube.atoms_per_length), "1/Å");
+        row(&mut s, "segment length T", format!("{:.4}", self.segment.length_a), "Å");
+        row(
+            &mut s,
+            "atoms per segment (exact)",
+            format!("{} ({:.2})", self.segment.atoms, self.segment.atoms_exact),
+            "",
+        );
+        row(&mut s, "segment mass", format!("{:.1}", self.segment.mass_amu), "amu");
+        row(
+            &mut s,
+            "inertia axial / transverse",
+            format!("{:.4e} / {:.4e}", self.segment.inertia_axial, self.segment.inertia_transverse),
+            "eV·fs²",
+        );
+        let _ = writeln!(s, "parallel bond (wall annulus)");
+        row(
+            &mut s,
+            "A / I / J",
+            format!(
+                "{:.1} / {:.0} / {:.0}",
+                m.parallel_bond.section.area_a2, m.parallel_bond.section.inertia_a4, m.parallel_bond.section.polar_a4
+            ),
+            "Å², Å⁴, Å⁴",
+        );
+        row(&mut s, "axial EA/T", format!("{:.3}", m.parallel_bond.k_axial_ev_per_a2), "eV/Å²");
+        row(&mut s, "shear GA/T", format!("{:.3}", m.parallel_bond.k_shear_ev_per_a2), "eV/Å²");
+        row(&mut s, "bending EI/T", format!("{:.1}", m.parallel_bond.k_bend_ev_per_rad2), "eV/rad²");
+        row(&mut s, "twist GJ/T", format!("{:.1}", m.parallel_bond.k_twist_ev_per_rad2), "eV/rad²");
+        row(
+            &mut s,
+            "EVM B1 / B2 / B3 / B4",
+            format!(
+                "{:.2} / {:.0} / {:.0} / {:.0}",
+                m.evm_bond.b1_ev_per_a2, m.evm_bond.b2_ev, m.evm_bond.b3_ev, m.evm_bond.b4_ev
+            ),
+            "eV/Å², eV",
+        );
+        let _ = writeln!(s, "cross-link");
+        row(&mut s, "critical elongation Δx", format!("{:.4}", self.crosslink.delta_x_a), "Å");
+        row(&mut s, "shear stiffness k_s", format!("{:.4}", self.crosslink.k_s_ev_per_a2), "eV/Å²");
+        row(&mut s, "strength f_c", format!("{:.4}", self.crosslink.f_c_ev_per_a), "eV/Å");
+        let _ = writeln!(s, "two parallel tubes: equilibrium distance and energy per length");
+        let e = |s: &mut String, name: &str, t: &TubeTubeEntry| {
+            row(s, name, format!("{:.4} Å {:>9.5}", t.d_eq_a, t.e_min_ev_per_a), "eV/Å");
+        };
+        e(&mut s, "atomistic LJ (direct sum)", &self.tt_atomistic);
+        e(&mut s, "continuum LJ (smeared walls)", &self.tt_continuum);
+        e(&mut s, "DEM law, paper set", &self.tt_paper);
+        if let Some(t) = &self.tt_fitted {
+            e(&mut s, "DEM law, fitted set", t);
+        }
+        if let Some(f) = &self.fit {
+            let _ = writeln!(s, "vdW fit to the atomistic reference");
+            for st in &f.stages {
+                let _ = writeln!(s, "  stage {st}");
+            }
+            row(
+                &mut s,
+                "fitted pairs residual rms / max",
+                format!("{:.4} / {:.4}", f.report.seg_rms_ev, f.report.seg_max_ev),
+                "eV",
+            );
+            row(&mut s, "all designed pairs rms / max", format!("{:.4} / {:.4}", f.all_rms_ev, f.all_max_ev), "eV");
+            row(&mut s, "tube-tube residual rms", format!("{:.2e}", f.report.tt_rms_ev_per_a), "eV/Å");
+            let p = &f.report.params;
+            row(&mut s, "eps / A / B", format!("{:.5} / {:.5} / {:.3}", p.eps_ev, p.a, p.b), "eV, -, -");
+            row(&mut s, "C1..C5", format!("{:.4} {:.4} {:.4} {:.4} {:.4}", p.c[0], p.c[1], p.c[2], p.c[3], p.c[4]), "");
+            row(&mut s, "alpha / beta", format!("{:.4} / {:.4}", p.alpha, p.beta), "");
+            row(&mut s, "C_g (held)", format!("{:.3}", p.c_g), "");
+        }
+        let _ = writeln!(s, "({:.1} s)", self.wall_seconds);
+        s
+    }
+}
