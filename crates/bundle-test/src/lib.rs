@@ -1,4 +1,19 @@
 //! # bundle-test
 //!
-//! Bundle assembly, loading protocol, observables and the `bundle-test`
-//! command. Not yet implemented: this crate is filled by the bundle-test issue.
+//! The cross-linked CNT bundle tensile test of the seed paper (§III):
+//! [`assembly`] builds the bundle, [`run`] drives the protocol (relax,
+//! grip, equilibrate, ramp, pull) and records the observables, [`output`]
+//! writes them. The `bundle-test` binary is the command-line front end.
+//!
+//! Units: Å, eV, fs inside; GPa, %, nN, K in reports.
+
+pub mod assembly;
+pub mod config;
+pub mod observables;
+pub mod output;
+pub mod run;
+pub mod svg;
+
+pub use assembly::{build, Bundle, Layout};
+pub use config::{ConfigError, RunConfig};
+pub use run::{RunError, Summary, TensileTest};

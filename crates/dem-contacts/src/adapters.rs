@@ -4,7 +4,8 @@
 use dem_core::{BondLaw, Elements, Energies, PairOut};
 use serde::{Deserialize, Serialize};
 
-use crate::{crosslink, evm_bond, parallel_bond, CrosslinkParams, CrosslinkState, EvmParams, EvmState};
+use crate::{crosslink, end_contact, evm_bond, parallel_bond, CrosslinkParams, CrosslinkState, EndContactParams};
+use crate::{EvmParams, EvmState};
 use crate::{ParallelBondParams, ParallelBondState};
 
 /// Ledger slots for a bond's four modes (may all be the same slot).
@@ -84,5 +85,23 @@ impl BondLaw for CrosslinkLaw {
         let o = crosslink(&self.params, st, &el.state(i), &el.state(j));
         e[self.slot] += o.energy;
         (PairOut { cons: o.forces, ..PairOut::ZERO }, o.broken)
+    }
+}
+
+/// End contact as a bond-list law (the state is unused).
+#[derive(Clone, Debug)]
+pub struct EndContactLaw {
+    /// Parameters.
+    pub params: EndContactParams,
+    /// Ledger slot.
+    pub slot: usize,
+}
+
+impl BondLaw for EndContactLaw {
+    type State = ();
+    fn eval(&self, el: &Elements, i: usize, j: usize, _: &(), e: &mut Energies) -> (PairOut, bool) {
+        let (f, u) = end_contact(&self.params, &el.state(i), &el.state(j));
+        e[self.slot] += u;
+        (PairOut { cons: f, ..PairOut::ZERO }, false)
     }
 }

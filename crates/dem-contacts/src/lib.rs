@@ -9,13 +9,15 @@
 //! * [`vdw_aniso`]: anisotropic segment–segment vdW contact with full-gradient torques;
 //! * [`vdw_iso`]: isotropic vdW contact;
 //! * [`viscous`]: pair dashpot, with its dissipated power;
-//! * [`crosslink`]: breakable shear-spring contact bond between tubes.
+//! * [`crosslink`]: breakable shear-spring contact bond between tubes;
+//! * [`end_contact`]: compression-only contact of abutting tube ends.
 //!
 //! [`adapters`] wraps the bond laws as [`dem_core::BondLaw`]s.
 //! Units: Å, eV, fs, rad; stresses eV/Å³ unless named `_gpa`.
 
 pub mod adapters;
 pub mod crosslink;
+pub mod end_contact;
 pub mod evm_bond;
 pub mod parallel_bond;
 pub mod so3;
@@ -26,6 +28,7 @@ pub mod viscous;
 pub use dem_core::units;
 
 pub use crosslink::{crosslink, CrosslinkOut, CrosslinkParams, CrosslinkState};
+pub use end_contact::{end_contact, EndContactParams};
 pub use evm_bond::{evm_bond, EvmParams, EvmState};
 pub use parallel_bond::{
     parallel_bond, BondEnergy, BondSection, BondStrength, ParallelBondOut, ParallelBondParams, ParallelBondState,

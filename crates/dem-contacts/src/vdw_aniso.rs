@@ -82,17 +82,32 @@ impl Default for AnisoVdwParams {
     }
 }
 
+/// x^n for n ≥ 0 by repeated squaring (inlined; no library call).
+#[inline(always)]
+fn pow_u(mut x: f64, mut n: u32) -> f64 {
+    let mut r = 1.0;
+    while n > 0 {
+        if n & 1 == 1 {
+            r *= x;
+        }
+        x *= x;
+        n >>= 1;
+    }
+    r
+}
+
 /// x^(−p) for p > 0, without powf when 2p is a small integer.
 #[inline]
 pub fn pow_neg(x: f64, p: f64) -> f64 {
     let twice = 2.0 * p;
     if twice == twice.round() && twice < 64.0 {
-        let n = twice as i32;
-        let half = x.powi(-(n / 2));
+        let n = twice as u32;
+        let inv = 1.0 / x;
+        let whole = pow_u(inv, n / 2);
         if n % 2 == 0 {
-            half
+            whole
         } else {
-            half / x.sqrt()
+            whole * inv.sqrt()
         }
     } else {
         x.powf(-p)
@@ -161,7 +176,8 @@ pub fn vdw_aniso(p: &AnisoVdwParams, a: &BodyState, b: &BodyState) -> (PairForce
         return (PairForces::ZERO, 0.0);
     }
     let l = l2.sqrt();
-    let n = r / l;
+    let inv_l = 1.0 / l;
+    let n = r * inv_l;
     let b1 = a.axis();
     let mut b2 = b.axis();
     if b1.dot(&b2) < 0.0 {
@@ -169,35 +185,38 @@ pub fn vdw_aniso(p: &AnisoVdwParams, a: &BodyState, b: &BodyState) -> (PairForce
     }
     let g = b1.dot(&b2).min(1.0);
     let sum = b1 + b2;
-    let m = sum.norm(); // ≥ √2 because g ≥ 0
-    let b3 = sum / m;
+    let inv_m = 1.0 / sum.norm(); // |b1 + b2| ≥ √2 because g ≥ 0
+    let b3 = sum * inv_m;
     let c = b3.dot(&n).clamp(-1.0, 1.0);
 
     let rr = p.radius_a;
     let (th, dth_dc) = theta_norm(&p.c, c);
-    let dval = l / (rr * th) - 2.0;
+    let inv_rth = 1.0 / (rr * th);
+    let dval = l * inv_rth - 2.0;
     let (v, dv) = radial(p.eps_ev, p.a, p.b, p.alpha, p.beta, p.core_d, dval);
     let (w_t, dw_t) = taper(l, p.taper_start_a, p.cutoff_a);
     let x = l / rr;
+    // x^δ with δ < 0 (−7.5 published): powi and one sqrt instead of powf.
     let (wa, dwa) = if x > p.w_switch {
-        let wa = p.c_g * x.powf(p.delta);
-        (wa, p.delta * wa / l)
+        let wa = p.c_g * pow_neg(x, -p.delta);
+        (wa, p.delta * wa * inv_l)
     } else {
-        (p.c_g * p.w_switch.powf(p.delta), 0.0)
+        (p.c_g * pow_neg(p.w_switch, -p.delta), 0.0)
     };
     let s2 = 1.0 - g * g;
     let gg = 1.0 + 2.0 * wa * s2;
     let u = gg * w_t * v;
 
-    let u_l = 2.0 * dwa * s2 * w_t * v + gg * dw_t * v + gg * w_t * dv / (rr * th);
-    let u_c = gg * w_t * dv * (-l * dth_dc / (rr * th * th));
+    let u_l = 2.0 * dwa * s2 * w_t * v + gg * dw_t * v + gg * w_t * dv * inv_rth;
+    let u_c = gg * w_t * dv * (-l * dth_dc * inv_rth / th);
     let u_g = -4.0 * wa * g * w_t * v;
 
     // ∂U/∂x_j = U_L n + U_c (b3 − c n)/L
-    let grad_j = n * u_l + (b3 - n * c) * (u_c / l);
+    let grad_j = n * u_l + (b3 - n * c) * (u_c * inv_l);
     let perp = n - b3 * c;
-    let tau_i = -(b1.cross(&perp) * (u_c / m) + b1.cross(&b2) * u_g);
-    let tau_j = -(b2.cross(&perp) * (u_c / m) + b2.cross(&b1) * u_g);
+    let b12 = b1.cross(&b2) * u_g;
+    let tau_i = -(b1.cross(&perp) * (u_c * inv_m) + b12);
+    let tau_j = -(b2.cross(&perp) * (u_c * inv_m) - b12);
     (PairForces { force_i: grad_j, force_j: -grad_j, torque_i: tau_i, torque_j: tau_j }, u)
 }
 

@@ -299,3 +299,19 @@ fn viscous_forces_power_and_balance() {
         assert!((f.force_i + (a.vel - b.vel) * p.c_ev_fs_per_a2).norm() < 1e-15);
     }
 }
+
+#[test]
+fn end_contact_is_exact_gradient_and_compression_only() {
+    let p = EndContactParams::default();
+    let eval = |a: &BodyState, b: &BodyState| end_contact(&p, a, b);
+    let mut cfg = |rng: &mut ChaCha8Rng| {
+        let (a, b, l) = vdw_config(rng, 10.0, 16.0);
+        ((l - p.rest_a).abs() > 1e-3).then_some((a, b))
+    };
+    check_law("end contact", &eval, &mut cfg);
+    let a = BodyState::at_rest(Vec3::zeros(), Quat::identity());
+    let apart = end_contact(&p, &a, &BodyState::at_rest(Vec3::new(14.0, 0.0, 0.0), Quat::identity()));
+    assert_eq!(apart.1, 0.0);
+    let push = end_contact(&p, &a, &BodyState::at_rest(Vec3::new(13.0, 0.0, 0.0), Quat::identity()));
+    assert!((push.0.force_j.x - p.k_ev_per_a2 * 0.56).abs() < 1e-12);
+}

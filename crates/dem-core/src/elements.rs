@@ -66,9 +66,13 @@ impl BodyState {
         Self { pos, vel: Vec3::zeros(), orient, omega: Vec3::zeros() }
     }
 
-    /// The body x axis in the world frame (the segment axis), unit length.
+    /// The body x axis in the world frame (the segment axis), unit length:
+    /// the first column of the rotation matrix, computed directly.
+    #[inline]
     pub fn axis(&self) -> Vec3 {
-        self.orient * Vec3::x()
+        let q = self.orient.quaternion();
+        let (w, x, y, z) = (q.w, q.i, q.j, q.k);
+        Vec3::new(1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z), 2.0 * (x * z - w * y))
     }
 }
 

@@ -1,0 +1,420 @@
+//! Bundle assembly: hexagonal rows of tubes laid end to end, their bonds,
+//! end contacts and cross-links, and the pair law between rows.
+
+use cnt_calib::ModelParams;
+use dem_contacts::adapters::{CrosslinkLaw, EndContactLaw, EvmBondLaw, ModeSlots, ParallelBondLaw};
+use dem_contacts::{
+    vdw_aniso, vdw_iso, viscous, AnisoVdwParams, CrosslinkParams, CrosslinkState, EndContactParams, EvmState,
+    IsoVdwParams, ParallelBondParams, ParallelBondState, ViscousParams,
+};
+use dem_core::{
+    BondList, ElementInit, Elements, Energies, PairLaw, PairOut, Quat, RotationScheme, Simulation, StepParams, Vec3,
+};
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::config::{ConfigError, RunConfig};
+
+/// Ledger slot names.
+pub mod slot {
+    /// Parallel-bond stretch energy.
+    pub const STRETCH: &str = "tube_stretch";
+    /// Parallel-bond shear energy.
+    pub const SHEAR: &str = "tube_shear";
+    /// Parallel-bond bending energy.
+    pub const BEND: &str = "tube_bend";
+    /// Parallel-bond twist energy.
+    pub const TWIST: &str = "tube_twist";
+    /// Cross-link elastic energy.
+    pub const CROSSLINK: &str = "crosslinks";
+    /// vdW energy between rows.
+    pub const VDW: &str = "vdw";
+    /// End-contact energy.
+    pub const END: &str = "end_contacts";
+}
+
+/// The vdW law between rows.
+#[derive(Clone, Copy, Debug)]
+pub enum VdwLaw {
+    /// Anisotropic (paper or fitted set).
+    Aniso(AnisoVdwParams),
+    /// Isotropic.
+    Iso(IsoVdwParams),
+}
+
+impl VdwLaw {
+    /// Cutoff on the centre distance, Å.
+    pub fn cutoff_a(&self) -> f64 {
+        match self {
+            VdwLaw::Aniso(p) => p.cutoff_a,
+            VdwLaw::Iso(p) => p.cutoff_a,
+        }
+    }
+}
+
+/// vdW contact plus viscous damping between segments of different rows.
+pub struct InterRowLaw {
+    /// vdW law.
+    pub vdw: VdwLaw,
+    /// Dashpot.
+    pub viscous: ViscousParams,
+    /// Ledger slot of the vdW energy.
+    pub slot: usize,
+}
+
+impl PairLaw for InterRowLaw {
+    fn is_candidate(&self, el: &Elements, i: usize, j: usize) -> bool {
+        el.row[i] != el.row[j]
+    }
+    fn eval(&self, el: &Elements, i: usize, j: usize, e: &mut Energies) -> PairOut {
+        let (a, b) = (el.state(i), el.state(j));
+        let (cons, u) = match &self.vdw {
+            VdwLaw::Aniso(p) => vdw_aniso(p, &a, &b),
+            VdwLaw::Iso(p) => vdw_iso(p, &a, &b),
+        };
+        e[self.slot] += u;
+        let diss = if self.viscous.c_ev_fs_per_a2 > 0.0 || self.viscous.c_rot_ev_fs > 0.0 {
+            viscous(&self.viscous, &a, &b).0
+        } else {
+            dem_core::PairForces::ZERO
+        };
+        PairOut { cons, diss }
+    }
+}
+
+/// What the assembly produced, besides the simulation.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Layout {
+    /// Tubes per side N.
+    pub tubes_per_side: u32,
+    /// Number of rows (tubes in the cross-section), 1 + 3N(N − 1).
+    pub rows: usize,
+    /// Segments per row.
+    pub per_row: usize,
+    /// Tubes in the bundle.
+    pub tubes: usize,
+    /// Row axis positions (y, z), Å.
+    pub row_yz: Vec<(f64, f64)>,
+    /// Pairs of adjacent rows (centre distance r0).
+    pub adjacent_rows: Vec<(usize, usize)>,
+    /// Segment length T, Å.
+    pub segment_length_a: f64,
+    /// Tube radius R, Å.
+    pub radius_a: f64,
+    /// Stress area S = 0.75√3[1 + 3N(N − 1)] r0², Å².
+    pub stress_area_a2: f64,
+    /// Nominal bundle length (segments per row × T), Å.
+    pub nominal_length_a: f64,
+    /// Face-to-face pairs N_ff (same-index segments of adjacent rows).
+    pub n_face_to_face: usize,
+    /// The paper's count N_vdw = 4P[3 + 9(N − 1)²] (P = segments per row; 800 for P = 200).
+    pub n_vdw_paper: usize,
+    /// Cross-links placed.
+    pub crosslinks: usize,
+    /// Intra-tube bonds.
+    pub bonds: usize,
+    /// End contacts between abutting tubes.
+    pub end_contacts: usize,
+    /// Total mass, eV·fs²/Å².
+    pub total_mass: f64,
+    /// Left-grip element ids.
+    pub grip_left: Vec<usize>,
+    /// Right-grip element ids.
+    pub grip_right: Vec<usize>,
+}
+
+impl Layout {
+    /// Element id of segment `p` of row `r`.
+    pub fn id(&self, r: usize, p: usize) -> usize {
+        r * self.per_row + p
+    }
+}
+
+/// Bond-set indices in the simulation.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Sets {
+    /// Intra-tube bonds.
+    pub bonds: usize,
+    /// Weakened intra-tube bonds (cross-linked segments).
+    pub bonds_weak: usize,
+    /// End contacts.
+    pub ends: usize,
+    /// Cross-links.
+    pub links: usize,
+}
+
+/// An assembled bundle.
+pub struct Bundle {
+    /// The simulation.
+    pub sim: Simulation,
+    /// Geometry and counts.
+    pub layout: Layout,
+    /// Bond-set indices.
+    pub sets: Sets,
+}
+
+/// Hexagonal positions with max(|q|, |r|, |q + r|) ≤ N − 1, ordered by (r, q).
+pub fn hex_rows(n: u32, r0: f64) -> Vec<(f64, f64, u32)> {
+    let k = n as i64 - 1;
+    let mut v = Vec::new();
+    for r in -k..=k {
+        for q in -k..=k {
+            let ring = q.abs().max(r.abs()).max((q + r).abs());
+            if ring <= k {
+                v.push((r0 * (q as f64 + r as f64 / 2.0), r0 * r as f64 * 3f64.sqrt() / 2.0, ring as u32));
+            }
+        }
+    }
+    v
+}
+
+fn row_offsets(cfg: &RunConfig, rows: usize) -> Vec<usize> {
+    let s = cfg.bundle.segments_per_tube as usize;
+    match cfg.bundle.stagger.as_str() {
+        "regular" => (0..rows).map(|k| (k * s) / rows).collect(),
+        "random" => {
+            use rand::Rng;
+            let mut rng = ChaCha8Rng::seed_from_u64(cfg.crosslinks.seed ^ 0x5747_4745);
+            (0..rows).map(|_| rng.gen_range(0..s)).collect()
+        }
+        _ => vec![0; rows],
+    }
+}
+
+/// Assembles the bundle and its simulation.
+pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigError> {
+    cfg.validate()?;
+    let b = &cfg.bundle;
+    let seg = &params.segment;
+    let t = seg.length_a;
+    let r0 = b.spacing_a;
+    let hex = hex_rows(b.tubes_per_side, r0);
+    let rows = hex.len();
+    let s = b.segments_per_tube as usize;
+    let per_row = s * b.tubes_per_row as usize;
+    let offsets = row_offsets(cfg, rows);
+    let mut el = Elements::new();
+    let mut tube_of = Vec::with_capacity(rows * per_row);
+    let mut tube_count = 0u32;
+    for (r, &(y, z, _)) in hex.iter().enumerate() {
+        let mut last_tube = u32::MAX;
+        for p in 0..per_row {
+            let piece = (p + s - offsets[r]) / s; // 0 = a partial first tube when offset > 0
+            let idx = (p + s - offsets[r]) % s;
+            let key = r as u32 * 100_000 + piece as u32;
+            if key != last_tube {
+                last_tube = key;
+                tube_count += 1;
+            }
+            el.push(ElementInit {
+                pos: Vec3::new(p as f64 * t, y, z),
+                orient: Quat::identity(),
+                mass: seg.mass,
+                inertia: seg.inertia(),
+                tube: tube_count - 1,
+                row: r as u32,
+                index: idx as u32,
+            });
+            tube_of.push(tube_count - 1);
+        }
+    }
+    let layout_id = |r: usize, p: usize| r * per_row + p;
+
+    // Adjacent rows and face-to-face candidates.
+    let mut adjacent = Vec::new();
+    for i in 0..rows {
+        for j in i + 1..rows {
+            let d = ((hex[i].0 - hex[j].0).powi(2) + (hex[i].1 - hex[j].1).powi(2)).sqrt();
+            if (d - r0).abs() < 1e-6 * r0 {
+                adjacent.push((i, j));
+            }
+        }
+    }
+    let n_ff = adjacent.len() * per_row;
+    let bracket = 3 + 9 * (b.tubes_per_side as usize - 1).pow(2);
+    let n_vdw = 4 * per_row * bracket;
+    let c = &cfg.crosslinks;
+    let basis = if c.basis == "paper_nvdw" { n_vdw } else { n_ff };
+    let n_links = (c.gamma * basis as f64).round() as usize;
+    let n = b.tubes_per_side as f64;
+    let apothem = r0 * 3f64.sqrt() / 2.0;
+    let in_shell = |r: usize| c.profile != "shell" || ((n - 1.0 - hex[r].2 as f64) * apothem) < c.shell_depth_a;
+    let mut candidates: Vec<(usize, usize)> = Vec::new();
+    for &(i, j) in &adjacent {
+        if in_shell(i) && in_shell(j) {
+            for p in 0..per_row {
+                candidates.push((layout_id(i, p), layout_id(j, p)));
+            }
+        }
+    }
+    if n_links > candidates.len() {
+        return Err(ConfigError {
+            key: "crosslinks.gamma".into(),
+            msg: format!(
+                "γ = {} on the {} basis ({basis}) asks for {n_links} links, but only {} face-to-face pairs are available{}",
+                c.gamma,
+                c.basis,
+                candidates.len(),
+                if c.profile == "shell" { " in the shell" } else { "" }
+            ),
+        });
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(c.seed);
+    candidates.shuffle(&mut rng);
+    let mut chosen: Vec<(usize, usize)> = candidates.into_iter().take(n_links).collect();
+    chosen.sort_unstable();
+
+    // Simulation.
+    let vdw = match cfg.model.vdw.as_str() {
+        "isotropic" => VdwLaw::Iso(params.vdw_isotropic),
+        "fitted" => VdwLaw::Aniso(params.vdw_fitted.ok_or_else(|| ConfigError {
+            key: "model.vdw".into(),
+            msg: "'fitted' needs a params file with a fitted vdW set (cnt-calib --out)".into(),
+        })?),
+        _ => VdwLaw::Aniso(params.vdw_paper),
+    };
+    let step = StepParams {
+        dt_fs: cfg.protocol.dt_fs,
+        local_damping: cfg.protocol.local_damping,
+        cutoff_a: vdw.cutoff_a(),
+        skin_a: cfg.model.skin_a,
+        rotation: RotationScheme::SplitRk4,
+        chunk: 1024,
+    };
+    let mut sim = Simulation::new(el, step);
+    let slots = ModeSlots {
+        stretch: sim.add_energy_category(slot::STRETCH),
+        shear: sim.add_energy_category(slot::SHEAR),
+        bend: sim.add_energy_category(slot::BEND),
+        twist: sim.add_energy_category(slot::TWIST),
+    };
+    let s_link = sim.add_energy_category(slot::CROSSLINK);
+    let s_vdw = sim.add_energy_category(slot::VDW);
+    let s_end = sim.add_energy_category(slot::END);
+    sim.set_pair_law(Box::new(InterRowLaw {
+        vdw,
+        viscous: ViscousParams { c_ev_fs_per_a2: cfg.model.viscous_c, c_rot_ev_fs: cfg.model.viscous_c_rot },
+        slot: s_vdw,
+    }));
+
+    let mut linked = vec![false; sim.elements.len()];
+    for &(i, j) in &chosen {
+        linked[i] = true;
+        linked[j] = true;
+    }
+    let weak = c.bond_weakening;
+    let st = |sim: &Simulation, k: usize| sim.elements.state(k);
+    let mut n_bonds = 0;
+    let mut n_ends = 0;
+    let (sets_bonds, sets_weak) = if cfg.model.bond == "evm" {
+        let mut normal = BondList::new("tubes", EvmBondLaw { params: params.evm_bond, slots });
+        let mut weakened = BondList::new(
+            "tubes_weakened",
+            EvmBondLaw {
+                params: dem_contacts::EvmParams {
+                    b1_ev_per_a2: params.evm_bond.b1_ev_per_a2 * weak,
+                    b2_ev: params.evm_bond.b2_ev * weak,
+                    b3_ev: params.evm_bond.b3_ev * weak,
+                    b4_ev: params.evm_bond.b4_ev * weak,
+                    ..params.evm_bond
+                },
+                slots,
+            },
+        );
+        for r in 0..rows {
+            for p in 0..per_row - 1 {
+                let (i, j) = (layout_id(r, p), layout_id(r, p + 1));
+                if tube_of[i] == tube_of[j] {
+                    let state = EvmState::new(&st(&sim, i), &st(&sim, j));
+                    if weak < 1.0 && (linked[i] || linked[j]) {
+                        weakened.push(i, j, state);
+                    } else {
+                        normal.push(i, j, state);
+                    }
+                    n_bonds += 1;
+                }
+            }
+        }
+        (sim.add_bond_set(Box::new(normal)), sim.add_bond_set(Box::new(weakened)))
+    } else {
+        let base = params.parallel_bond;
+        let wp = ParallelBondParams {
+            k_axial_ev_per_a2: base.k_axial_ev_per_a2 * weak,
+            k_shear_ev_per_a2: base.k_shear_ev_per_a2 * weak,
+            k_bend_ev_per_rad2: base.k_bend_ev_per_rad2 * weak,
+            k_twist_ev_per_rad2: base.k_twist_ev_per_rad2 * weak,
+            ..base
+        };
+        let mut normal = BondList::new("tubes", ParallelBondLaw { params: base, slots });
+        let mut weakened = BondList::new("tubes_weakened", ParallelBondLaw { params: wp, slots });
+        for r in 0..rows {
+            for p in 0..per_row - 1 {
+                let (i, j) = (layout_id(r, p), layout_id(r, p + 1));
+                if tube_of[i] == tube_of[j] {
+                    let state = ParallelBondState::new(&st(&sim, i), &st(&sim, j));
+                    if weak < 1.0 && (linked[i] || linked[j]) {
+                        weakened.push(i, j, state);
+                    } else {
+                        normal.push(i, j, state);
+                    }
+                    n_bonds += 1;
+                }
+            }
+        }
+        (sim.add_bond_set(Box::new(normal)), sim.add_bond_set(Box::new(weakened)))
+    };
+    let mut ends = BondList::new(
+        "end_contacts",
+        EndContactLaw {
+            params: EndContactParams { k_ev_per_a2: params.parallel_bond.k_axial_ev_per_a2, rest_a: t },
+            slot: s_end,
+        },
+    );
+    for r in 0..rows {
+        for p in 0..per_row - 1 {
+            let (i, j) = (layout_id(r, p), layout_id(r, p + 1));
+            if tube_of[i] != tube_of[j] {
+                ends.push(i, j, ());
+                n_ends += 1;
+            }
+        }
+    }
+    let sets_ends = sim.add_bond_set(Box::new(ends));
+    let xl = CrosslinkParams { alpha: c.alpha, beta: c.beta, ..params.crosslink };
+    let mut links = BondList::new("crosslinks", CrosslinkLaw { params: xl, slot: s_link });
+    for &(i, j) in &chosen {
+        links.push(i, j, CrosslinkState::new(&st(&sim, i), &st(&sim, j), seg.radius_a));
+    }
+    let sets_links = sim.add_bond_set(Box::new(links));
+
+    let layers = cfg.protocol.grip_layers as usize;
+    let grip_left: Vec<usize> = (0..rows).flat_map(|r| (0..layers).map(move |p| layout_id(r, p))).collect();
+    let grip_right: Vec<usize> = (0..rows).flat_map(|r| (per_row - layers..per_row).map(move |p| layout_id(r, p))).collect();
+    let grip = sim.elements.intern_tag("grip");
+    for &g in grip_left.iter().chain(&grip_right) {
+        sim.elements.tag[g] = grip;
+    }
+    let layout = Layout {
+        tubes_per_side: b.tubes_per_side,
+        rows,
+        per_row,
+        tubes: tube_count as usize,
+        row_yz: hex.iter().map(|h| (h.0, h.1)).collect(),
+        adjacent_rows: adjacent,
+        segment_length_a: t,
+        radius_a: seg.radius_a,
+        stress_area_a2: 0.75 * 3f64.sqrt() * rows as f64 * r0 * r0,
+        nominal_length_a: per_row as f64 * t,
+        n_face_to_face: n_ff,
+        n_vdw_paper: n_vdw,
+        crosslinks: chosen.len(),
+        bonds: n_bonds,
+        end_contacts: n_ends,
+        total_mass: sim.elements.total_mass(),
+        grip_left,
+        grip_right,
+    };
+    Ok(Bundle { sim, layout, sets: Sets { bonds: sets_bonds, bonds_weak: sets_weak, ends: sets_ends, links: sets_links } })
+}

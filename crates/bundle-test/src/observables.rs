@@ -1,0 +1,133 @@
+//! Observables: the modulus fit, peak, slip vectors, temperature rise.
+
+use dem_core::units::{EV_IN_J, MASS_UNIT_IN_KG};
+use dem_core::Vec3;
+use serde::{Deserialize, Serialize};
+
+/// CNT heat capacity used for the temperature rise, J/(kg K) (seed).
+pub const CNT_HEAT_CAPACITY_J_PER_KG_K: f64 = 710.0;
+
+/// Lower end of the modulus window as a fraction of the peak strain.
+pub const E_WINDOW_LO: f64 = 0.1;
+/// Upper end of the modulus window as a fraction of the peak strain.
+pub const E_WINDOW_HI: f64 = 0.5;
+
+/// Peak stress (GPa) and its strain (%) over samples (strain %, stress GPa).
+pub fn peak(samples: &[(f64, f64)]) -> Option<(f64, f64)> {
+    samples.iter().copied().fold(None, |best: Option<(f64, f64)>, (e, s)| match best {
+        Some((_, bs)) if bs >= s => best,
+        _ => Some((e, s)),
+    })
+}
+
+/// Young's modulus (GPa): slope of the least-squares line through the
+/// samples with strain between `E_WINDOW_LO` and `E_WINDOW_HI` of the peak
+/// strain. Returns (E, number of points, window lo %, window hi %).
+pub fn modulus(samples: &[(f64, f64)]) -> Option<(f64, usize, f64, f64)> {
+    let (eps_c, _) = peak(samples)?;
+    let (lo, hi) = (E_WINDOW_LO * eps_c, E_WINDOW_HI * eps_c);
+    let pts: Vec<(f64, f64)> = samples.iter().copied().filter(|&(e, _)| e >= lo && e <= hi).collect();
+    if pts.len() < 3 {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let mx = pts.iter().map(|p| p.0).sum::<f64>() / n;
+    let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    // Strain is in %: slope in GPa per % → ×100 for GPa.
+    Some((100.0 * sxy / sxx, pts.len(), lo, hi))
+}
+
+/// Temperature rise (K) if `dissipated_ev` heats a body of mass `mass`
+/// (eV·fs²/Å²) with the CNT heat capacity.
+pub fn temperature_rise_k(dissipated_ev: f64, mass: f64) -> f64 {
+    dissipated_ev * EV_IN_J / (mass * MASS_UNIT_IN_KG * CNT_HEAT_CAPACITY_J_PER_KG_K)
+}
+
+/// Reference for the slip vector (seed eq. 1): each element's neighbours
+/// and positions at the start of loading.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct SlipReference {
+    /// CSR offsets into `neighbours`.
+    pub start: Vec<u32>,
+    /// Neighbour ids.
+    pub neighbours: Vec<u32>,
+    /// Positions at the start of loading, Å.
+    pub positions: Vec<Vec3>,
+}
+
+impl SlipReference {
+    /// Neighbours = every element within `range_a` at the reference state.
+    pub fn new(pos: &[Vec3], range_a: f64) -> Self {
+        let pairs = dem_core::neighbour::cell_list_pairs(pos, range_a, &|_, _| true);
+        let n = pos.len();
+        let mut lists = vec![Vec::new(); n];
+        for (i, j) in pairs {
+            lists[i as usize].push(j);
+            lists[j as usize].push(i);
+        }
+        let mut start = vec![0u32];
+        let mut neighbours = Vec::new();
+        for l in &mut lists {
+            l.sort_unstable();
+            neighbours.extend_from_slice(l);
+            start.push(neighbours.len() as u32);
+        }
+        Self { start, neighbours, positions: pos.to_vec() }
+    }
+
+    /// δ_i = (1/λ_i) Σ_j (X_ij − x_ij), X initial and x current differences x_j − x_i, Å.
+    pub fn slip(&self, pos: &[Vec3]) -> Vec<Vec3> {
+        (0..pos.len())
+            .map(|i| {
+                let nb = &self.neighbours[self.start[i] as usize..self.start[i + 1] as usize];
+                if nb.is_empty() {
+                    return Vec3::zeros();
+                }
+                let sum: Vec3 = nb
+                    .iter()
+                    .map(|&j| {
+                        let j = j as usize;
+                        (self.positions[j] - self.positions[i]) - (pos[j] - pos[i])
+                    })
+                    .sum();
+                sum / nb.len() as f64
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn modulus_of_a_known_curve() {
+        // Linear to 2 % at 100 GPa, then softening to a peak at 3 %.
+        let s: Vec<(f64, f64)> =
+            (0..=60).map(|k| k as f64 * 0.05).map(|e| (e, if e <= 2.0 { e } else { 2.0 + (e - 2.0) * (1.0 - (e - 2.0)) })).collect();
+        let (e, n, lo, hi) = modulus(&s).unwrap();
+        assert!((e - 100.0).abs() < 1e-9, "{e}");
+        assert!(n >= 3 && (lo - 0.25).abs() < 1e-12 && (hi - 1.25).abs() < 1e-12);
+        assert_eq!(peak(&s).unwrap().0, 2.5);
+    }
+
+    #[test]
+    fn rigid_translation_has_no_slip_and_sliding_does() {
+        let pos: Vec<Vec3> = (0..10).map(|k| Vec3::new(k as f64 * 13.56, 0.0, 0.0)).chain((0..10).map(|k| Vec3::new(k as f64 * 13.56, 17.1, 0.0))).collect();
+        let r = SlipReference::new(&pos, 20.0);
+        let moved: Vec<Vec3> = pos.iter().map(|p| p + Vec3::new(5.0, 1.0, 0.0)).collect();
+        assert!(r.slip(&moved).iter().all(|d| d.norm() < 1e-12));
+        let slid: Vec<Vec3> = pos.iter().map(|p| if p.y > 1.0 { p + Vec3::new(3.0, 0.0, 0.0) } else { *p }).collect();
+        let d = r.slip(&slid);
+        assert!(d[5].x > 0.5 && d[15].x < -0.5);
+    }
+
+    #[test]
+    fn temperature_of_the_paper_example() {
+        // model-facts: ≈ 8.9 keV heats the 1.67e-20 kg bundle by ≈ 120 K.
+        let mass = 1.67e-20 / MASS_UNIT_IN_KG;
+        assert!((temperature_rise_k(8.9e3, mass) - 120.0).abs() < 2.0);
+    }
+}

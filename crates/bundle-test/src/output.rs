@@ -1,0 +1,211 @@
+//! Result files of a run, each written atomically: `summary.json`,
+//! `stress_strain.csv`, `energy.csv`, `slip.csv`, `stress_strain.svg`,
+//! `energy.svg`, and VTK files of elements and force chains for ParaView.
+
+use std::fmt::Write;
+use std::path::Path;
+
+use dem_contacts::{crosslink, parallel_bond, CrosslinkParams, CrosslinkState, ParallelBondParams, ParallelBondState};
+use dem_core::io::atomic_write;
+use dem_core::BondList;
+use dem_contacts::adapters::{CrosslinkLaw, ParallelBondLaw};
+
+use crate::run::{nn, RunError, Summary, TensileTest};
+use crate::svg::{line_plot, Series};
+
+fn write(dir: &Path, name: &str, text: &str) -> Result<(), RunError> {
+    let p = dir.join(name);
+    atomic_write(&p, text.as_bytes()).map_err(|source| RunError::Io { path: p.display().to_string(), source })
+}
+
+/// Writes every result file into `dir`.
+pub fn write_results(t: &TensileTest, dir: &Path, summary: &Summary) -> Result<(), RunError> {
+    let mut ss = String::from(
+        "step,time_ps,strain_percent,stress_GPa,force_left_nN,force_right_nN,crosslinks_intact,crosslinks_broken\n",
+    );
+    let dt = t.cfg.protocol.dt_fs;
+    let load0 = t.state.samples.first().map_or(0, |s| s.step);
+    for s in &t.state.samples {
+        let _ = writeln!(
+            ss,
+            "{},{:.3},{:.6},{:.6},{:.6},{:.6},{},{}",
+            s.step,
+            (s.step - load0) as f64 * dt * 1e-3,
+            s.strain_percent,
+            s.stress_gpa,
+            nn(s.force_left_ev_per_a),
+            nn(s.force_right_ev_per_a),
+            s.links_intact,
+            s.links_broken
+        );
+    }
+    write(dir, "stress_strain.csv", &ss)?;
+    let mut en = String::from(
+        "strain_percent,tube_strain_eV,crosslinks_eV,vdw_eV,end_contacts_eV,kinetic_eV,dissipated_local_eV,dissipated_viscous_eV,released_eV,external_work_eV,balance_error_eV\n",
+    );
+    for s in &t.state.samples {
+        let _ = writeln!(
+            en,
+            "{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6e}",
+            s.strain_percent,
+            s.tube_strain_ev,
+            s.crosslink_ev,
+            s.vdw_ev,
+            s.end_contact_ev,
+            s.kinetic_ev,
+            s.dissipated_local_ev,
+            s.dissipated_viscous_ev,
+            s.released_ev,
+            s.external_work_ev,
+            s.balance_error_ev
+        );
+    }
+    write(dir, "energy.csv", &en)?;
+    if let Some(slip) = t.slip() {
+        let el = &t.bundle.sim.elements;
+        let mut sl = String::from("element,tube,row,index,x_A,slip_x_A,slip_y_A,slip_z_A,slip_A\n");
+        for (i, d) in slip.iter().enumerate() {
+            let _ = writeln!(
+                sl,
+                "{i},{},{},{},{:.4},{:.5},{:.5},{:.5},{:.5}",
+                el.tube[i], el.row[i], el.index[i], el.pos[i].x, d.x, d.y, d.z, d.norm()
+            );
+        }
+        write(dir, "slip.csv", &sl)?;
+    }
+    let curve: Vec<(f64, f64)> = t.state.samples.iter().map(|s| (s.strain_percent, s.stress_gpa)).collect();
+    let label = format!("γ = {}", t.cfg.crosslinks.gamma);
+    write(
+        dir,
+        "stress_strain.svg",
+        &line_plot("Stress–strain", "strain (%)", "stress (GPa)", &[Series { label: &label, points: &curve }]),
+    )?;
+    write(dir, "energy.svg", &energy_plot(t))?;
+    write_vtk(t, &dir.join("vtk"), "final")?;
+    write(dir, "summary.json", &serde_json::to_string_pretty(summary).expect("summary serialises"))?;
+    Ok(())
+}
+
+/// Energy components against strain (the seed's Fig. 3, below).
+pub fn energy_plot(t: &TensileTest) -> String {
+    let col = |f: &dyn Fn(&crate::run::Sample) -> f64| -> Vec<(f64, f64)> {
+        t.state.samples.iter().map(|s| (s.strain_percent, f(s))).collect()
+    };
+    let w = col(&|s| s.external_work_ev);
+    let st = col(&|s| s.tube_strain_ev);
+    let xl = col(&|s| s.crosslink_ev);
+    let vd = col(&|s| s.vdw_ev);
+    let q = col(&|s| s.dissipated_local_ev + s.dissipated_viscous_ev + s.released_ev);
+    let k = col(&|s| s.kinetic_ev);
+    line_plot(
+        &format!("Energy balance, γ = {}", t.cfg.crosslinks.gamma),
+        "strain (%)",
+        "energy change (eV)",
+        &[
+            Series { label: "external work", points: &w },
+            Series { label: "tube strain", points: &st },
+            Series { label: "cross-links", points: &xl },
+            Series { label: "vdW", points: &vd },
+            Series { label: "dissipated", points: &q },
+            Series { label: "kinetic", points: &k },
+        ],
+    )
+}
+
+/// Writes `elements_<tag>.vtk` (centres with velocity, slip, tube, cross-linked
+/// flag) and `chains_<tag>.vtk` (bonds and intact cross-links as lines with
+/// their force; bonds: axial force, tension > 0; links: shear force; and
+/// broken links with force 0 and kind 2) into `dir`.
+pub fn write_vtk(t: &TensileTest, dir: &Path, tag: &str) -> Result<(), RunError> {
+    std::fs::create_dir_all(dir).map_err(|source| RunError::Io { path: dir.display().to_string(), source })?;
+    let sim = &t.bundle.sim;
+    let el = &sim.elements;
+    let n = el.len();
+    let slip = t.slip().unwrap_or_else(|| vec![dem_core::Vec3::zeros(); n]);
+    let links = sim.bond_set(t.bundle.sets.links);
+    let mut linked = vec![0u8; n];
+    for &(i, j) in links.pairs() {
+        linked[i as usize] = 1;
+        linked[j as usize] = 1;
+    }
+    let mut s = String::new();
+    let _ = writeln!(s, "# vtk DataFile Version 3.0\ncnt-dem elements\nASCII\nDATASET POLYDATA\nPOINTS {n} double");
+    for p in &el.pos {
+        let _ = writeln!(s, "{:.4} {:.4} {:.4}", p.x, p.y, p.z);
+    }
+    let _ = writeln!(s, "VERTICES {n} {}", 2 * n);
+    for i in 0..n {
+        let _ = writeln!(s, "1 {i}");
+    }
+    let _ = writeln!(s, "POINT_DATA {n}\nVECTORS velocity_A_per_fs double");
+    for v in &el.vel {
+        let _ = writeln!(s, "{:.6e} {:.6e} {:.6e}", v.x, v.y, v.z);
+    }
+    let _ = writeln!(s, "VECTORS slip_A double");
+    for d in &slip {
+        let _ = writeln!(s, "{:.5} {:.5} {:.5}", d.x, d.y, d.z);
+    }
+    let _ = writeln!(s, "SCALARS slip_magnitude_A double 1\nLOOKUP_TABLE default");
+    for d in &slip {
+        let _ = writeln!(s, "{:.5}", d.norm());
+    }
+    let _ = writeln!(s, "SCALARS tube int 1\nLOOKUP_TABLE default");
+    for k in &el.tube {
+        let _ = writeln!(s, "{k}");
+    }
+    let _ = writeln!(s, "SCALARS crosslinked int 1\nLOOKUP_TABLE default");
+    for k in &linked {
+        let _ = writeln!(s, "{k}");
+    }
+    write(dir, &format!("elements_{tag}.vtk"), &s)?;
+
+    // Force chains.
+    let mut lines: Vec<(usize, usize, f64, u8)> = Vec::new();
+    for set in [t.bundle.sets.bonds, t.bundle.sets.bonds_weak] {
+        let bs = sim.bond_set(set);
+        if let Some(list) = bs.as_any().downcast_ref::<BondList<ParallelBondLaw>>() {
+            let pp: ParallelBondParams = list.law.params;
+            for (&(i, j), st) in bs.pairs().iter().zip(list.states()) {
+                let st: &ParallelBondState = st;
+                let o = parallel_bond(&pp, st, &el.state(i as usize), &el.state(j as usize));
+                // Axial force, tension positive: the pull on i along i's axis.
+                let axial = o.forces.force_i.dot(&(el.orient[i as usize] * dem_core::Vec3::x()));
+                lines.push((i as usize, j as usize, axial, 0));
+            }
+        } else {
+            for &(i, j) in bs.pairs() {
+                lines.push((i as usize, j as usize, 0.0, 0));
+            }
+        }
+    }
+    if let Some(list) = links.as_any().downcast_ref::<BondList<CrosslinkLaw>>() {
+        let xp: CrosslinkParams = list.law.params;
+        for (&(i, j), st) in links.pairs().iter().zip(list.states()) {
+            let st: &CrosslinkState = st;
+            let o = crosslink(&xp, st, &el.state(i as usize), &el.state(j as usize));
+            lines.push((i as usize, j as usize, o.shear_force, 1));
+        }
+    }
+    for b in links.broken() {
+        lines.push((b.i as usize, b.j as usize, 0.0, 2));
+    }
+    let m = lines.len();
+    let mut c = String::new();
+    let _ = writeln!(c, "# vtk DataFile Version 3.0\ncnt-dem force chains\nASCII\nDATASET POLYDATA\nPOINTS {n} double");
+    for p in &el.pos {
+        let _ = writeln!(c, "{:.4} {:.4} {:.4}", p.x, p.y, p.z);
+    }
+    let _ = writeln!(c, "LINES {m} {}", 3 * m);
+    for (i, j, _, _) in &lines {
+        let _ = writeln!(c, "2 {i} {j}");
+    }
+    let _ = writeln!(c, "CELL_DATA {m}\nSCALARS force_nN double 1\nLOOKUP_TABLE default");
+    for (_, _, f, _) in &lines {
+        let _ = writeln!(c, "{:.5}", nn(*f));
+    }
+    let _ = writeln!(c, "SCALARS kind int 1\nLOOKUP_TABLE default");
+    for (_, _, _, k) in &lines {
+        let _ = writeln!(c, "{k}");
+    }
+    write(dir, &format!("chains_{tag}.vtk"), &c)
+}

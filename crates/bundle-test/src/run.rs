@@ -1,0 +1,552 @@
+//! The loading protocol (seed §III) as a resumable state machine.
+//!
+//! Relax (no grips) → grips' x fixed, equilibrate → ramp the grip speed
+//! linearly from 0 to v → pull at v until the final strain, or until the
+//! stress has fallen below `stop_fraction` of its peak. Strain and stress
+//! are measured from the start of the ramp, where the ledger is rebased and
+//! the slip-vector reference is taken.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use cnt_calib::ModelParams;
+use dem_core::units::{ev_per_a3_to_gpa, ev_per_mass_unit_to_kj_per_kg, EV_PER_A_IN_NN};
+use dem_core::{Dof, SimError};
+use serde::{Deserialize, Serialize};
+
+use crate::assembly::{build, slot, Bundle};
+use crate::config::{ConfigError, RunConfig};
+use crate::observables::{modulus, peak, temperature_rise_k, SlipReference};
+
+/// Protocol stage.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Stage {
+    /// Free relaxation.
+    Relax,
+    /// Grips' x fixed.
+    Equilibrate,
+    /// Grip speed ramping up.
+    Ramp,
+    /// Constant grip speed.
+    Pull,
+    /// Finished.
+    Done,
+}
+
+/// One stress–strain sample with the energy accounts (eV, changes since the start of loading).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Sample {
+    /// Step number.
+    pub step: u64,
+    /// Nominal strain 2u/L, %.
+    pub strain_percent: f64,
+    /// Stress F/S, GPa.
+    pub stress_gpa: f64,
+    /// Pull of the left grip (positive = tension), eV/Å.
+    pub force_left_ev_per_a: f64,
+    /// Pull of the right grip, eV/Å.
+    pub force_right_ev_per_a: f64,
+    /// Intact cross-links.
+    pub links_intact: usize,
+    /// Broken cross-links.
+    pub links_broken: usize,
+    /// Δ strain energy of the tubes (all bond modes), eV.
+    pub tube_strain_ev: f64,
+    /// Δ cross-link energy, eV.
+    pub crosslink_ev: f64,
+    /// Δ vdW energy, eV.
+    pub vdw_ev: f64,
+    /// Δ end-contact energy, eV.
+    pub end_contact_ev: f64,
+    /// Δ kinetic energy, eV.
+    pub kinetic_ev: f64,
+    /// Local-damping dissipation, eV.
+    pub dissipated_local_ev: f64,
+    /// Viscous dissipation, eV.
+    pub dissipated_viscous_ev: f64,
+    /// Energy of broken links, eV.
+    pub released_ev: f64,
+    /// External work of the grips, eV.
+    pub external_work_ev: f64,
+    /// Balance error, eV.
+    pub balance_error_ev: f64,
+}
+
+/// Length and energy change of the relaxation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RelaxReport {
+    /// Bundle length before, Å.
+    pub length_before_a: f64,
+    /// Bundle length after, Å.
+    pub length_after_a: f64,
+    /// Length change, %.
+    pub length_change_percent: f64,
+    /// Change of the tubes' strain energy per mass, kJ/kg.
+    pub strain_energy_change_kj_per_kg: f64,
+    /// Change of the total potential energy per mass, kJ/kg.
+    pub potential_change_kj_per_kg: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+struct LoadStart {
+    step: u64,
+    grip_left_x: f64,
+    grip_right_x: f64,
+    length_a: f64,
+    energies: [f64; 5], // tube strain, crosslink, vdw, end, kinetic
+    slip: SlipReference,
+}
+
+/// Everything of the protocol that a checkpoint must carry.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ProtocolState {
+    /// Current stage.
+    pub stage: Stage,
+    /// Steps done in the current stage.
+    pub stage_step: u64,
+    /// Samples so far.
+    pub samples: Vec<Sample>,
+    /// Relaxation report, once relaxed.
+    pub relax: Option<RelaxReport>,
+    relax_start: Option<(f64, f64, f64)>,
+    load: Option<LoadStart>,
+    /// Wall time spent so far (all sessions), s.
+    pub wall_seconds: f64,
+}
+
+/// The summary of one test (`summary.json`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[allow(non_snake_case)]
+pub struct Summary {
+    /// Young's modulus, GPa.
+    pub E_GPa: Option<f64>,
+    /// Modulus window (strain %).
+    pub E_window_percent: Option<(f64, f64)>,
+    /// Peak stress, GPa.
+    pub sigma_c_GPa: f64,
+    /// Strain at the peak, %.
+    pub eps_c_percent: f64,
+    /// Cross-links placed.
+    pub crosslinks: usize,
+    /// Cross-links broken by the end.
+    pub crosslinks_broken: usize,
+    /// Largest |balance error| / external work over the loading (samples with W_ext > 1 % of its final value).
+    pub energy_balance_max_rel_error: f64,
+    /// Temperature rise from all dissipated energy with c_p = 710 J/(kg K), K.
+    pub temperature_rise_K: f64,
+    /// Steps run.
+    pub steps: u64,
+    /// Wall time, s.
+    pub wall_seconds: f64,
+    /// Wall time per step, ms.
+    pub ms_per_step: f64,
+    /// γ.
+    pub gamma: f64,
+    /// Link seed.
+    pub seed: u64,
+    /// Elements.
+    pub elements: usize,
+    /// Tubes.
+    pub tubes: usize,
+    /// Face-to-face pairs N_ff.
+    pub n_face_to_face: usize,
+    /// Stress area, Å².
+    pub stress_area_A2: f64,
+    /// Final strain, %.
+    pub final_strain_percent: f64,
+    /// Relaxation.
+    pub relaxation: Option<RelaxReport>,
+    /// Energy terms at the end, eV (changes since the start of loading).
+    pub final_energy: Option<Sample>,
+}
+
+/// Errors of a run.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// Bad configuration.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// Bad parameter file or other input file.
+    #[error("{0}")]
+    Input(String),
+    /// The simulation diverged; the last good checkpoint is kept.
+    #[error("{0} (the last good checkpoint, if any, is kept)")]
+    Diverged(String),
+    /// Checkpoint or file error.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// Output error.
+    #[error("{path}: {source}")]
+    Io {
+        /// File.
+        path: String,
+        /// Cause.
+        source: std::io::Error,
+    },
+}
+
+/// A tensile test in progress.
+pub struct TensileTest {
+    /// Configuration.
+    pub cfg: RunConfig,
+    /// Model parameters.
+    pub params: ModelParams,
+    /// The bundle.
+    pub bundle: Bundle,
+    /// Protocol state.
+    pub state: ProtocolState,
+    out_dir: Option<PathBuf>,
+    /// Print progress to stderr.
+    pub progress: bool,
+}
+
+/// Mean x of a set of elements, Å.
+fn mean_x(b: &Bundle, ids: &[usize]) -> f64 {
+    ids.iter().map(|&i| b.sim.elements.pos[i].x).sum::<f64>() / ids.len() as f64
+}
+
+/// Mean over rows of (x_last − x_first) + T, Å.
+fn bundle_length(b: &Bundle) -> f64 {
+    let l = &b.layout;
+    let el = &b.sim.elements;
+    (0..l.rows).map(|r| el.pos[l.id(r, l.per_row - 1)].x - el.pos[l.id(r, 0)].x).sum::<f64>() / l.rows as f64
+        + l.segment_length_a
+}
+
+fn energies(b: &Bundle) -> [f64; 5] {
+    let l = &b.sim.ledger;
+    let strain = [slot::STRETCH, slot::SHEAR, slot::BEND, slot::TWIST].iter().map(|s| l.potential_of(s)).sum();
+    [strain, l.potential_of(slot::CROSSLINK), l.potential_of(slot::VDW), l.potential_of(slot::END), l.kinetic()]
+}
+
+impl TensileTest {
+    /// Assembles a new test.
+    pub fn new(cfg: RunConfig, params: ModelParams) -> Result<Self, RunError> {
+        let bundle = build(&cfg, &params)?;
+        Ok(Self {
+            cfg,
+            params,
+            bundle,
+            state: ProtocolState {
+                stage: Stage::Relax,
+                stage_step: 0,
+                samples: Vec::new(),
+                relax: None,
+                relax_start: None,
+                load: None,
+                wall_seconds: 0.0,
+            },
+            out_dir: None,
+            progress: false,
+        })
+    }
+
+    /// Writes checkpoints and results to `dir` (created; config and params saved there).
+    pub fn with_output(mut self, dir: &Path) -> Result<Self, RunError> {
+        std::fs::create_dir_all(dir).map_err(|source| RunError::Io { path: dir.display().to_string(), source })?;
+        let w = |name: &str, text: String| {
+            let p = dir.join(name);
+            dem_core::io::atomic_write(&p, text.as_bytes()).map_err(|source| RunError::Io { path: p.display().to_string(), source })
+        };
+        w("config.toml", toml::to_string_pretty(&self.cfg).expect("config serialises"))?;
+        w("params.toml", self.params.to_toml())?;
+        self.out_dir = Some(dir.to_path_buf());
+        Ok(self)
+    }
+
+    /// Continues the interrupted run in `dir` from its checkpoint.
+    pub fn resume(dir: &Path) -> Result<Self, RunError> {
+        let read = |name: &str| {
+            let p = dir.join(name);
+            std::fs::read_to_string(&p).map_err(|e| RunError::Input(format!("{}: {e}", p.display())))
+        };
+        let cfg = RunConfig::from_toml_over(&RunConfig::default(), &read("config.toml")?)?;
+        let params = ModelParams::from_toml(&read("params.toml")?).map_err(|e| RunError::Input(format!("params.toml: {e}")))?;
+        let mut t = Self::new(cfg, params)?;
+        let user = t.bundle.sim.load_checkpoint(&dir.join("checkpoint.bin"))?;
+        let (state, _): (ProtocolState, usize) = bincode::serde::decode_from_slice(&user, bincode::config::standard())
+            .map_err(|e| RunError::Input(format!("checkpoint protocol state: {e}")))?;
+        t.state = state;
+        t.out_dir = Some(dir.to_path_buf());
+        Ok(t)
+    }
+
+    /// Saves a checkpoint (if an output folder is set).
+    pub fn checkpoint(&self) -> Result<(), RunError> {
+        let Some(dir) = &self.out_dir else { return Ok(()) };
+        let user = bincode::serde::encode_to_vec(&self.state, bincode::config::standard())
+            .map_err(|e| RunError::Input(format!("encoding protocol state: {e}")))?;
+        self.bundle.sim.save_checkpoint(&dir.join("checkpoint.bin"), &user)?;
+        Ok(())
+    }
+
+    fn set_grip_speed(&mut self, v: f64) {
+        let el = &mut self.bundle.sim.elements;
+        for &g in &self.bundle.layout.grip_left {
+            el.trans_dof[g][0] = Dof::Driven(-v);
+        }
+        for &g in &self.bundle.layout.grip_right {
+            el.trans_dof[g][0] = Dof::Driven(v);
+        }
+    }
+
+    fn begin_loading(&mut self) {
+        let b = &mut self.bundle;
+        b.sim.ledger.rebase();
+        let l = &b.layout;
+        self.state.load = Some(LoadStart {
+            step: b.sim.step,
+            grip_left_x: mean_x(b, &l.grip_left),
+            grip_right_x: mean_x(b, &l.grip_right),
+            length_a: bundle_length(b),
+            energies: energies(b),
+            slip: SlipReference::new(&b.sim.elements.pos, 1.25 * self.cfg.bundle.spacing_a),
+        });
+    }
+
+    /// The current sample.
+    pub fn sample(&self) -> Sample {
+        let b = &self.bundle;
+        let l = &b.layout;
+        let ld = self.state.load.as_ref().expect("sampling during loading");
+        let u = (mean_x(b, &l.grip_right) - ld.grip_right_x) + (ld.grip_left_x - mean_x(b, &l.grip_left));
+        let el = &b.sim.elements;
+        let fr: f64 = l.grip_right.iter().map(|&g| el.reaction_force[g].x).sum();
+        let fl: f64 = -l.grip_left.iter().map(|&g| el.reaction_force[g].x).sum::<f64>();
+        let e = energies(b);
+        let lg = &b.sim.ledger;
+        let links = b.sim.bond_set(b.sets.links);
+        Sample {
+            step: b.sim.step,
+            strain_percent: 100.0 * u / ld.length_a,
+            stress_gpa: ev_per_a3_to_gpa(0.5 * (fr + fl) / l.stress_area_a2),
+            force_left_ev_per_a: fl,
+            force_right_ev_per_a: fr,
+            links_intact: links.pairs().len(),
+            links_broken: links.broken().len(),
+            tube_strain_ev: e[0] - ld.energies[0],
+            crosslink_ev: e[1] - ld.energies[1],
+            vdw_ev: e[2] - ld.energies[2],
+            end_contact_ev: e[3] - ld.energies[3],
+            kinetic_ev: e[4] - ld.energies[4],
+            dissipated_local_ev: lg.dissipated_local,
+            dissipated_viscous_ev: lg.dissipated_interactions,
+            released_ev: lg.released,
+            external_work_ev: lg.external_work,
+            balance_error_ev: lg.balance_error(),
+        }
+    }
+
+    /// Estimated total steps of the whole test.
+    pub fn estimated_steps(&self) -> u64 {
+        let p = &self.cfg.protocol;
+        let l = self.bundle.layout.nominal_length_a;
+        let u_final = p.final_strain_percent / 100.0 * l / 2.0;
+        let u_ramp = p.grip_speed_a_per_fs * p.dt_fs * p.ramp_steps as f64 / 2.0;
+        let pull = ((u_final - u_ramp).max(0.0) / (p.grip_speed_a_per_fs * p.dt_fs)).ceil() as u64;
+        p.relax_steps + p.equilibrate_steps + p.ramp_steps + pull
+    }
+
+    /// Advances one step of the protocol. Returns false when done.
+    pub fn advance(&mut self) -> Result<bool, RunError> {
+        let p = self.cfg.protocol.clone();
+        loop {
+            match self.state.stage {
+                Stage::Relax if self.state.stage_step == 0 && self.state.relax_start.is_none() => {
+                    self.bundle.sim.refresh();
+                    let e = energies(&self.bundle);
+                    self.state.relax_start =
+                        Some((bundle_length(&self.bundle), e[0], self.bundle.sim.ledger.potential_total()));
+                    continue;
+                }
+                Stage::Relax if self.state.stage_step >= p.relax_steps => {
+                    let (l0, s0, u0) = self.state.relax_start.expect("relax start recorded");
+                    let e = energies(&self.bundle);
+                    let m = self.bundle.layout.total_mass;
+                    let l1 = bundle_length(&self.bundle);
+                    self.state.relax = Some(RelaxReport {
+                        length_before_a: l0,
+                        length_after_a: l1,
+                        length_change_percent: 100.0 * (l1 - l0) / l0,
+                        strain_energy_change_kj_per_kg: ev_per_mass_unit_to_kj_per_kg(e[0] - s0, m),
+                        potential_change_kj_per_kg: ev_per_mass_unit_to_kj_per_kg(
+                            self.bundle.sim.ledger.potential_total() - u0,
+                            m,
+                        ),
+                    });
+                    self.state.stage = Stage::Equilibrate;
+                    self.state.stage_step = 0;
+                    self.set_grip_speed(0.0);
+                    continue;
+                }
+                Stage::Equilibrate if self.state.stage_step >= p.equilibrate_steps => {
+                    self.state.stage = Stage::Ramp;
+                    self.state.stage_step = 0;
+                    self.begin_loading();
+                    self.state.samples.push(self.sample());
+                    continue;
+                }
+                Stage::Ramp if self.state.stage_step >= p.ramp_steps => {
+                    self.state.stage = Stage::Pull;
+                    self.state.stage_step = 0;
+                    continue;
+                }
+                Stage::Done => return Ok(false),
+                _ => {}
+            }
+            break;
+        }
+        match self.state.stage {
+            Stage::Ramp => self.set_grip_speed(p.grip_speed_a_per_fs * (self.state.stage_step + 1) as f64 / p.ramp_steps as f64),
+            Stage::Pull => self.set_grip_speed(p.grip_speed_a_per_fs),
+            _ => {}
+        }
+        self.bundle.sim.step().map_err(|e| RunError::Diverged(e.to_string()))?;
+        self.state.stage_step += 1;
+        let loading = matches!(self.state.stage, Stage::Ramp | Stage::Pull);
+        if loading && self.state.stage_step % p.sample_every == 0 {
+            let s = self.sample();
+            let ke_per_element = self.bundle.sim.ledger.kinetic() / self.bundle.sim.elements.len() as f64;
+            if ke_per_element > 1.0 {
+                return Err(RunError::Diverged(format!(
+                    "exploding energy at step {}: kinetic energy {ke_per_element:.3} eV per element",
+                    s.step
+                )));
+            }
+            self.state.samples.push(s);
+            if self.state.stage == Stage::Pull && self.should_stop() {
+                self.state.stage = Stage::Done;
+            }
+        }
+        Ok(self.state.stage != Stage::Done)
+    }
+
+    fn should_stop(&self) -> bool {
+        let s = self.state.samples.last().expect("a sample");
+        if s.strain_percent >= self.cfg.protocol.final_strain_percent {
+            return true;
+        }
+        let curve: Vec<(f64, f64)> = self.state.samples.iter().map(|s| (s.strain_percent, s.stress_gpa)).collect();
+        let (eps_c, sig_c) = peak(&curve).unwrap_or((0.0, 0.0));
+        sig_c > 0.0 && s.strain_percent > 1.5 * eps_c && s.stress_gpa < self.cfg.protocol.stop_fraction * sig_c
+    }
+
+    /// Runs to the end, checkpointing and reporting progress.
+    pub fn run(&mut self) -> Result<Summary, RunError> {
+        let t0 = Instant::now();
+        let wall0 = self.state.wall_seconds;
+        let total = self.estimated_steps().max(1);
+        let tty = std::io::stderr().is_terminal();
+        let mut last_report = Instant::now();
+        let mut last_pct = -1i64;
+        let step0 = self.bundle.sim.step;
+        let ck = self.cfg.protocol.checkpoint_every;
+        loop {
+            let more = self.advance()?;
+            let step = self.bundle.sim.step;
+            if step % ck == 0 || !more {
+                self.state.wall_seconds = wall0 + t0.elapsed().as_secs_f64();
+                self.checkpoint()?;
+            }
+            if self.progress {
+                let frac = (step as f64 / total as f64).min(1.0);
+                let pct = (frac * 100.0) as i64;
+                let done = step - step0;
+                let rate = t0.elapsed().as_secs_f64() / done.max(1) as f64;
+                let eta = rate * total.saturating_sub(step) as f64;
+                let (e, s) = self.state.samples.last().map_or((0.0, 0.0), |s| (s.strain_percent, s.stress_gpa));
+                let line = format!(
+                    "{:>3}% step {step}/{total} {:?} strain {e:.3} % stress {s:.3} GPa, {:.2} ms/step, ETA {}",
+                    pct,
+                    self.state.stage,
+                    rate * 1e3,
+                    fmt_eta(eta)
+                );
+                if tty && last_report.elapsed().as_millis() > 250 {
+                    let bar = "#".repeat((frac * 30.0) as usize);
+                    eprint!("\r[{bar:<30}] {line}   ");
+                    last_report = Instant::now();
+                } else if !tty && (pct / 5 > last_pct / 5 || !more) {
+                    eprintln!("bundle-test: {line}");
+                    last_pct = pct;
+                }
+            }
+            if !more {
+                break;
+            }
+        }
+        if self.progress && tty {
+            eprintln!();
+        }
+        self.state.wall_seconds = wall0 + t0.elapsed().as_secs_f64();
+        Ok(self.summary())
+    }
+
+    /// Summary of the results so far.
+    pub fn summary(&self) -> Summary {
+        let curve: Vec<(f64, f64)> = self.state.samples.iter().map(|s| (s.strain_percent, s.stress_gpa)).collect();
+        let (eps_c, sig_c) = peak(&curve).unwrap_or((0.0, 0.0));
+        let e = modulus(&curve);
+        let w_final = self.state.samples.last().map_or(0.0, |s| s.external_work_ev);
+        let balance = self
+            .state
+            .samples
+            .iter()
+            .filter(|s| s.external_work_ev.abs() > 0.01 * w_final.abs() && w_final != 0.0)
+            .map(|s| s.balance_error_ev.abs() / s.external_work_ev.abs())
+            .fold(0.0, f64::max);
+        let last = self.state.samples.last().cloned();
+        let dissipated = last.as_ref().map_or(0.0, |s| s.dissipated_local_ev + s.dissipated_viscous_ev + s.released_ev);
+        let steps = self.bundle.sim.step;
+        Summary {
+            E_GPa: e.map(|x| x.0),
+            E_window_percent: e.map(|x| (x.2, x.3)),
+            sigma_c_GPa: sig_c,
+            eps_c_percent: eps_c,
+            crosslinks: self.bundle.layout.crosslinks,
+            crosslinks_broken: self.bundle.sim.bond_set(self.bundle.sets.links).broken().len(),
+            energy_balance_max_rel_error: balance,
+            temperature_rise_K: temperature_rise_k(dissipated, self.bundle.layout.total_mass),
+            steps,
+            wall_seconds: self.state.wall_seconds,
+            ms_per_step: 1e3 * self.state.wall_seconds / steps.max(1) as f64,
+            gamma: self.cfg.crosslinks.gamma,
+            seed: self.cfg.crosslinks.seed,
+            elements: self.bundle.sim.elements.len(),
+            tubes: self.bundle.layout.tubes,
+            n_face_to_face: self.bundle.layout.n_face_to_face,
+            stress_area_A2: self.bundle.layout.stress_area_a2,
+            final_strain_percent: last.as_ref().map_or(0.0, |s| s.strain_percent),
+            relaxation: self.state.relax.clone(),
+            final_energy: last,
+        }
+    }
+
+    /// Slip vectors of every element against the start of loading, Å.
+    pub fn slip(&self) -> Option<Vec<dem_core::Vec3>> {
+        self.state.load.as_ref().map(|l| l.slip.slip(&self.bundle.sim.elements.pos))
+    }
+
+    /// The output folder, if any.
+    pub fn out_dir(&self) -> Option<&Path> {
+        self.out_dir.as_deref()
+    }
+}
+
+/// Force in nN from eV/Å.
+pub fn nn(f_ev_per_a: f64) -> f64 {
+    f_ev_per_a * EV_PER_A_IN_NN
+}
+
+fn fmt_eta(s: f64) -> String {
+    if !s.is_finite() {
+        return "?".into();
+    }
+    let s = s as u64;
+    if s >= 3600 {
+        format!("{}h{:02}m", s / 3600, (s % 3600) / 60)
+    } else {
+        format!("{}m{:02}s", s / 60, s % 60)
+    }
+}
