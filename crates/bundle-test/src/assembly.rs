@@ -391,7 +391,8 @@ pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigErro
 
     let layers = cfg.protocol.grip_layers as usize;
     let grip_left: Vec<usize> = (0..rows).flat_map(|r| (0..layers).map(move |p| layout_id(r, p))).collect();
-    let grip_right: Vec<usize> = (0..rows).flat_map(|r| (per_row - layers..per_row).map(move |p| layout_id(r, p))).collect();
+    let grip_right: Vec<usize> =
+        (0..rows).flat_map(|r| (per_row - layers..per_row).map(move |p| layout_id(r, p))).collect();
     let grip = sim.elements.intern_tag("grip");
     for &g in grip_left.iter().chain(&grip_right) {
         sim.elements.tag[g] = grip;
@@ -416,5 +417,9 @@ pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigErro
         grip_left,
         grip_right,
     };
-    Ok(Bundle { sim, layout, sets: Sets { bonds: sets_bonds, bonds_weak: sets_weak, ends: sets_ends, links: sets_links } })
+    Ok(Bundle {
+        sim,
+        layout,
+        sets: Sets { bonds: sets_bonds, bonds_weak: sets_weak, ends: sets_ends, links: sets_links },
+    })
 }

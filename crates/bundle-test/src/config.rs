@@ -85,7 +85,7 @@ pub struct ModelConfig {
 
 impl Default for ModelConfig {
     fn default() -> Self {
-        Self { vdw: "paper".into(), bond: "parallel".into(), viscous_c: 50.0, viscous_c_rot: 0.0, skin_a: 3.0 }
+        Self { vdw: "paper".into(), bond: "parallel".into(), viscous_c: 2.0, viscous_c_rot: 0.0, skin_a: 3.0 }
     }
 }
 
@@ -192,7 +192,12 @@ impl RunConfig {
     /// with a short protocol, for tests and quick looks.
     pub fn small() -> Self {
         Self {
-            bundle: BundleConfig { tubes_per_side: 2, tubes_per_row: 2, segments_per_tube: 10, ..BundleConfig::default() },
+            bundle: BundleConfig {
+                tubes_per_side: 2,
+                tubes_per_row: 2,
+                segments_per_tube: 10,
+                ..BundleConfig::default()
+            },
             protocol: ProtocolConfig {
                 relax_steps: 1000,
                 equilibrate_steps: 200,
@@ -203,6 +208,9 @@ impl RunConfig {
                 checkpoint_every: 2000,
                 ..ProtocolConfig::default()
             },
+            // Viscous enough that the uncross-linked bundle's response is
+            // damping-controlled, as the paper's γ = 0 row is (docs/bundle-test.md).
+            model: ModelConfig { viscous_c: 20.0, ..ModelConfig::default() },
             ..Self::default()
         }
     }
@@ -258,7 +266,12 @@ impl RunConfig {
                 format!("{} is out of range; allowed > 0 and ≤ 0.1 Å/fs", p.grip_speed_a_per_fs),
             ));
         }
-        range("protocol.grip_layers", p.grip_layers as f64, 1.0, (b.segments_per_tube * b.tubes_per_row / 4).max(1) as f64)?;
+        range(
+            "protocol.grip_layers",
+            p.grip_layers as f64,
+            1.0,
+            (b.segments_per_tube * b.tubes_per_row / 4).max(1) as f64,
+        )?;
         range("protocol.final_strain_percent", p.final_strain_percent, 0.01, 100.0)?;
         range("protocol.stop_fraction", p.stop_fraction, 0.0, 1.0)?;
         range("protocol.sample_every", p.sample_every as f64, 1.0, 1e9)?;

@@ -57,7 +57,12 @@ fn parse_tension(args: Vec<String>) -> Result<Cli, String> {
             "--out" => out = Some(PathBuf::from(value(&a, it.next())?)),
             "--threads" => {
                 let v = value(&a, it.next())?;
-                threads = Some(v.parse::<usize>().ok().filter(|&n| n >= 1).ok_or(format!("--threads: '{v}' must be a whole number ≥ 1"))?);
+                threads = Some(
+                    v.parse::<usize>()
+                        .ok()
+                        .filter(|&n| n >= 1)
+                        .ok_or(format!("--threads: '{v}' must be a whole number ≥ 1"))?,
+                );
             }
             "--quiet" => quiet = true,
             other => return Err(format!("unknown argument '{other}' (see bundle-test --help)")),
@@ -79,7 +84,9 @@ fn parse_tension(args: Vec<String>) -> Result<Cli, String> {
         Some(p) => ModelParams::read(p).map_err(|e| format!("--params: {e}"))?,
         None => ModelParams::paper_defaults(),
     };
-    let out = out.unwrap_or_else(|| PathBuf::from(format!("runs/tension-{preset}-g{}-s{}", cfg.crosslinks.gamma, cfg.crosslinks.seed)));
+    let out = out.unwrap_or_else(|| {
+        PathBuf::from(format!("runs/tension-{preset}-g{}-s{}", cfg.crosslinks.gamma, cfg.crosslinks.seed))
+    });
     Ok(Cli { cfg, params, out, threads, quiet })
 }
 
@@ -87,16 +94,26 @@ fn table(s: &Summary, dir: &std::path::Path) -> String {
     let f = |v: Option<f64>| v.map_or("n/a".to_string(), |x| format!("{x:.2}"));
     let mut t = String::new();
     t += &format!("bundle-test: γ = {}, seed {}, {} elements, {} tubes\n", s.gamma, s.seed, s.elements, s.tubes);
-    t += &format!("  Young's modulus E          {:>10} GPa  (window {} % strain)\n", f(s.E_GPa), s.E_window_percent.map_or("n/a".into(), |w| format!("{:.3}–{:.3}", w.0, w.1)));
+    t += &format!(
+        "  Young's modulus E          {:>10} GPa  (window {} % strain)\n",
+        f(s.E_GPa),
+        s.E_window_percent.map_or("n/a".into(), |w| format!("{:.3}–{:.3}", w.0, w.1))
+    );
     t += &format!("  peak stress sigma_c        {:>10.3} GPa\n", s.sigma_c_GPa);
     t += &format!("  strain at peak eps_c       {:>10.3} %\n", s.eps_c_percent);
     t += &format!("  cross-links (broken)       {:>10} ({})\n", s.crosslinks, s.crosslinks_broken);
     t += &format!("  energy balance max error   {:>10.2e} of external work\n", s.energy_balance_max_rel_error);
     t += &format!("  temperature rise           {:>10.1} K\n", s.temperature_rise_K);
     if let Some(r) = &s.relaxation {
-        t += &format!("  relaxation: length {:+.3} %, strain energy {:+.3} kJ/kg, potential {:+.3} kJ/kg\n", r.length_change_percent, r.strain_energy_change_kj_per_kg, r.potential_change_kj_per_kg);
+        t += &format!(
+            "  relaxation: length {:+.3} %, strain energy {:+.3} kJ/kg, potential {:+.3} kJ/kg\n",
+            r.length_change_percent, r.strain_energy_change_kj_per_kg, r.potential_change_kj_per_kg
+        );
     }
-    t += &format!("  {} steps in {:.1} s ({:.2} ms/step); final strain {:.2} %\n", s.steps, s.wall_seconds, s.ms_per_step, s.final_strain_percent);
+    t += &format!(
+        "  {} steps in {:.1} s ({:.2} ms/step); final strain {:.2} %\n",
+        s.steps, s.wall_seconds, s.ms_per_step, s.final_strain_percent
+    );
     t += &format!("  results in {}\n", dir.display());
     t
 }
@@ -137,7 +154,8 @@ fn main() -> ExitCode {
                 eprintln!("bundle-test: resume needs the run folder");
                 return ExitCode::from(2);
             }
-            Some(dir) => TensileTest::resume(std::path::Path::new(dir)).and_then(|t| finish(t, args.iter().any(|a| a == "--quiet"))),
+            Some(dir) => TensileTest::resume(std::path::Path::new(dir))
+                .and_then(|t| finish(t, args.iter().any(|a| a == "--quiet"))),
         },
         other => {
             eprintln!("bundle-test: unknown command '{other}' (tension, resume)");

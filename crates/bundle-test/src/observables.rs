@@ -105,8 +105,10 @@ mod tests {
     #[test]
     fn modulus_of_a_known_curve() {
         // Linear to 2 % at 100 GPa, then softening to a peak at 3 %.
-        let s: Vec<(f64, f64)> =
-            (0..=60).map(|k| k as f64 * 0.05).map(|e| (e, if e <= 2.0 { e } else { 2.0 + (e - 2.0) * (1.0 - (e - 2.0)) })).collect();
+        let s: Vec<(f64, f64)> = (0..=60)
+            .map(|k| k as f64 * 0.05)
+            .map(|e| (e, if e <= 2.0 { e } else { 2.0 + (e - 2.0) * (1.0 - (e - 2.0)) }))
+            .collect();
         let (e, n, lo, hi) = modulus(&s).unwrap();
         assert!((e - 100.0).abs() < 1e-9, "{e}");
         assert!(n >= 3 && (lo - 0.25).abs() < 1e-12 && (hi - 1.25).abs() < 1e-12);
@@ -115,13 +117,17 @@ mod tests {
 
     #[test]
     fn rigid_translation_has_no_slip_and_sliding_does() {
-        let pos: Vec<Vec3> = (0..10).map(|k| Vec3::new(k as f64 * 13.56, 0.0, 0.0)).chain((0..10).map(|k| Vec3::new(k as f64 * 13.56, 17.1, 0.0))).collect();
+        let pos: Vec<Vec3> = (0..10)
+            .map(|k| Vec3::new(k as f64 * 13.56, 0.0, 0.0))
+            .chain((0..10).map(|k| Vec3::new(k as f64 * 13.56, 17.1, 0.0)))
+            .collect();
         let r = SlipReference::new(&pos, 20.0);
         let moved: Vec<Vec3> = pos.iter().map(|p| p + Vec3::new(5.0, 1.0, 0.0)).collect();
         assert!(r.slip(&moved).iter().all(|d| d.norm() < 1e-12));
         let slid: Vec<Vec3> = pos.iter().map(|p| if p.y > 1.0 { p + Vec3::new(3.0, 0.0, 0.0) } else { *p }).collect();
         let d = r.slip(&slid);
-        assert!(d[5].x > 0.5 && d[15].x < -0.5);
+        // δ = (1/λ)Σ(X − x): the upper row moved +x, so the lower element sees −x.
+        assert!(d[5].x < -0.5 && d[15].x > 0.5);
     }
 
     #[test]

@@ -5,10 +5,10 @@
 use std::fmt::Write;
 use std::path::Path;
 
+use dem_contacts::adapters::{CrosslinkLaw, ParallelBondLaw};
 use dem_contacts::{crosslink, parallel_bond, CrosslinkParams, CrosslinkState, ParallelBondParams, ParallelBondState};
 use dem_core::io::atomic_write;
 use dem_core::BondList;
-use dem_contacts::adapters::{CrosslinkLaw, ParallelBondLaw};
 
 use crate::run::{nn, RunError, Summary, TensileTest};
 use crate::svg::{line_plot, Series};
@@ -68,7 +68,14 @@ pub fn write_results(t: &TensileTest, dir: &Path, summary: &Summary) -> Result<(
             let _ = writeln!(
                 sl,
                 "{i},{},{},{},{:.4},{:.5},{:.5},{:.5},{:.5}",
-                el.tube[i], el.row[i], el.index[i], el.pos[i].x, d.x, d.y, d.z, d.norm()
+                el.tube[i],
+                el.row[i],
+                el.index[i],
+                el.pos[i].x,
+                d.x,
+                d.y,
+                d.z,
+                d.norm()
             );
         }
         write(dir, "slip.csv", &sl)?;

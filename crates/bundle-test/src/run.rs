@@ -247,7 +247,8 @@ impl TensileTest {
         std::fs::create_dir_all(dir).map_err(|source| RunError::Io { path: dir.display().to_string(), source })?;
         let w = |name: &str, text: String| {
             let p = dir.join(name);
-            dem_core::io::atomic_write(&p, text.as_bytes()).map_err(|source| RunError::Io { path: p.display().to_string(), source })
+            dem_core::io::atomic_write(&p, text.as_bytes())
+                .map_err(|source| RunError::Io { path: p.display().to_string(), source })
         };
         w("config.toml", toml::to_string_pretty(&self.cfg).expect("config serialises"))?;
         w("params.toml", self.params.to_toml())?;
@@ -262,7 +263,8 @@ impl TensileTest {
             std::fs::read_to_string(&p).map_err(|e| RunError::Input(format!("{}: {e}", p.display())))
         };
         let cfg = RunConfig::from_toml_over(&RunConfig::default(), &read("config.toml")?)?;
-        let params = ModelParams::from_toml(&read("params.toml")?).map_err(|e| RunError::Input(format!("params.toml: {e}")))?;
+        let params =
+            ModelParams::from_toml(&read("params.toml")?).map_err(|e| RunError::Input(format!("params.toml: {e}")))?;
         let mut t = Self::new(cfg, params)?;
         let user = t.bundle.sim.load_checkpoint(&dir.join("checkpoint.bin"))?;
         let (state, _): (ProtocolState, usize) = bincode::serde::decode_from_slice(&user, bincode::config::standard())
@@ -398,14 +400,16 @@ impl TensileTest {
             break;
         }
         match self.state.stage {
-            Stage::Ramp => self.set_grip_speed(p.grip_speed_a_per_fs * (self.state.stage_step + 1) as f64 / p.ramp_steps as f64),
+            Stage::Ramp => {
+                self.set_grip_speed(p.grip_speed_a_per_fs * (self.state.stage_step + 1) as f64 / p.ramp_steps as f64)
+            }
             Stage::Pull => self.set_grip_speed(p.grip_speed_a_per_fs),
             _ => {}
         }
         self.bundle.sim.step().map_err(|e| RunError::Diverged(e.to_string()))?;
         self.state.stage_step += 1;
         let loading = matches!(self.state.stage, Stage::Ramp | Stage::Pull);
-        if loading && self.state.stage_step % p.sample_every == 0 {
+        if loading && self.state.stage_step.is_multiple_of(p.sample_every) {
             let s = self.sample();
             let ke_per_element = self.bundle.sim.ledger.kinetic() / self.bundle.sim.elements.len() as f64;
             if ke_per_element > 1.0 {
@@ -445,7 +449,7 @@ impl TensileTest {
         loop {
             let more = self.advance()?;
             let step = self.bundle.sim.step;
-            if step % ck == 0 || !more {
+            if step.is_multiple_of(ck) || !more {
                 self.state.wall_seconds = wall0 + t0.elapsed().as_secs_f64();
                 self.checkpoint()?;
             }

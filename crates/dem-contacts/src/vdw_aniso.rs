@@ -104,7 +104,7 @@ pub fn pow_neg(x: f64, p: f64) -> f64 {
         let n = twice as u32;
         let inv = 1.0 / x;
         let whole = pow_u(inv, n / 2);
-        if n % 2 == 0 {
+        if n.is_multiple_of(2) {
             whole
         } else {
             whole * inv.sqrt()

@@ -1,0 +1,132 @@
+//! Assembly, protocol and outputs of the bundle tensile test.
+
+use bundle_test::{build, RunConfig, TensileTest};
+use cnt_calib::ModelParams;
+
+fn small(gamma: f64) -> RunConfig {
+    let mut c = RunConfig::small();
+    c.crosslinks.gamma = gamma;
+    c
+}
+
+#[test]
+fn assembly_counts_paper_and_n2() {
+    let p = ModelParams::paper_defaults();
+    // Paper bundle, regular stagger (default): 18 of 19 rows start with a partial tube.
+    let b = build(&RunConfig::paper(), &p).unwrap();
+    let l = &b.layout;
+    assert_eq!((l.rows, l.per_row, b.sim.elements.len()), (19, 200, 3800));
+    assert_eq!(l.adjacent_rows.len(), 42);
+    assert_eq!(l.n_face_to_face, 8400);
+    assert_eq!(l.n_vdw_paper, 31_200);
+    assert_eq!(l.crosslinks, 1680); // round(0.2 · 8400)
+    assert_eq!(l.tubes, 4 + 18 * 5);
+    assert_eq!((l.bonds, l.end_contacts), (3800 - 94, 94 - 19));
+    assert!((l.stress_area_a2 - 7217.18).abs() < 0.01, "{}", l.stress_area_a2);
+    assert!((l.nominal_length_a - 2712.0).abs() < 1e-9);
+    assert_eq!((l.grip_left.len(), l.grip_right.len()), (38, 38));
+    // No stagger: 4 whole tubes per row.
+    let mut cfg = RunConfig::paper();
+    cfg.bundle.stagger = "none".into();
+    let b = build(&cfg, &p).unwrap();
+    assert_eq!((b.layout.tubes, b.layout.bonds, b.layout.end_contacts), (76, 3800 - 76, 57));
+    // N = 2: 7 rows, 12 adjacent pairs.
+    let mut cfg = small(0.5);
+    cfg.bundle.stagger = "none".into();
+    let b = build(&cfg, &p).unwrap();
+    let l = &b.layout;
+    assert_eq!((l.rows, l.adjacent_rows.len(), b.sim.elements.len(), l.tubes), (7, 12, 140, 14));
+    assert_eq!((l.bonds, l.end_contacts, l.n_face_to_face, l.crosslinks), (126, 7, 240, 120));
+    assert!((l.stress_area_a2 - 0.75 * 3f64.sqrt() * 7.0 * 17.1 * 17.1).abs() < 1e-9);
+    // The paper's N_vdw basis at γ = 0.5 needs more links than there are pairs.
+    let mut cfg = RunConfig::paper();
+    cfg.crosslinks.gamma = 0.5;
+    cfg.crosslinks.basis = "paper_nvdw".into();
+    let e = build(&cfg, &p).err().expect("too many links").to_string();
+    assert!(e.contains("crosslinks.gamma") && e.contains("15600"), "{e}");
+}
+
+#[test]
+fn relaxed_row_spacing_is_r0() {
+    let mut t = TensileTest::new(small(0.0), ModelParams::paper_defaults()).unwrap();
+    while t.state.relax.is_none() {
+        t.advance().unwrap();
+    }
+    let b = &t.bundle;
+    let l = &b.layout;
+    let el = &b.sim.elements;
+    let centre = |r: usize| {
+        let (mut y, mut z) = (0.0, 0.0);
+        for p in 0..l.per_row {
+            y += el.pos[l.id(r, p)].y;
+            z += el.pos[l.id(r, p)].z;
+        }
+        (y / l.per_row as f64, z / l.per_row as f64)
+    };
+    let mean = l
+        .adjacent_rows
+        .iter()
+        .map(|&(i, j)| {
+            let (a, b) = (centre(i), centre(j));
+            ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2)).sqrt()
+        })
+        .sum::<f64>()
+        / l.adjacent_rows.len() as f64;
+    println!("mean nearest-row spacing after relaxation: {mean:.4} Å");
+    assert!((mean - 17.1).abs() < 0.01 * 17.1);
+}
+
+fn run(cfg: RunConfig) -> bundle_test::Summary {
+    let mut t = TensileTest::new(cfg, ModelParams::paper_defaults()).unwrap();
+    t.run().unwrap()
+}
+
+#[test]
+fn small_bundle_balance_and_crosslink_effect() {
+    let s0 = run(small(0.0));
+    let s2 = run(small(0.2));
+    for s in [&s0, &s2] {
+        println!(
+            "γ = {}: E {:?} GPa, σ_c {:.3} GPa at {:.3} %, balance {:.2e}, ΔT {:.1} K",
+            s.gamma, s.E_GPa, s.sigma_c_GPa, s.eps_c_percent, s.energy_balance_max_rel_error, s.temperature_rise_K
+        );
+        assert!(s.energy_balance_max_rel_error < 0.01, "balance {}", s.energy_balance_max_rel_error);
+    }
+    assert!(s2.sigma_c_GPa > s0.sigma_c_GPa);
+    assert!(s2.E_GPa.unwrap() > s0.E_GPa.unwrap());
+    assert!(s2.crosslinks == 48 && s0.crosslinks == 0);
+}
+
+fn fingerprint(s: &bundle_test::Summary) -> String {
+    let mut s = s.clone();
+    s.wall_seconds = 0.0;
+    s.ms_per_step = 0.0;
+    serde_json::to_string(&s).unwrap()
+}
+
+#[test]
+fn same_seed_same_numbers_for_1_and_2_threads() {
+    let go = |n: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap();
+        pool.install(|| fingerprint(&run(small(0.2))))
+    };
+    assert_eq!(go(1), go(2));
+}
+
+#[test]
+fn resumed_run_matches_uninterrupted() {
+    let dir = std::env::temp_dir().join(format!("bt-resume-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let full = fingerprint(&run(small(0.2)));
+    let mut t = TensileTest::new(small(0.2), ModelParams::paper_defaults()).unwrap().with_output(&dir).unwrap();
+    // Interrupt in the middle of the ramp.
+    for _ in 0..2000 {
+        t.advance().unwrap();
+    }
+    t.checkpoint().unwrap();
+    drop(t);
+    let mut r = TensileTest::resume(&dir).unwrap();
+    let resumed = fingerprint(&r.run().unwrap());
+    assert_eq!(full, resumed);
+    std::fs::remove_dir_all(&dir).ok();
+}

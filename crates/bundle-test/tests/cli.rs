@@ -1,0 +1,102 @@
+//! The `bundle-test` command: outputs and bad input.
+
+use std::path::Path;
+use std::process::Command;
+
+fn bt(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_bundle-test")).args(args).output().unwrap()
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("bt-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn small_run_writes_every_output() {
+    let out = tmp("ok");
+    let o = bt(&["tension", "--preset", "small", "--gamma", "0.2", "--out", out.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("Young's modulus") && stdout.contains("peak stress"));
+    for f in [
+        "summary.json",
+        "stress_strain.csv",
+        "energy.csv",
+        "slip.csv",
+        "stress_strain.svg",
+        "energy.svg",
+        "checkpoint.bin",
+        "config.toml",
+        "params.toml",
+        "vtk/elements_final.vtk",
+        "vtk/chains_final.vtk",
+    ] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    for k in [
+        "E_GPa",
+        "sigma_c_GPa",
+        "eps_c_percent",
+        "crosslinks",
+        "crosslinks_broken",
+        "energy_balance_max_rel_error",
+        "temperature_rise_K",
+        "steps",
+        "wall_seconds",
+    ] {
+        assert!(!v[k].is_null(), "summary.json lacks {k}");
+    }
+    // Resuming a finished run reproduces it.
+    let o = bt(&["resume", out.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    std::fs::remove_dir_all(&out).ok();
+}
+
+fn expect_failure(args: &[&str], out: &Path, needle: &str) {
+    let o = bt(args);
+    assert!(!o.status.success(), "{args:?} succeeded");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains(needle), "{args:?}: '{err}' lacks '{needle}'");
+    assert!(!out.exists(), "{args:?} left output in {}", out.display());
+}
+
+#[test]
+fn bad_input_names_the_problem_and_writes_nothing() {
+    let dir = tmp("cfgs");
+    std::fs::create_dir_all(&dir).unwrap();
+    let unknown = dir.join("unknown.toml");
+    std::fs::write(&unknown, "[protocol]\ngrip_sped = 1e-3\n").unwrap();
+    let negative = dir.join("negative.toml");
+    std::fs::write(&negative, "[protocol]\ngrip_speed_a_per_fs = -1e-3\n").unwrap();
+    let params = dir.join("params.toml");
+    std::fs::write(&params, "this is not toml [").unwrap();
+    let out = tmp("bad");
+    let o = out.to_str().unwrap();
+    expect_failure(
+        &["tension", "--preset", "small", "--config", unknown.to_str().unwrap(), "--out", o],
+        &out,
+        "protocol.grip_sped",
+    );
+    expect_failure(&["tension", "--preset", "small", "--gamma", "1.5", "--out", o], &out, "gamma");
+    expect_failure(
+        &["tension", "--preset", "small", "--config", negative.to_str().unwrap(), "--out", o],
+        &out,
+        "protocol.grip_speed_a_per_fs",
+    );
+    expect_failure(
+        &["tension", "--preset", "small", "--params", params.to_str().unwrap(), "--out", o],
+        &out,
+        "--params",
+    );
+    expect_failure(
+        &["tension", "--preset", "small", "--params", "/nonexistent/params.toml", "--out", o],
+        &out,
+        "/nonexistent/params.toml",
+    );
+    expect_failure(&["tension", "--preset", "huge", "--out", o], &out, "--preset");
+    std::fs::remove_dir_all(&dir).ok();
+}
