@@ -1,7 +1,44 @@
-//! Project automation behind `cargo xtask`.
+//! `cargo xtask reproduce [--quick] [--out DIR]`: the paper-reproduction suite.
 
-fn main() {
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    eprintln!("cargo xtask {}: no tasks exist yet (the reproduction suite comes with the xtask issue)", args.join(" "));
-    std::process::exit(2);
+    let Some(task) = args.first() else {
+        eprintln!("usage: cargo xtask reproduce [--quick] [--out DIR]");
+        return ExitCode::from(2);
+    };
+    if task != "reproduce" {
+        eprintln!("cargo xtask: unknown task '{task}' (tasks: reproduce)");
+        return ExitCode::from(2);
+    }
+    let mut opts = xtask::Options::default();
+    let mut it = args.into_iter().skip(1);
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--quick" => opts.quick = true,
+            "--out" => match it.next() {
+                Some(d) => opts.out = Some(PathBuf::from(d)),
+                None => {
+                    eprintln!("cargo xtask reproduce: --out needs a folder");
+                    return ExitCode::from(2);
+                }
+            },
+            other => {
+                eprintln!("cargo xtask reproduce: unknown flag '{other}' (--quick, --out DIR)");
+                return ExitCode::from(2);
+            }
+        }
+    }
+    match xtask::reproduce(&opts) {
+        Ok(dir) => {
+            println!("report: {}", dir.join("report.md").display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("cargo xtask reproduce: {e}");
+            ExitCode::from(1)
+        }
+    }
 }

@@ -11,6 +11,7 @@ pub mod assembly;
 pub mod config;
 pub mod observables;
 pub mod output;
+pub mod pullout;
 pub mod run;
 pub mod svg;
 

@@ -216,3 +216,128 @@ pub fn write_vtk(t: &TensileTest, dir: &Path, tag: &str) -> Result<(), RunError>
     }
     write(dir, &format!("chains_{tag}.vtk"), &c)
 }
+
+/// Slip-vector magnitude of every element as a picture: one strip per row,
+/// x along the bundle axis, colour from white (0) to dark red (max), with
+/// the maximum in the title (the seed's Fig. 3, above).
+pub fn slip_map(t: &TensileTest) -> String {
+    let Some(slip) = t.slip() else { return String::new() };
+    let l = &t.bundle.layout;
+    let el = &t.bundle.sim.elements;
+    let max = slip.iter().map(|d| d.norm()).fold(1e-12, f64::max);
+    let (w, rh, ml, mt) = (900.0, 10.0, 60.0, 40.0);
+    let xmax = l.nominal_length_a;
+    let h = mt + rh * l.rows as f64 + 40.0;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="12"><rect width="100%" height="100%" fill="white"/>"#
+    );
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="20" text-anchor="middle">slip magnitude |δ| along the bundle, γ = {} (max {:.2} Å = dark red)</text>"#,
+        w / 2.0,
+        t.cfg.crosslinks.gamma,
+        max
+    );
+    let cw = (w - ml - 20.0) / l.per_row as f64;
+    for r in 0..l.rows {
+        let _ = writeln!(
+            s,
+            r#"<text x="{}" y="{}" text-anchor="end" font-size="9">row {r}</text>"#,
+            ml - 4.0,
+            mt + rh * (r as f64 + 0.8)
+        );
+        for p in 0..l.per_row {
+            let i = l.id(r, p);
+            let f = (slip[i].norm() / max).clamp(0.0, 1.0);
+            let (cr, cg, cb) = (255.0 - 116.0 * f, 255.0 * (1.0 - f), 255.0 * (1.0 - f));
+            let x = ml + (el.pos[i].x / xmax).clamp(0.0, 1.2) * (w - ml - 20.0);
+            let _ = writeln!(
+                s,
+                r#"<rect x="{x:.1}" y="{:.1}" width="{:.2}" height="{}" fill="rgb({:.0},{:.0},{:.0})"/>"#,
+                mt + rh * r as f64,
+                cw + 0.3,
+                rh - 1.0,
+                cr,
+                cg,
+                cb
+            );
+        }
+    }
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="{}" text-anchor="middle">x along the bundle (0 to {:.0} nm)</text></svg>"#,
+        w / 2.0,
+        h - 12.0,
+        xmax / 10.0
+    );
+    s
+}
+
+/// Force chains projected on the x–y plane (the seed's Fig. 2): bonds blue
+/// in tension and green in compression, width by force; intact cross-links
+/// grey, broken ones black.
+pub fn chains_projection(t: &TensileTest) -> String {
+    use dem_contacts::adapters::ParallelBondLaw;
+    let sim = &t.bundle.sim;
+    let el = &sim.elements;
+    let l = &t.bundle.layout;
+    let (w, h) = (1000.0, 260.0);
+    let ymax = l.row_yz.iter().map(|p| p.0.abs()).fold(1.0, f64::max) + 10.0;
+    let xmax = l.nominal_length_a * 1.05;
+    let sx = |x: f64| 20.0 + x / xmax * (w - 40.0);
+    let sy = |y: f64| h / 2.0 + 10.0 - y / ymax * (h / 2.0 - 30.0);
+    let mut forces = Vec::new();
+    for set in [t.bundle.sets.bonds, t.bundle.sets.bonds_weak] {
+        let bs = sim.bond_set(set);
+        if let Some(list) = bs.as_any().downcast_ref::<BondList<ParallelBondLaw>>() {
+            for (&(i, j), st) in bs.pairs().iter().zip(list.states()) {
+                let o = parallel_bond(&list.law.params, st, &el.state(i as usize), &el.state(j as usize));
+                forces.push((
+                    i as usize,
+                    j as usize,
+                    o.forces.force_i.dot(&(el.orient[i as usize] * dem_core::Vec3::x())),
+                ));
+            }
+        }
+    }
+    let fmax = forces.iter().map(|f| f.2.abs()).fold(1e-12, f64::max);
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="12"><rect width="100%" height="100%" fill="white"/>"#
+    );
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="16" text-anchor="middle">force chains (x–y projection), γ = {}, strain {:.2} %: bonds blue = tension, green = compression (max {:.2} nN); links grey = intact, black = broken</text>"#,
+        w / 2.0,
+        t.cfg.crosslinks.gamma,
+        t.state.samples.last().map_or(0.0, |s| s.strain_percent),
+        nn(fmax)
+    );
+    for (i, j, f) in &forces {
+        let (a, b) = (el.pos[*i], el.pos[*j]);
+        let col = if *f >= 0.0 { "#1f4fd0" } else { "#1a9a3a" };
+        let _ = writeln!(
+            s,
+            r#"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{col}" stroke-width="{:.2}"/>"#,
+            sx(a.x),
+            sy(a.y),
+            sx(b.x),
+            sy(b.y),
+            0.3 + 3.0 * f.abs() / fmax
+        );
+    }
+    let links = sim.bond_set(t.bundle.sets.links);
+    for &(i, j) in links.pairs() {
+        let m = 0.5 * (el.pos[i as usize] + el.pos[j as usize]);
+        let _ = writeln!(s, r##"<circle cx="{:.1}" cy="{:.1}" r="1.2" fill="#999"/>"##, sx(m.x), sy(m.y));
+    }
+    for b in links.broken() {
+        let m = 0.5 * (el.pos[b.i as usize] + el.pos[b.j as usize]);
+        let _ = writeln!(s, r##"<circle cx="{:.1}" cy="{:.1}" r="1.6" fill="black"/>"##, sx(m.x), sy(m.y));
+    }
+    s.push_str("</svg>\n");
+    s
+}

@@ -1,0 +1,86 @@
+//! Pulling the central tube through a 7-tube bundle (the seed's argument for
+//! the anisotropic law): the central tube is driven along its axis at a
+//! constant speed while the six outer tubes are held in x; the drag force
+//! against the displacement shows the isotropic law's stick-slip
+//! corrugation and the anisotropic law's smooth sliding.
+
+use cnt_calib::ModelParams;
+use dem_core::Dof;
+use serde::{Deserialize, Serialize};
+
+use crate::assembly::build;
+use crate::config::{ConfigError, RunConfig};
+
+/// Force–displacement record of one pull-out.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Pullout {
+    /// vdW law ("paper" or "isotropic").
+    pub law: String,
+    /// (displacement Å, drag force eV/Å) samples.
+    pub samples: Vec<(f64, f64)>,
+    /// Mean force over the second half, eV/Å.
+    pub mean_force_ev_per_a: f64,
+    /// Peak-to-peak force over the second half, eV/Å.
+    pub force_span_ev_per_a: f64,
+}
+
+/// Pulls the central tube of `segments` segments by `distance_a` (Å) at
+/// `speed_a_per_fs`, with the damping of `base` and the vdW law `law`.
+pub fn pullout(
+    base: &RunConfig,
+    params: &ModelParams,
+    law: &str,
+    segments: u32,
+    speed_a_per_fs: f64,
+    distance_a: f64,
+) -> Result<Pullout, ConfigError> {
+    let mut cfg = base.clone();
+    cfg.bundle.tubes_per_side = 2;
+    cfg.bundle.tubes_per_row = 1;
+    cfg.bundle.segments_per_tube = segments;
+    cfg.bundle.stagger = "none".into();
+    cfg.crosslinks.gamma = 0.0;
+    cfg.model.vdw = law.into();
+    let mut b = build(&cfg, params)?;
+    let centre = (0..b.layout.rows)
+        .min_by(|&a, &c| {
+            let (ya, za) = b.layout.row_yz[a];
+            let (yc, zc) = b.layout.row_yz[c];
+            (ya * ya + za * za).total_cmp(&(yc * yc + zc * zc))
+        })
+        .expect("rows");
+    let sim = &mut b.sim;
+    // Let the cross-section settle first.
+    for _ in 0..1000 {
+        let _ = sim.step();
+    }
+    let n = sim.elements.len();
+    let moving: Vec<usize> = (0..n).filter(|&i| sim.elements.row[i] as usize == centre).collect();
+    for i in 0..n {
+        sim.elements.trans_dof[i][0] = Dof::Fixed;
+        sim.elements.vel[i].x = 0.0;
+    }
+    // Ramp the speed over `ramp` steps like the tensile protocol, so no start-up jerk.
+    let ramp = cfg.protocol.ramp_steps.max(1);
+    let steps = (distance_a / (speed_a_per_fs * cfg.protocol.dt_fs)).ceil() as u64 + ramp / 2;
+    let x0: f64 = moving.iter().map(|&i| sim.elements.pos[i].x).sum::<f64>() / moving.len() as f64;
+    let mut samples = Vec::new();
+    for k in 0..steps {
+        let v = speed_a_per_fs * ((k + 1) as f64 / ramp as f64).min(1.0);
+        for &i in &moving {
+            sim.elements.trans_dof[i][0] = Dof::Driven(v);
+        }
+        if sim.step().is_err() {
+            break;
+        }
+        if k % 10 == 0 {
+            let x: f64 = moving.iter().map(|&i| sim.elements.pos[i].x).sum::<f64>() / moving.len() as f64;
+            let f: f64 = moving.iter().map(|&i| sim.elements.reaction_force[i].x).sum();
+            samples.push((x - x0, f));
+        }
+    }
+    let half: Vec<f64> = samples[samples.len() / 2..].iter().map(|s| s.1).collect();
+    let mean = half.iter().sum::<f64>() / half.len().max(1) as f64;
+    let span = half.iter().cloned().fold(f64::MIN, f64::max) - half.iter().cloned().fold(f64::MAX, f64::min);
+    Ok(Pullout { law: law.into(), samples, mean_force_ev_per_a: mean, force_span_ev_per_a: span })
+}

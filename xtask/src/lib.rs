@@ -1,0 +1,379 @@
+//! The paper-reproduction suite behind `cargo xtask reproduce`.
+//!
+//! One parameter set for every case: Table I over several seeds, the α and
+//! β sweeps of Fig. 4b,c, the MD comparison, the paper vs fitted vdW sets,
+//! sensitivity runs (grip speed, viscosity, counting basis, stagger) and the
+//! isotropic-versus-anisotropic pull-out. Writes `table1.csv`, `report.md`
+//! with SVG figures, and every run's own outputs under `runs/`.
+
+use std::fmt::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use bundle_test::output::{chains_projection, energy_plot, slip_map, write_results};
+use bundle_test::pullout::{pullout, Pullout};
+use bundle_test::svg::{line_plot, Series};
+use bundle_test::{RunConfig, Summary, TensileTest};
+use cnt_calib::{CalibInputs, ModelParams};
+use dem_core::io::atomic_write;
+
+/// Suite options.
+#[derive(Clone, Debug, Default)]
+pub struct Options {
+    /// Small preset, for a check in minutes.
+    pub quick: bool,
+    /// Output folder (default `docs/reproduction`, or `target/reproduction-quick` with --quick).
+    pub out: Option<PathBuf>,
+}
+
+/// One case of the suite.
+#[derive(Clone, Debug)]
+struct Case {
+    id: String,
+    group: &'static str,
+    cfg: RunConfig,
+}
+
+/// A finished case.
+struct Done {
+    case: Case,
+    summary: Summary,
+    curve: Vec<(f64, f64)>,
+    energy_svg: String,
+    slip_svg: String,
+    chains_svg: String,
+}
+
+const SEEDS: [u64; 3] = [1, 2, 3];
+const GAMMAS: [f64; 4] = [0.0, 0.1, 0.2, 0.5];
+const MULTIPLIERS: [f64; 4] = [0.5, 1.0, 2.0, 4.0];
+
+fn cases(base: &RunConfig) -> Vec<Case> {
+    let mk = |id: String, group: &'static str, f: &dyn Fn(&mut RunConfig)| {
+        let mut cfg = base.clone();
+        f(&mut cfg);
+        Case { id, group, cfg }
+    };
+    let mut v = Vec::new();
+    for g in GAMMAS {
+        for s in SEEDS {
+            v.push(mk(format!("table1-g{g}-s{s}"), "table1", &|c| {
+                c.crosslinks.gamma = g;
+                c.crosslinks.seed = s;
+            }));
+        }
+    }
+    for a in MULTIPLIERS.iter().filter(|&&a| a != 1.0) {
+        v.push(mk(format!("fig4b-alpha{a}"), "fig4b", &|c| {
+            c.crosslinks.gamma = 0.2;
+            c.crosslinks.alpha = *a;
+        }));
+    }
+    for b in MULTIPLIERS.iter().filter(|&&b| b != 1.0) {
+        v.push(mk(format!("fig4c-beta{b}"), "fig4c", &|c| {
+            c.crosslinks.gamma = 0.2;
+            c.crosslinks.beta = *b;
+        }));
+    }
+    v.push(mk("md-g0.5-alpha2".into(), "md", &|c| {
+        c.crosslinks.gamma = 0.5;
+        c.crosslinks.alpha = 2.0;
+    }));
+    for g in [0.0, 0.2] {
+        v.push(mk(format!("fitted-g{g}"), "vdw_sets", &|c| {
+            c.crosslinks.gamma = g;
+            c.model.vdw = "fitted".into();
+        }));
+    }
+    // Sensitivity: each changes one thing against the γ = 0.2 (and γ = 0) seed-1 runs.
+    for g in [0.0, 0.2] {
+        v.push(mk(format!("sens-g{g}-halfspeed"), "sensitivity", &|c| {
+            c.crosslinks.gamma = g;
+            c.protocol.grip_speed_a_per_fs *= 0.5;
+        }));
+        v.push(mk(format!("sens-g{g}-viscous10x"), "sensitivity", &|c| {
+            c.crosslinks.gamma = g;
+            c.model.viscous_c *= 10.0;
+        }));
+    }
+    v.push(mk("sens-g0.2-nvdw-basis".into(), "sensitivity", &|c| {
+        c.crosslinks.gamma = 0.2;
+        c.crosslinks.basis = "paper_nvdw".into();
+    }));
+    v.push(mk("sens-g0.2-no-stagger".into(), "sensitivity", &|c| {
+        c.crosslinks.gamma = 0.2;
+        c.bundle.stagger = "none".into();
+    }));
+    v
+}
+
+fn paper_table(root: &Path) -> Result<Vec<[f64; 4]>, String> {
+    let p = root.join("data/paper/table1.csv");
+    let text = std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+    text.lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with("gamma") && !l.trim().is_empty())
+        .map(|l| {
+            let v: Vec<f64> = l
+                .split(',')
+                .map(|x| x.trim().parse::<f64>())
+                .collect::<Result<_, _>>()
+                .map_err(|e| format!("{}: {e}", p.display()))?;
+            v.try_into().map_err(|_| format!("{}: expected 4 columns", p.display()))
+        })
+        .collect()
+}
+
+fn mean_sd(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let sd = if v.len() > 1 { (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt() } else { 0.0 };
+    (m, sd)
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> Result<(), String> {
+    atomic_write(&dir.join(name), text.as_bytes()).map_err(|e| format!("{}: {e}", dir.join(name).display()))
+}
+
+fn workspace_root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().expect("xtask lives in the workspace").to_path_buf()
+}
+
+/// Runs the suite; returns the output folder.
+pub fn reproduce(opts: &Options) -> Result<PathBuf, String> {
+    let t_suite = Instant::now();
+    let root = workspace_root();
+    let out = opts.out.clone().unwrap_or_else(|| {
+        if opts.quick {
+            root.join("target/reproduction-quick")
+        } else {
+            root.join("docs/reproduction")
+        }
+    });
+    std::fs::create_dir_all(out.join("runs")).map_err(|e| format!("{}: {e}", out.display()))?;
+    let paper = paper_table(&root)?;
+    eprintln!("reproduce: calibrating (cnt-calib) ...");
+    let calib = cnt_calib::run(&CalibInputs::default()).map_err(|e| e.to_string())?;
+    // One parameter set: the paper's values for everything, plus the fitted vdW set.
+    let params = ModelParams { vdw_fitted: calib.model.vdw_fitted, ..ModelParams::paper_defaults() };
+    let base = if opts.quick { RunConfig::small() } else { RunConfig::paper() };
+    let list = cases(&base);
+    let mut done: Vec<Done> = Vec::new();
+    for (k, case) in list.iter().enumerate() {
+        let t0 = Instant::now();
+        let dir = out.join("runs").join(&case.id);
+        let mut t = TensileTest::new(case.cfg.clone(), params.clone())
+            .and_then(|t| t.with_output(&dir))
+            .map_err(|e| format!("{}: {e}", case.id))?;
+        let summary = t.run().map_err(|e| format!("{}: {e}", case.id))?;
+        write_results(&t, &dir, &summary).map_err(|e| format!("{}: {e}", case.id))?;
+        let _ = std::fs::remove_file(dir.join("checkpoint.bin"));
+        eprintln!(
+            "reproduce: [{}/{}] {:<26} E {:>7} GPa  σ_c {:6.3} GPa  ε_c {:5.2} %  ({:.0} s, {:.2} ms/step)",
+            k + 1,
+            list.len(),
+            case.id,
+            summary.E_GPa.map_or("n/a".into(), |e| format!("{e:.1}")),
+            summary.sigma_c_GPa,
+            summary.eps_c_percent,
+            t0.elapsed().as_secs_f64(),
+            summary.ms_per_step
+        );
+        done.push(Done {
+            case: case.clone(),
+            curve: t.state.samples.iter().map(|s| (s.strain_percent, s.stress_gpa)).collect(),
+            energy_svg: energy_plot(&t),
+            slip_svg: slip_map(&t),
+            chains_svg: chains_projection(&t),
+            summary,
+        });
+    }
+    let pull_speed = base.protocol.grip_speed_a_per_fs;
+    let pulls: Vec<Pullout> = ["paper", "isotropic"]
+        .iter()
+        .map(|law| pullout(&base, &params, law, if opts.quick { 12 } else { 20 }, pull_speed, 3.0 * 13.56))
+        .collect::<Result<_, _>>()
+        .map_err(|e| e.to_string())?;
+    report(&out, opts, &paper, &done, &pulls, &calib, t_suite.elapsed().as_secs_f64())?;
+    Ok(out)
+}
+
+fn find<'a>(done: &'a [Done], id: &str) -> Option<&'a Done> {
+    done.iter().find(|d| d.case.id == id)
+}
+
+fn report(
+    out: &Path,
+    opts: &Options,
+    paper: &[[f64; 4]],
+    done: &[Done],
+    pulls: &[Pullout],
+    calib: &cnt_calib::CalibReport,
+    suite_seconds: f64,
+) -> Result<(), String> {
+    // Table I over seeds.
+    let mut csv = String::from("gamma,E_GPa_mean,E_GPa_sd,sigma_c_GPa_mean,sigma_c_GPa_sd,eps_c_percent_mean,eps_c_percent_sd,E_GPa_paper,sigma_c_GPa_paper,eps_c_percent_paper,E_rel_err,sigma_c_rel_err,eps_c_rel_err\n");
+    let mut md_rows = String::new();
+    for row in paper {
+        let g = row[0];
+        let runs: Vec<&Done> =
+            done.iter().filter(|d| d.case.group == "table1" && d.case.cfg.crosslinks.gamma == g).collect();
+        if runs.is_empty() {
+            continue;
+        }
+        let e: Vec<f64> = runs.iter().filter_map(|d| d.summary.E_GPa).collect();
+        let s: Vec<f64> = runs.iter().map(|d| d.summary.sigma_c_GPa).collect();
+        let p: Vec<f64> = runs.iter().map(|d| d.summary.eps_c_percent).collect();
+        let ((em, es), (sm, ss), (pm, ps)) = (mean_sd(&e), mean_sd(&s), mean_sd(&p));
+        let rel = |a: f64, b: f64| (a - b) / b;
+        let _ = writeln!(
+            csv,
+            "{g},{em:.3},{es:.3},{sm:.4},{ss:.4},{pm:.4},{ps:.4},{},{},{},{:.4},{:.4},{:.4}",
+            row[1],
+            row[2],
+            row[3],
+            rel(em, row[1]),
+            rel(sm, row[2]),
+            rel(pm, row[3])
+        );
+        let _ = writeln!(md_rows, "| {g} | {em:.1} ± {es:.1} | {} | {:+.0} % | {sm:.2} ± {ss:.2} | {} | {:+.0} % | {pm:.2} ± {ps:.2} | {} | {:+.0} % |", row[1], 100.0 * rel(em, row[1]), row[2], 100.0 * rel(sm, row[2]), row[3], 100.0 * rel(pm, row[3]));
+    }
+    write(out, "table1.csv", &csv)?;
+
+    // Figures.
+    let curves = |group: &str, ids: &[(&str, String)]| -> String {
+        let series: Vec<(String, &Vec<(f64, f64)>)> =
+            ids.iter().filter_map(|(id, label)| find(done, id).map(|d| (label.clone(), &d.curve))).collect();
+        let s: Vec<Series> = series.iter().map(|(l, c)| Series { label: l, points: c }).collect();
+        line_plot(group, "strain (%)", "stress (GPa)", &s)
+    };
+    let fig4a: Vec<(&str, String)> = vec![
+        ("table1-g0-s1", "γ = 0".into()),
+        ("table1-g0.1-s1", "γ = 0.1".into()),
+        ("table1-g0.2-s1", "γ = 0.2".into()),
+        ("table1-g0.5-s1", "γ = 0.5".into()),
+    ];
+    write(out, "fig4a.svg", &curves("Fig. 4a: cross-link density", &fig4a))?;
+    let ids_b: Vec<(String, String)> = MULTIPLIERS
+        .iter()
+        .map(|&a| (if a == 1.0 { "table1-g0.2-s1".into() } else { format!("fig4b-alpha{a}") }, format!("α = {a}")))
+        .collect();
+    let ids_b: Vec<(&str, String)> = ids_b.iter().map(|(a, b)| (a.as_str(), b.clone())).collect();
+    write(out, "fig4b.svg", &curves("Fig. 4b: cross-link strength α (γ = 0.2)", &ids_b))?;
+    let ids_c: Vec<(String, String)> = MULTIPLIERS
+        .iter()
+        .map(|&b| (if b == 1.0 { "table1-g0.2-s1".into() } else { format!("fig4c-beta{b}") }, format!("β = {b}")))
+        .collect();
+    let ids_c: Vec<(&str, String)> = ids_c.iter().map(|(a, b)| (a.as_str(), b.clone())).collect();
+    write(out, "fig4c.svg", &curves("Fig. 4c: cross-link stiffness β (γ = 0.2)", &ids_c))?;
+    for g in ["0", "0.1", "0.2"] {
+        if let Some(d) = find(done, &format!("table1-g{g}-s1")) {
+            write(out, &format!("fig3-energy-g{g}.svg"), &d.energy_svg)?;
+            write(out, &format!("fig3-slip-g{g}.svg"), &d.slip_svg)?;
+            write(out, &format!("fig2-chains-g{g}.svg"), &d.chains_svg)?;
+        }
+    }
+    let pull_series: Vec<Series> = pulls
+        .iter()
+        .map(|p| Series { label: if p.law == "paper" { "anisotropic" } else { "isotropic" }, points: &p.samples })
+        .collect();
+    write(
+        out,
+        "pullout.svg",
+        &line_plot("Pulling one tube through a 7-tube bundle", "displacement (Å)", "drag force (eV/Å)", &pull_series),
+    )?;
+
+    // Report.
+    let mut r = String::new();
+    let mode = if opts.quick {
+        "QUICK (small preset: 7 tubes, 2 x 10 segments per row; not the paper's bundle)"
+    } else {
+        "full (the paper's bundle: 19 tubes, 4 x 50 segments per row)"
+    };
+    let _ = writeln!(r, "# Reproduction report\n\nGenerated by `cargo xtask reproduce{}`; mode: {mode}. Every number below is computed from the runs in `runs/`; nothing is typed in except the paper's values (`data/paper/table1.csv`).\n", if opts.quick { " --quick" } else { "" });
+    let _ = writeln!(r, "## Table I (mean ± sample standard deviation over seeds {:?})\n\n| γ | E (GPa) | paper | Δ | σ_c (GPa) | paper | Δ | ε_c (%) | paper | Δ |\n|---|---|---|---|---|---|---|---|---|---|\n{md_rows}", SEEDS);
+    let _ = writeln!(r, "![Fig. 4a](fig4a.svg)\n![Fig. 4b](fig4b.svg)\n![Fig. 4c](fig4c.svg)\n");
+    let line = |d: &Done| {
+        format!(
+            "| {} | {} | {:.3} | {:.2} | {}/{} | {:.1} | {:.1e} | {:.0} | {:.2} |",
+            d.case.id,
+            d.summary.E_GPa.map_or("n/a".into(), |e| format!("{e:.1}")),
+            d.summary.sigma_c_GPa,
+            d.summary.eps_c_percent,
+            d.summary.crosslinks_broken,
+            d.summary.crosslinks,
+            d.summary.temperature_rise_K,
+            d.summary.energy_balance_max_rel_error,
+            d.summary.wall_seconds,
+            d.summary.ms_per_step
+        )
+    };
+    let _ = writeln!(r, "## Every run\n\n| case | E (GPa) | σ_c (GPa) | ε_c (%) | links broken/placed | ΔT (K) | balance error | wall (s) | ms/step |\n|---|---|---|---|---|---|---|---|---|");
+    for d in done {
+        let _ = writeln!(r, "{}", line(d));
+    }
+    if let Some(md) = find(done, "md-g0.5-alpha2") {
+        let _ = writeln!(r, "\n## MD comparison\n\nγ = 0.5 with α = 2: σ_c = {:.2} GPa; the paper extrapolates ≈ 18 GPa from MD of (5,5) bundles.", md.summary.sigma_c_GPa);
+    }
+    let _ = writeln!(r, "\n## vdW parameter sets\n\nTwo parallel (10,10) tubes: atomistic LJ {:.3} Å, {:.4} eV/Å; paper set {:.3} Å, {:.4} eV/Å; fitted set {} (docs/calibration.md).\n", calib.tt_atomistic.d_eq_a, calib.tt_atomistic.e_min_ev_per_a, calib.tt_paper.d_eq_a, calib.tt_paper.e_min_ev_per_a, calib.tt_fitted.map_or("n/a".into(), |t| format!("{:.3} Å, {:.4} eV/Å", t.d_eq_a, t.e_min_ev_per_a)));
+    let _ = writeln!(r, "| γ | E paper set | E fitted set | σ_c paper set | σ_c fitted set |\n|---|---|---|---|---|");
+    for g in ["0", "0.2"] {
+        if let (Some(a), Some(b)) = (find(done, &format!("table1-g{g}-s1")), find(done, &format!("fitted-g{g}"))) {
+            let f = |e: Option<f64>| e.map_or("n/a".into(), |e| format!("{e:.1}"));
+            let _ = writeln!(
+                r,
+                "| {g} | {} | {} | {:.3} | {:.3} |",
+                f(a.summary.E_GPa),
+                f(b.summary.E_GPa),
+                a.summary.sigma_c_GPa,
+                b.summary.sigma_c_GPa
+            );
+        }
+    }
+    let _ = writeln!(
+        r,
+        "\n## Isotropic versus anisotropic vdW: pulling one tube through a 7-tube bundle\n\n![pull-out](pullout.svg)\n"
+    );
+    for p in pulls {
+        let _ = writeln!(
+            r,
+            "- {}: mean drag {:.3} eV/Å, peak-to-peak {:.3} eV/Å over the second half",
+            if p.law == "paper" { "anisotropic" } else { "isotropic" },
+            p.mean_force_ev_per_a,
+            p.force_span_ev_per_a
+        );
+    }
+    let _ = writeln!(r, "\n## Energy components (Fig. 3, below), slip (Fig. 3, above), force chains (Fig. 2)\n");
+    for g in ["0", "0.1", "0.2"] {
+        let _ = writeln!(r, "![energy γ={g}](fig3-energy-g{g}.svg)\n![slip γ={g}](fig3-slip-g{g}.svg)\n![chains γ={g}](fig2-chains-g{g}.svg)\n");
+    }
+    let _ = writeln!(
+        r,
+        "3-D views: `runs/<case>/vtk/elements_final.vtk` and `chains_final.vtk` (ParaView; not committed).\n"
+    );
+    if let Some(d) = find(done, "table1-g0.2-s1") {
+        if let Some(rel) = &d.summary.relaxation {
+            let _ = writeln!(r, "## Relaxation (γ = 0.2, seed 1)\n\nLength change {:+.3} % (paper ≈ −0.3 %); strain energy of the tubes {:+.3} kJ/kg, total potential energy {:+.3} kJ/kg (paper: elastic energy −0.5 kJ/kg). Temperature rise of the test {:.0} K (paper ≈ 120 K for γ = 0.2).\n", rel.length_change_percent, rel.strain_energy_change_kj_per_kg, rel.potential_change_kj_per_kg, d.summary.temperature_rise_K);
+        }
+    }
+    let e_cnt = 1029.0;
+    let st = 142.7;
+    let r0 = done.first().map_or(17.1, |d| d.case.cfg.bundle.spacing_a);
+    let sc = 0.75 * 3f64.sqrt() * r0 * r0; // area per tube in the hexagonal bundle, Å²
+    let _ = writeln!(r, "## Ideal bundle\n\nE_CNT·S_t/S_c = {e_cnt} GPa × {st} / {sc:.1} = {:.0} GPa (paper 385 GPa); ideal strength 150 GPa × S_t/S_c = {:.0} GPa (paper 56 GPa).\n", e_cnt * st / sc, 150.0 * st / sc);
+    let _ = writeln!(r, "## Parameters and where they come from\n\n- segment, bonds, cross-link: the paper's values (`ModelParams::paper_defaults`; docs/calibration.md derives each);\n- vdW: the published anisotropic set, and the set fitted by cnt-calib to a 12-6 LJ reference;\n- protocol and damping: `RunConfig::{}` (docs/bundle-test.md gives the studies behind the defaults).\n\n```toml\n{}```\n", if opts.quick { "small" } else { "paper" }, toml_of(&done[0].case.cfg));
+    let total_steps: u64 = done.iter().map(|d| d.summary.steps).sum();
+    let _ = writeln!(
+        r,
+        "## Cost\n\n{} runs, {} steps in all; suite wall time {:.0} s ({:.1} min) on {} threads.",
+        done.len(),
+        total_steps,
+        suite_seconds,
+        suite_seconds / 60.0,
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    );
+    write(out, "report.md", &r)
+}
+
+fn toml_of(cfg: &RunConfig) -> String {
+    toml::to_string_pretty(cfg).expect("config serialises")
+}

@@ -1,0 +1,33 @@
+//! `cargo xtask reproduce --quick` end to end on the small preset.
+
+#[test]
+fn quick_suite_writes_report_and_table() {
+    let out = std::env::temp_dir().join(format!("xtask-quick-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let dir = xtask::reproduce(&xtask::Options { quick: true, out: Some(out.clone()) }).unwrap();
+    let table = std::fs::read_to_string(dir.join("table1.csv")).unwrap();
+    let rows: Vec<&str> = table.lines().collect();
+    assert_eq!(rows.len(), 5, "{table}");
+    for row in &rows[1..] {
+        let v: Vec<f64> = row.split(',').map(|x| x.parse().unwrap()).collect();
+        assert_eq!(v.len(), 13);
+        // Relative errors are computed from the run means and the paper's values.
+        assert!((v[10] - (v[1] - v[7]) / v[7]).abs() < 1e-3);
+    }
+    let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    for needle in ["Table I", "MD comparison", "vdW parameter sets", "pull-out", "Relaxation", "Ideal bundle", "Cost"] {
+        assert!(report.contains(needle), "report lacks {needle}");
+    }
+    for f in [
+        "fig4a.svg",
+        "fig4b.svg",
+        "fig4c.svg",
+        "pullout.svg",
+        "fig3-energy-g0.2.svg",
+        "fig3-slip-g0.2.svg",
+        "fig2-chains-g0.2.svg",
+    ] {
+        assert!(dir.join(f).exists(), "{f} missing");
+    }
+    std::fs::remove_dir_all(&out).ok();
+}
