@@ -453,6 +453,13 @@ impl TensileTest {
                 self.state.wall_seconds = wall0 + t0.elapsed().as_secs_f64();
                 self.checkpoint()?;
             }
+            let every = self.cfg.protocol.vtk_every;
+            let loading = matches!(self.state.stage, Stage::Ramp | Stage::Pull);
+            if every > 0 && loading && self.state.stage_step.is_multiple_of(every) {
+                if let Some(dir) = &self.out_dir {
+                    crate::output::write_vtk(self, &dir.join("vtk"), &format!("{step:09}"))?;
+                }
+            }
             if self.progress {
                 let frac = (step as f64 / total as f64).min(1.0);
                 let pct = (frac * 100.0) as i64;

@@ -16,7 +16,21 @@ fn tmp(name: &str) -> std::path::PathBuf {
 #[test]
 fn small_run_writes_every_output() {
     let out = tmp("ok");
-    let o = bt(&["tension", "--preset", "small", "--gamma", "0.2", "--out", out.to_str().unwrap(), "--quiet"]);
+    std::fs::create_dir_all(&out).unwrap();
+    let cfg = out.with_extension("toml");
+    std::fs::write(&cfg, "[protocol]\nvtk_every = 500\n").unwrap();
+    let o = bt(&[
+        "tension",
+        "--preset",
+        "small",
+        "--gamma",
+        "0.2",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains("Young's modulus") && stdout.contains("peak stress"));
@@ -50,10 +64,16 @@ fn small_run_writes_every_output() {
     ] {
         assert!(!v[k].is_null(), "summary.json lacks {k}");
     }
+    let frames = std::fs::read_dir(out.join("vtk"))
+        .unwrap()
+        .filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().starts_with("elements_0"))
+        .count();
+    assert!(frames >= 2, "{frames} VTK frames");
     // Resuming a finished run reproduces it.
     let o = bt(&["resume", out.to_str().unwrap(), "--quiet"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     std::fs::remove_dir_all(&out).ok();
+    std::fs::remove_file(&cfg).ok();
 }
 
 fn expect_failure(args: &[&str], out: &Path, needle: &str) {
