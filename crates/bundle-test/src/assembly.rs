@@ -4,8 +4,8 @@
 use cnt_calib::ModelParams;
 use dem_contacts::adapters::{CrosslinkLaw, EndContactLaw, EvmBondLaw, ModeSlots, ParallelBondLaw};
 use dem_contacts::{
-    vdw_aniso, vdw_iso, viscous, AnisoVdwParams, CrosslinkParams, CrosslinkState, EndContactParams, EvmState,
-    IsoVdwParams, ParallelBondParams, ParallelBondState, ViscousParams,
+    vdw_iso, viscous, AnisoVdwLaw, CrosslinkParams, CrosslinkState, EndContactParams, EvmState, IsoVdwParams,
+    ParallelBondParams, ParallelBondState, ViscousParams,
 };
 use dem_core::{
     BondList, ElementInit, Elements, Energies, PairLaw, PairOut, Quat, RotationScheme, Simulation, StepParams, Vec3,
@@ -38,8 +38,8 @@ pub mod slot {
 /// The vdW law between rows.
 #[derive(Clone, Copy, Debug)]
 pub enum VdwLaw {
-    /// Anisotropic (paper or fitted set).
-    Aniso(AnisoVdwParams),
+    /// Anisotropic (paper or fitted set), prepared.
+    Aniso(AnisoVdwLaw),
     /// Isotropic.
     Iso(IsoVdwParams),
 }
@@ -48,7 +48,7 @@ impl VdwLaw {
     /// Cutoff on the centre distance, Å.
     pub fn cutoff_a(&self) -> f64 {
         match self {
-            VdwLaw::Aniso(p) => p.cutoff_a,
+            VdwLaw::Aniso(p) => p.params.cutoff_a,
             VdwLaw::Iso(p) => p.cutoff_a,
         }
     }
@@ -71,7 +71,7 @@ impl PairLaw for InterRowLaw {
     fn eval(&self, el: &Elements, i: usize, j: usize, e: &mut Energies) -> PairOut {
         let (a, b) = (el.state(i), el.state(j));
         let (cons, u) = match &self.vdw {
-            VdwLaw::Aniso(p) => vdw_aniso(p, &a, &b),
+            VdwLaw::Aniso(p) => p.eval(&a, &b),
             VdwLaw::Iso(p) => vdw_iso(p, &a, &b),
         };
         e[self.slot] += u;
@@ -269,11 +269,11 @@ pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigErro
     // Simulation.
     let vdw = match cfg.model.vdw.as_str() {
         "isotropic" => VdwLaw::Iso(params.vdw_isotropic),
-        "fitted" => VdwLaw::Aniso(params.vdw_fitted.ok_or_else(|| ConfigError {
+        "fitted" => VdwLaw::Aniso(AnisoVdwLaw::new(&params.vdw_fitted.ok_or_else(|| ConfigError {
             key: "model.vdw".into(),
             msg: "'fitted' needs a params file with a fitted vdW set (cnt-calib --out)".into(),
-        })?),
-        _ => VdwLaw::Aniso(params.vdw_paper),
+        })?)),
+        _ => VdwLaw::Aniso(AnisoVdwLaw::new(&params.vdw_paper)),
     };
     let step = StepParams {
         dt_fs: cfg.protocol.dt_fs,

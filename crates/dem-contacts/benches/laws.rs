@@ -47,7 +47,8 @@ fn benches(c: &mut Criterion) {
     let pv = ViscousParams { c_ev_fs_per_a2: 100.0, c_rot_ev_fs: 100.0 };
     let mut g = c.benchmark_group("laws");
     g.throughput(Throughput::Elements(n as u64));
-    g.bench_function("vdw_aniso_pair", |b| b.iter(|| pairs.iter().map(|(x, y)| vdw_aniso(&pa, x, y).1).sum::<f64>()));
+    let law = AnisoVdwLaw::new(&pa);
+    g.bench_function("vdw_aniso_pair", |b| b.iter(|| pairs.iter().map(|(x, y)| law.eval(x, y).1).sum::<f64>()));
     g.bench_function("vdw_iso_pair", |b| b.iter(|| pairs.iter().map(|(x, y)| vdw_iso(&pi, x, y).1).sum::<f64>()));
     g.bench_function("viscous_pair", |b| b.iter(|| pairs.iter().map(|(x, y)| viscous(&pv, x, y).1).sum::<f64>()));
     g.bench_function("parallel_bond", |b| {

@@ -33,6 +33,6 @@ pub use evm_bond::{evm_bond, EvmParams, EvmState};
 pub use parallel_bond::{
     parallel_bond, BondEnergy, BondSection, BondStrength, ParallelBondOut, ParallelBondParams, ParallelBondState,
 };
-pub use vdw_aniso::{vdw_aniso, AnisoVdwParams};
+pub use vdw_aniso::{vdw_aniso, AnisoVdwLaw, AnisoVdwParams};
 pub use vdw_iso::{vdw_iso, IsoVdwParams};
 pub use viscous::{viscous, ViscousParams};

@@ -167,57 +167,125 @@ pub fn theta_norm(coef: &[f64; 5], c: f64) -> (f64, f64) {
     (th, dth)
 }
 
+/// The law with every parameter-only quantity precomputed: Θ as a degree-5
+/// polynomial in y = cos²θ (T_2k(c) = T_k(2y − 1)), w at the switch, 1/R.
+/// Build once per parameter set; [`vdw_aniso`] builds one per call.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AnisoVdwLaw {
+    /// The parameters.
+    pub params: AnisoVdwParams,
+    theta_poly: [f64; 6],
+    w_const: f64,
+    inv_r: f64,
+    cut2: f64,
+}
+
+impl AnisoVdwLaw {
+    /// Precomputes the law for `p`.
+    pub fn new(p: &AnisoVdwParams) -> Self {
+        // P_k(y) = T_2k(√y) by P_{k+1} = 2(2y − 1)P_k − P_{k−1}, P_0 = 1, P_1 = 2y − 1.
+        let mut polys = vec![[0.0f64; 6]; 6];
+        polys[0][0] = 1.0;
+        polys[1][0] = -1.0;
+        polys[1][1] = 2.0;
+        for k in 1..5 {
+            let mut next = [0.0; 6];
+            for d in 0..6 {
+                let pk = polys[k][d];
+                if d + 1 < 6 {
+                    next[d + 1] += 4.0 * pk;
+                }
+                next[d] -= 2.0 * pk + polys[k - 1][d];
+            }
+            polys[k + 1] = next;
+        }
+        let mut theta_poly = [0.0; 6];
+        theta_poly[0] = 1.0;
+        for (k, ck) in p.c.iter().enumerate() {
+            let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
+            theta_poly[0] += ck * sign;
+            for d in 0..6 {
+                theta_poly[d] += ck * polys[k + 1][d];
+            }
+        }
+        Self {
+            params: *p,
+            theta_poly,
+            w_const: p.c_g * pow_neg(p.w_switch, -p.delta),
+            inv_r: 1.0 / p.radius_a,
+            cut2: p.cutoff_a * p.cutoff_a,
+        }
+    }
+
+    /// Θ and dΘ/dc at c = cos θ.
+    #[inline]
+    pub fn theta(&self, c: f64) -> (f64, f64) {
+        let y = c * c;
+        let t = &self.theta_poly;
+        let th = t[0] + y * (t[1] + y * (t[2] + y * (t[3] + y * (t[4] + y * t[5]))));
+        let dy = t[1] + y * (2.0 * t[2] + y * (3.0 * t[3] + y * (4.0 * t[4] + y * 5.0 * t[5])));
+        (th, 2.0 * c * dy)
+    }
+
+    /// Evaluates the contact between `a` (i) and `b` (j): forces, torques
+    /// and U (eV). Zero beyond the cutoff.
+    #[inline]
+    pub fn eval(&self, a: &BodyState, b: &BodyState) -> (PairForces, f64) {
+        let p = &self.params;
+        let r = b.pos - a.pos;
+        let l2 = r.norm_squared();
+        if l2 >= self.cut2 {
+            return (PairForces::ZERO, 0.0);
+        }
+        let l = l2.sqrt();
+        let inv_l = 1.0 / l;
+        let n = r * inv_l;
+        let b1 = a.axis();
+        let mut b2 = b.axis();
+        if b1.dot(&b2) < 0.0 {
+            b2 = -b2;
+        }
+        let g = b1.dot(&b2).min(1.0);
+        let sum = b1 + b2;
+        let inv_m = 1.0 / sum.norm(); // |b1 + b2| ≥ √2 because g ≥ 0
+        let b3 = sum * inv_m;
+        let c = b3.dot(&n).clamp(-1.0, 1.0);
+
+        let (th, dth_dc) = self.theta(c);
+        let inv_rth = self.inv_r / th;
+        let dval = l * inv_rth - 2.0;
+        let (v, dv) = radial(p.eps_ev, p.a, p.b, p.alpha, p.beta, p.core_d, dval);
+        let (w_t, dw_t) = taper(l, p.taper_start_a, p.cutoff_a);
+        let x = l * self.inv_r;
+        let (wa, dwa) = if x > p.w_switch {
+            let wa = p.c_g * pow_neg(x, -p.delta);
+            (wa, p.delta * wa * inv_l)
+        } else {
+            (self.w_const, 0.0)
+        };
+        let s2 = 1.0 - g * g;
+        let gg = 1.0 + 2.0 * wa * s2;
+        let u = gg * w_t * v;
+
+        let u_l = 2.0 * dwa * s2 * w_t * v + gg * dw_t * v + gg * w_t * dv * inv_rth;
+        let u_c = gg * w_t * dv * (-l * dth_dc * inv_rth / th);
+        let u_g = -4.0 * wa * g * w_t * v;
+
+        // ∂U/∂x_j = U_L n + U_c (b3 − c n)/L
+        let grad_j = n * u_l + (b3 - n * c) * (u_c * inv_l);
+        let perp = n - b3 * c;
+        let b12 = b1.cross(&b2) * u_g;
+        let tau_i = -(b1.cross(&perp) * (u_c * inv_m) + b12);
+        let tau_j = -(b2.cross(&perp) * (u_c * inv_m) - b12);
+        (PairForces { force_i: grad_j, force_j: -grad_j, torque_i: tau_i, torque_j: tau_j }, u)
+    }
+}
+
 /// Evaluates the anisotropic contact between `a` (i) and `b` (j). Returns
-/// forces, torques and the energy U, eV. Zero beyond the cutoff.
+/// forces, torques and the energy U, eV. Zero beyond the cutoff. Builds an
+/// [`AnisoVdwLaw`] per call; hot loops should build one once.
 pub fn vdw_aniso(p: &AnisoVdwParams, a: &BodyState, b: &BodyState) -> (PairForces, f64) {
-    let r = b.pos - a.pos;
-    let l2 = r.norm_squared();
-    if l2 >= p.cutoff_a * p.cutoff_a {
-        return (PairForces::ZERO, 0.0);
-    }
-    let l = l2.sqrt();
-    let inv_l = 1.0 / l;
-    let n = r * inv_l;
-    let b1 = a.axis();
-    let mut b2 = b.axis();
-    if b1.dot(&b2) < 0.0 {
-        b2 = -b2;
-    }
-    let g = b1.dot(&b2).min(1.0);
-    let sum = b1 + b2;
-    let inv_m = 1.0 / sum.norm(); // |b1 + b2| ≥ √2 because g ≥ 0
-    let b3 = sum * inv_m;
-    let c = b3.dot(&n).clamp(-1.0, 1.0);
-
-    let rr = p.radius_a;
-    let (th, dth_dc) = theta_norm(&p.c, c);
-    let inv_rth = 1.0 / (rr * th);
-    let dval = l * inv_rth - 2.0;
-    let (v, dv) = radial(p.eps_ev, p.a, p.b, p.alpha, p.beta, p.core_d, dval);
-    let (w_t, dw_t) = taper(l, p.taper_start_a, p.cutoff_a);
-    let x = l / rr;
-    // x^δ with δ < 0 (−7.5 published): powi and one sqrt instead of powf.
-    let (wa, dwa) = if x > p.w_switch {
-        let wa = p.c_g * pow_neg(x, -p.delta);
-        (wa, p.delta * wa * inv_l)
-    } else {
-        (p.c_g * pow_neg(p.w_switch, -p.delta), 0.0)
-    };
-    let s2 = 1.0 - g * g;
-    let gg = 1.0 + 2.0 * wa * s2;
-    let u = gg * w_t * v;
-
-    let u_l = 2.0 * dwa * s2 * w_t * v + gg * dw_t * v + gg * w_t * dv * inv_rth;
-    let u_c = gg * w_t * dv * (-l * dth_dc * inv_rth / th);
-    let u_g = -4.0 * wa * g * w_t * v;
-
-    // ∂U/∂x_j = U_L n + U_c (b3 − c n)/L
-    let grad_j = n * u_l + (b3 - n * c) * (u_c * inv_l);
-    let perp = n - b3 * c;
-    let b12 = b1.cross(&b2) * u_g;
-    let tau_i = -(b1.cross(&perp) * (u_c * inv_m) + b12);
-    let tau_j = -(b2.cross(&perp) * (u_c * inv_m) - b12);
-    (PairForces { force_i: grad_j, force_j: -grad_j, torque_i: tau_i, torque_j: tau_j }, u)
+    AnisoVdwLaw::new(p).eval(a, b)
 }
 
 /// Energy only (same law), eV; for sums over many pairs.
@@ -234,4 +302,21 @@ pub fn vdw_aniso_geometry(p: &AnisoVdwParams, r: Vec3, axis_i: Vec3, axis_j: Vec
     let qb = Quat::rotation_between(&Vec3::x(), &axis_j)
         .unwrap_or_else(|| Quat::from_axis_angle(&Vec3::z_axis(), std::f64::consts::PI));
     vdw_aniso_energy(p, &BodyState::at_rest(Vec3::zeros(), qa), &BodyState::at_rest(r, qb))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn theta_polynomial_equals_chebyshev_sum() {
+        let p = AnisoVdwParams::default();
+        let law = AnisoVdwLaw::new(&p);
+        for k in 0..=200 {
+            let c = -1.0 + k as f64 / 100.0;
+            let (a, da) = theta_norm(&p.c, c);
+            let (b, db) = law.theta(c);
+            assert!((a - b).abs() < 1e-13 && (da - db).abs() < 1e-12, "c = {c}: {a} {b}, {da} {db}");
+        }
+    }
 }
