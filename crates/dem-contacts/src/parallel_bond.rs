@@ -154,18 +154,20 @@ pub struct ParallelBondOut {
 
 /// Evaluates the parallel bond between i (`a`) and j (`b`).
 pub fn parallel_bond(p: &ParallelBondParams, s: &ParallelBondState, a: &BodyState, b: &BodyState) -> ParallelBondOut {
-    let ri = a.orient * s.anchor_i;
-    let rj = b.orient * s.anchor_j;
+    // Rotation matrices once; five products below.
+    let rot_i = a.orient.to_rotation_matrix();
+    let rot_i = rot_i.matrix();
+    let ri = rot_i * s.anchor_i;
+    let rj = b.orient.to_rotation_matrix().matrix() * s.anchor_j;
     let gap_w = (b.pos + rj) - (a.pos + ri);
-    let d = a.orient.inverse_transform_vector(&gap_w);
+    let d = rot_i.tr_mul(&gap_w);
     let kd = Vec3::new(p.k_axial_ev_per_a2 * d.x, p.k_shear_ev_per_a2 * d.y, p.k_shear_ev_per_a2 * d.z);
-    let g = a.orient * kd; // ∂U/∂x_j, world
+    let g = rot_i * kd; // ∂U/∂x_j, world
     let q_rel = a.orient.inverse() * b.orient * s.rest_inv;
     let th = so3::log(&q_rel);
     let kt = Vec3::new(p.k_twist_ev_per_rad2 * th.x, p.k_bend_ev_per_rad2 * th.y, p.k_bend_ev_per_rad2 * th.z);
-    let m = a.orient * (so3::inv_left_jacobian_t(&th) * kt);
-    let forces =
-        PairForces { force_i: g, force_j: -g, torque_i: (gap_w + ri).cross(&g) + m, torque_j: -rj.cross(&g) - m };
+    let m = rot_i * so3::inv_left_jacobian_t_mul(&th, &kt);
+    let forces = PairForces { force_i: g, force_j: -g, torque_i: (gap_w + ri).cross(&g) + m, torque_j: -rj.cross(&g) - m };
     let energy = BondEnergy {
         stretch: 0.5 * p.k_axial_ev_per_a2 * d.x * d.x,
         shear: 0.5 * p.k_shear_ev_per_a2 * (d.y * d.y + d.z * d.z),
