@@ -10,7 +10,7 @@ fn quick_suite_writes_report_and_table() {
     assert_eq!(rows.len(), 5, "{table}");
     for row in &rows[1..] {
         let v: Vec<f64> = row.split(',').map(|x| x.parse().unwrap()).collect();
-        assert_eq!(v.len(), 13);
+        assert_eq!(v.len(), 14);
         // Relative errors are computed from the run means and the paper's values.
         assert!((v[10] - (v[1] - v[7]) / v[7]).abs() < 1e-3);
     }

@@ -99,6 +99,7 @@ fn table(s: &Summary, dir: &std::path::Path) -> String {
         f(s.E_GPa),
         s.E_window_percent.map_or("n/a".into(), |w| format!("{:.3}–{:.3}", w.0, w.1))
     );
+    t += &format!("  secant modulus sigma_c/eps_c {:>8} GPa\n", f(s.E_secant_GPa));
     t += &format!("  peak stress sigma_c        {:>10.3} GPa\n", s.sigma_c_GPa);
     t += &format!("  strain at peak eps_c       {:>10.3} %\n", s.eps_c_percent);
     t += &format!("  cross-links (broken)       {:>10} ({})\n", s.crosslinks, s.crosslinks_broken);

@@ -123,6 +123,9 @@ pub struct Summary {
     pub E_GPa: Option<f64>,
     /// Modulus window (strain %).
     pub E_window_percent: Option<(f64, f64)>,
+    /// Secant modulus to the peak, σ_c/ε_c, GPa (the paper's E values lie within
+    /// 10 % of 0.9 × this; docs/bundle-test.md).
+    pub E_secant_GPa: Option<f64>,
     /// Peak stress, GPa.
     pub sigma_c_GPa: f64,
     /// Strain at the peak, %.
@@ -513,6 +516,7 @@ impl TensileTest {
         Summary {
             E_GPa: e.map(|x| x.0),
             E_window_percent: e.map(|x| (x.2, x.3)),
+            E_secant_GPa: (eps_c > 0.0).then(|| 100.0 * sig_c / eps_c),
             sigma_c_GPa: sig_c,
             eps_c_percent: eps_c,
             crosslinks: self.bundle.layout.crosslinks,

@@ -167,7 +167,8 @@ pub fn parallel_bond(p: &ParallelBondParams, s: &ParallelBondState, a: &BodyStat
     let th = so3::log(&q_rel);
     let kt = Vec3::new(p.k_twist_ev_per_rad2 * th.x, p.k_bend_ev_per_rad2 * th.y, p.k_bend_ev_per_rad2 * th.z);
     let m = rot_i * so3::inv_left_jacobian_t_mul(&th, &kt);
-    let forces = PairForces { force_i: g, force_j: -g, torque_i: (gap_w + ri).cross(&g) + m, torque_j: -rj.cross(&g) - m };
+    let forces =
+        PairForces { force_i: g, force_j: -g, torque_i: (gap_w + ri).cross(&g) + m, torque_j: -rj.cross(&g) - m };
     let energy = BondEnergy {
         stretch: 0.5 * p.k_axial_ev_per_a2 * d.x * d.x,
         shear: 0.5 * p.k_shear_ev_per_a2 * (d.y * d.y + d.z * d.z),

@@ -61,7 +61,12 @@ mod tests {
 
     #[test]
     fn jacobian_matches_finite_difference() {
-        for theta in [Vec3::new(0.3, -0.2, 0.5), Vec3::new(1e-5, 2e-5, 0.0), Vec3::new(2.0, 1.0, -0.5), Vec3::new(0.011, -0.004, 0.003)] {
+        for theta in [
+            Vec3::new(0.3, -0.2, 0.5),
+            Vec3::new(1e-5, 2e-5, 0.0),
+            Vec3::new(2.0, 1.0, -0.5),
+            Vec3::new(0.011, -0.004, 0.003),
+        ] {
             let q = Quat::from_scaled_axis(theta);
             let jt = inv_left_jacobian_t(&theta);
             let h = 1e-6;
@@ -73,7 +78,10 @@ mod tests {
                 let col = jt.row(a).transpose();
                 assert!((d - col).norm() < 1e-7, "{d} vs {col}");
             }
-            assert!((jt * Vec3::new(0.3, 0.1, -0.2) - inv_left_jacobian_t_mul(&theta, &Vec3::new(0.3, 0.1, -0.2))).norm() < 1e-15);
+            assert!(
+                (jt * Vec3::new(0.3, 0.1, -0.2) - inv_left_jacobian_t_mul(&theta, &Vec3::new(0.3, 0.1, -0.2))).norm()
+                    < 1e-15
+            );
         }
     }
 
