@@ -230,8 +230,22 @@ pub fn fit(start: &AnisoVdwParams, free: &[FitParam], data: &FitData) -> Result<
                 norm2 += v * v;
             }
             scale[c] = norm2.sqrt();
-            if scale[c] == 0.0 || !scale[c].is_finite() {
-                return Err(CalibError::Fit(format!("parameter {} does not affect any residual", fp.name())));
+            if !scale[c].is_finite() {
+                return Err(CalibError::Fit(format!("parameter {} gives a non-finite residual", fp.name())));
+            }
+        }
+        // Sensitivity to a relative change of each parameter; a column at
+        // round-off level means the data do not see that parameter. Measured:
+        // real parameters ≥ 1.6e-3 of the largest, round-off ≈ 6e-9.
+        let sens: Vec<f64> = free.iter().zip(&scale).map(|(fp, sc)| sc * fp.get(&p).abs().max(1e-3)).collect();
+        let smax = sens.iter().cloned().fold(0.0, f64::max);
+        for (c, fp) in free.iter().enumerate() {
+            if sens[c].is_nan() || sens[c] <= 1e-6 * smax {
+                return Err(CalibError::Fit(format!(
+                    "the data cannot determine parameter {} (no residual depends on it; relative sensitivity {:.1e})",
+                    fp.name(),
+                    sens[c] / smax
+                )));
             }
             for i in 0..m {
                 jac[(i, c)] /= scale[c];
