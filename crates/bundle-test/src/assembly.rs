@@ -68,19 +68,17 @@ impl PairLaw for InterRowLaw {
     fn is_candidate(&self, el: &Elements, i: usize, j: usize) -> bool {
         el.row[i] != el.row[j]
     }
-    fn eval(&self, el: &Elements, i: usize, j: usize, e: &mut Energies) -> PairOut {
+    fn eval(&self, el: &Elements, i: usize, j: usize, e: &mut Energies, out: &mut PairOut) {
         let (a, b) = (el.state(i), el.state(j));
         let (cons, u) = match &self.vdw {
             VdwLaw::Aniso(p) => p.eval(&a, &b),
             VdwLaw::Iso(p) => vdw_iso(p, &a, &b),
         };
         e[self.slot] += u;
-        let diss = if self.viscous.c_ev_fs_per_a2 > 0.0 || self.viscous.c_rot_ev_fs > 0.0 {
-            viscous(&self.viscous, &a, &b).0
-        } else {
-            dem_core::PairForces::ZERO
-        };
-        PairOut { cons, diss }
+        out.cons = cons;
+        if self.viscous.c_ev_fs_per_a2 > 0.0 || self.viscous.c_rot_ev_fs > 0.0 {
+            out.diss = viscous(&self.viscous, &a, &b).0;
+        }
     }
 }
 

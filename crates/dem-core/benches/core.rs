@@ -13,16 +13,16 @@ impl PairLaw for Soft {
     fn is_candidate(&self, _: &Elements, _: usize, _: usize) -> bool {
         true
     }
-    fn eval(&self, el: &Elements, i: usize, j: usize, e: &mut Energies) -> PairOut {
+    fn eval(&self, el: &Elements, i: usize, j: usize, e: &mut Energies, out: &mut PairOut) {
         let d = el.pos[j] - el.pos[i];
         let r = d.norm();
         let s = 1.2 - r;
         if s <= 0.0 {
-            return PairOut::ZERO;
+            return;
         }
         e[0] += 0.5 * s * s;
         let f = d / r * s;
-        PairOut { cons: PairForces { force_i: -f, force_j: f, ..PairForces::ZERO }, ..PairOut::ZERO }
+        out.cons = PairForces { force_i: -f, force_j: f, ..PairForces::ZERO };
     }
 }
 

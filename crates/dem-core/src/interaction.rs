@@ -75,8 +75,9 @@ pub trait PairLaw: Send + Sync {
     fn is_candidate(&self, elements: &Elements, i: usize, j: usize) -> bool;
 
     /// Evaluates a candidate pair whose centre distance is below the list
-    /// cutoff. Adds its potential energy (eV) into `energy` slots.
-    fn eval(&self, elements: &Elements, i: usize, j: usize, energy: &mut Energies) -> PairOut;
+    /// cutoff: writes its forces into `out` (which arrives zeroed) and adds
+    /// its potential energy (eV) into `energy` slots.
+    fn eval(&self, elements: &Elements, i: usize, j: usize, energy: &mut Energies, out: &mut PairOut);
 }
 
 /// A law evaluated on stored bonds with a per-bond reference state.

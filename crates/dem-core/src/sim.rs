@@ -306,11 +306,10 @@ impl Simulation {
                     let mut e = [0.0; MAX_ENERGY_SLOTS];
                     for (o, &(i, j)) in outs.iter_mut().zip(pairs) {
                         let (i, j) = (i as usize, j as usize);
-                        *o = if (el.pos[j] - el.pos[i]).norm_squared() < cut2 {
-                            law.eval(el, i, j, &mut e)
-                        } else {
-                            PairOut::ZERO
-                        };
+                        *o = PairOut::ZERO;
+                        if (el.pos[j] - el.pos[i]).norm_squared() < cut2 {
+                            law.eval(el, i, j, &mut e, o);
+                        }
                     }
                     e
                 })

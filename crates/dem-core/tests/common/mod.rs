@@ -38,11 +38,11 @@ impl PairLaw for Aligning {
     fn is_candidate(&self, _el: &Elements, _i: usize, _j: usize) -> bool {
         true
     }
-    fn eval(&self, el: &Elements, i: usize, j: usize, e: &mut Energies) -> PairOut {
+    fn eval(&self, el: &Elements, i: usize, j: usize, e: &mut Energies, out: &mut PairOut) {
         let d = el.pos[j] - el.pos[i];
         let r = d.norm();
         if r >= self.rc {
-            return PairOut::ZERO;
+            return;
         }
         let a = 2.7;
         let u = 1.0 - r * r / (self.rc * self.rc);
@@ -60,10 +60,10 @@ impl PairLaw for Aligning {
         let fj = -d / r * du_dr;
         let ti = bi.cross(&bj) * (2.0 * self.kappa * w * c);
         let diss_f = (el.vel[j] - el.vel[i]) * self.c_visc; // on i
-        PairOut {
+        *out = PairOut {
             cons: PairForces { force_i: -fj, force_j: fj, torque_i: ti, torque_j: -ti },
             diss: PairForces { force_i: diss_f, force_j: -diss_f, ..PairForces::ZERO },
-        }
+        };
     }
 }
 
