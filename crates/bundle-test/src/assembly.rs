@@ -8,7 +8,8 @@ use dem_contacts::{
     ParallelBondParams, ParallelBondState, ViscousParams,
 };
 use dem_core::{
-    BondList, ElementInit, Elements, Energies, PairLaw, PairOut, Quat, RotationScheme, Simulation, StepParams, Vec3,
+    BodyState, BondLaw, BondList, ElementInit, Elements, Energies, PairLaw, PairOut, Quat, RotationScheme, Simulation,
+    StepParams, Vec3,
 };
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
@@ -181,6 +182,37 @@ fn row_offsets(cfg: &RunConfig, rows: usize) -> Vec<usize> {
     }
 }
 
+/// Bonds between consecutive segments of the same tube, into `weakened`
+/// where `split(i, j)` says so and into `normal` otherwise; returns the count.
+#[allow(clippy::too_many_arguments)]
+fn fill_tube_bonds<L: BondLaw>(
+    sim: &Simulation,
+    tube_of: &[u32],
+    rows: usize,
+    per_row: usize,
+    split: &dyn Fn(usize, usize) -> bool,
+    normal: &mut BondList<L>,
+    weakened: &mut BondList<L>,
+    state: fn(&BodyState, &BodyState) -> L::State,
+) -> usize {
+    let mut n = 0;
+    for r in 0..rows {
+        for p in 0..per_row - 1 {
+            let (i, j) = (r * per_row + p, r * per_row + p + 1);
+            if tube_of[i] == tube_of[j] {
+                let s = state(&sim.elements.state(i), &sim.elements.state(j));
+                if split(i, j) {
+                    weakened.push(i, j, s);
+                } else {
+                    normal.push(i, j, s);
+                }
+                n += 1;
+            }
+        }
+    }
+    n
+}
+
 /// Assembles the bundle and its simulation.
 pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigError> {
     cfg.validate()?;
@@ -303,9 +335,9 @@ pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigErro
         linked[j] = true;
     }
     let weak = c.bond_weakening;
-    let st = |sim: &Simulation, k: usize| sim.elements.state(k);
-    let mut n_bonds = 0;
+    let n_bonds;
     let mut n_ends = 0;
+    let st = |sim: &Simulation, k: usize| sim.elements.state(k);
     let (sets_bonds, sets_weak) = if cfg.model.bond == "evm" {
         let mut normal = BondList::new("tubes", EvmBondLaw { params: params.evm_bond, slots });
         let mut weakened = BondList::new(
@@ -321,20 +353,8 @@ pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigErro
                 slots,
             },
         );
-        for r in 0..rows {
-            for p in 0..per_row - 1 {
-                let (i, j) = (layout_id(r, p), layout_id(r, p + 1));
-                if tube_of[i] == tube_of[j] {
-                    let state = EvmState::new(&st(&sim, i), &st(&sim, j));
-                    if weak < 1.0 && (linked[i] || linked[j]) {
-                        weakened.push(i, j, state);
-                    } else {
-                        normal.push(i, j, state);
-                    }
-                    n_bonds += 1;
-                }
-            }
-        }
+        let split = |i: usize, j: usize| weak < 1.0 && (linked[i] || linked[j]);
+        n_bonds = fill_tube_bonds(&sim, &tube_of, rows, per_row, &split, &mut normal, &mut weakened, EvmState::new);
         (sim.add_bond_set(Box::new(normal)), sim.add_bond_set(Box::new(weakened)))
     } else {
         let base = params.parallel_bond;
@@ -347,20 +367,9 @@ pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigErro
         };
         let mut normal = BondList::new("tubes", ParallelBondLaw { params: base, slots });
         let mut weakened = BondList::new("tubes_weakened", ParallelBondLaw { params: wp, slots });
-        for r in 0..rows {
-            for p in 0..per_row - 1 {
-                let (i, j) = (layout_id(r, p), layout_id(r, p + 1));
-                if tube_of[i] == tube_of[j] {
-                    let state = ParallelBondState::new(&st(&sim, i), &st(&sim, j));
-                    if weak < 1.0 && (linked[i] || linked[j]) {
-                        weakened.push(i, j, state);
-                    } else {
-                        normal.push(i, j, state);
-                    }
-                    n_bonds += 1;
-                }
-            }
-        }
+        let split = |i: usize, j: usize| weak < 1.0 && (linked[i] || linked[j]);
+        n_bonds =
+            fill_tube_bonds(&sim, &tube_of, rows, per_row, &split, &mut normal, &mut weakened, ParallelBondState::new);
         (sim.add_bond_set(Box::new(normal)), sim.add_bond_set(Box::new(weakened)))
     };
     let mut ends = BondList::new(

@@ -93,6 +93,14 @@ pub fn write_results(t: &TensileTest, dir: &Path, summary: &Summary) -> Result<(
     Ok(())
 }
 
+/// Legacy-VTK POLYDATA header with the element centres as points.
+fn vtk_points(s: &mut String, title: &str, pos: &[dem_core::Vec3]) {
+    let _ = writeln!(s, "# vtk DataFile Version 3.0\n{title}\nASCII\nDATASET POLYDATA\nPOINTS {} double", pos.len());
+    for p in pos {
+        let _ = writeln!(s, "{:.4} {:.4} {:.4}", p.x, p.y, p.z);
+    }
+}
+
 /// Energy components against strain (the seed's Fig. 3, below).
 pub fn energy_plot(t: &TensileTest) -> String {
     let col = |f: &dyn Fn(&crate::run::Sample) -> f64| -> Vec<(f64, f64)> {
@@ -136,10 +144,7 @@ pub fn write_vtk(t: &TensileTest, dir: &Path, tag: &str) -> Result<(), RunError>
         linked[j as usize] = 1;
     }
     let mut s = String::new();
-    let _ = writeln!(s, "# vtk DataFile Version 3.0\ncnt-dem elements\nASCII\nDATASET POLYDATA\nPOINTS {n} double");
-    for p in &el.pos {
-        let _ = writeln!(s, "{:.4} {:.4} {:.4}", p.x, p.y, p.z);
-    }
+    vtk_points(&mut s, "cnt-dem elements", &el.pos);
     let _ = writeln!(s, "VERTICES {n} {}", 2 * n);
     for i in 0..n {
         let _ = writeln!(s, "1 {i}");
@@ -198,10 +203,7 @@ pub fn write_vtk(t: &TensileTest, dir: &Path, tag: &str) -> Result<(), RunError>
     }
     let m = lines.len();
     let mut c = String::new();
-    let _ = writeln!(c, "# vtk DataFile Version 3.0\ncnt-dem force chains\nASCII\nDATASET POLYDATA\nPOINTS {n} double");
-    for p in &el.pos {
-        let _ = writeln!(c, "{:.4} {:.4} {:.4}", p.x, p.y, p.z);
-    }
+    vtk_points(&mut c, "cnt-dem force chains", &el.pos);
     let _ = writeln!(c, "LINES {m} {}", 3 * m);
     for (i, j, _, _) in &lines {
         let _ = writeln!(c, "2 {i} {j}");
