@@ -130,3 +130,19 @@ fn resumed_run_matches_uninterrupted() {
     assert_eq!(full, resumed);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn evm_bond_option_runs_and_is_slightly_stiffer() {
+    let mut cfg = small(0.2);
+    cfg.model.bond = "evm".into();
+    let evm = run(cfg);
+    let pb = run(small(0.2));
+    println!(
+        "EVM: E {:?}, σ_c {:.3}; parallel: E {:?}, σ_c {:.3}",
+        evm.E_GPa, evm.sigma_c_GPa, pb.E_GPa, pb.sigma_c_GPa
+    );
+    assert!(evm.energy_balance_max_rel_error < 0.01);
+    // The EVM chain has no shear compliance; the parallel bond has GA/T.
+    assert!(evm.E_GPa.unwrap() > pb.E_GPa.unwrap());
+    assert!((evm.sigma_c_GPa / pb.sigma_c_GPa - 1.0).abs() < 0.1);
+}
