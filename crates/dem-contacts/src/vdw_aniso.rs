@@ -114,6 +114,41 @@ pub fn pow_neg(x: f64, p: f64) -> f64 {
     }
 }
 
+/// x^(−p) with the half-integer test done once (in [`AnisoVdwLaw::new`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum NegPow {
+    /// p = n/2 with n < 64.
+    Half(u32),
+    /// Any other p.
+    Real(f64),
+}
+
+impl NegPow {
+    fn new(p: f64) -> Self {
+        let twice = 2.0 * p;
+        if twice == twice.round() && (0.0..64.0).contains(&twice) {
+            NegPow::Half(twice as u32)
+        } else {
+            NegPow::Real(p)
+        }
+    }
+    #[inline(always)]
+    fn eval(self, x: f64) -> f64 {
+        match self {
+            NegPow::Half(n) => {
+                let inv = 1.0 / x;
+                let whole = pow_u(inv, n / 2);
+                if n & 1 == 0 {
+                    whole
+                } else {
+                    whole * inv.sqrt()
+                }
+            }
+            NegPow::Real(p) => x.powf(-p),
+        }
+    }
+}
+
 /// V(D) and dV/dD of the radial part (eV), with the linear close-range continuation.
 #[inline]
 pub fn radial(eps: f64, a: f64, b: f64, alpha: f64, beta: f64, core_d: f64, d: f64) -> (f64, f64) {
@@ -175,6 +210,9 @@ pub struct AnisoVdwLaw {
     /// The parameters.
     pub params: AnisoVdwParams,
     theta_poly: [f64; 6],
+    pow_alpha: NegPow,
+    pow_beta: NegPow,
+    pow_delta: NegPow,
     w_const: f64,
     inv_r: f64,
     cut2: f64,
@@ -211,9 +249,28 @@ impl AnisoVdwLaw {
         Self {
             params: *p,
             theta_poly,
+            pow_alpha: NegPow::new(p.alpha),
+            pow_beta: NegPow::new(p.beta),
+            pow_delta: NegPow::new(-p.delta),
             w_const: p.c_g * pow_neg(p.w_switch, -p.delta),
             inv_r: 1.0 / p.radius_a,
             cut2: p.cutoff_a * p.cutoff_a,
+        }
+    }
+
+    /// V(D) and dV/dD with the precomputed exponents (same as [`radial`]).
+    #[inline(always)]
+    fn radial(&self, d: f64) -> (f64, f64) {
+        let p = &self.params;
+        let dd = d.max(p.core_d);
+        let ra = p.a * self.pow_alpha.eval(dd);
+        let rb = p.b * self.pow_beta.eval(dd);
+        let v = 4.0 * p.eps_ev * (ra - rb);
+        let dv = 4.0 * p.eps_ev * (-p.alpha * ra + p.beta * rb) / dd;
+        if d >= p.core_d {
+            (v, dv)
+        } else {
+            (v + dv * (d - p.core_d), dv)
         }
     }
 
@@ -254,11 +311,11 @@ impl AnisoVdwLaw {
         let (th, dth_dc) = self.theta(c);
         let inv_rth = self.inv_r / th;
         let dval = l * inv_rth - 2.0;
-        let (v, dv) = radial(p.eps_ev, p.a, p.b, p.alpha, p.beta, p.core_d, dval);
+        let (v, dv) = self.radial(dval);
         let (w_t, dw_t) = taper(l, p.taper_start_a, p.cutoff_a);
         let x = l * self.inv_r;
         let (wa, dwa) = if x > p.w_switch {
-            let wa = p.c_g * pow_neg(x, -p.delta);
+            let wa = p.c_g * self.pow_delta.eval(x);
             (wa, p.delta * wa * inv_l)
         } else {
             (self.w_const, 0.0)
@@ -317,6 +374,20 @@ mod tests {
             let (a, da) = theta_norm(&p.c, c);
             let (b, db) = law.theta(c);
             assert!((a - b).abs() < 1e-13 && (da - db).abs() < 1e-12, "c = {c}: {a} {b}, {da} {db}");
+        }
+    }
+
+    #[test]
+    fn precomputed_radial_equals_radial() {
+        for (alpha, beta) in [(9.5, 4.0), (9.5776, 3.8628)] {
+            let p = AnisoVdwParams { alpha, beta, ..AnisoVdwParams::default() };
+            let law = AnisoVdwLaw::new(&p);
+            for k in 0..100 {
+                let d = 0.1 + k as f64 * 0.05;
+                let (a, da) = radial(p.eps_ev, p.a, p.b, p.alpha, p.beta, p.core_d, d);
+                let (b, db) = law.radial(d);
+                assert!((a - b).abs() <= 1e-14 * a.abs().max(1.0) && (da - db).abs() <= 1e-13 * da.abs().max(1.0));
+            }
         }
     }
 }
