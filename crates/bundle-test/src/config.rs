@@ -127,9 +127,9 @@ impl Default for ProtocolConfig {
             relax_steps: 10_000,
             equilibrate_steps: 1000,
             ramp_steps: 5000,
-            // 5e-4 Å/fs = 50 m/s. Halving it changes E by 2 % but σ_c by 6 %; the strength
-            // is weakly rate dependent (docs/bundle-test.md, grip-speed study).
-            grip_speed_a_per_fs: 5.0e-4,
+            // 2.5e-4 Å/fs = 25 m/s: halving it changes E by 1.2 % and σ_c by 3.7 %
+            // (docs/bundle-test.md, grip-speed study).
+            grip_speed_a_per_fs: 2.5e-4,
             grip_layers: 2,
             final_strain_percent: 6.0,
             stop_fraction: 0.3,
