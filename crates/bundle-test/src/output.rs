@@ -6,7 +6,7 @@ use std::fmt::Write;
 use std::path::Path;
 
 use dem_contacts::adapters::{CrosslinkLaw, ParallelBondLaw};
-use dem_contacts::{crosslink, parallel_bond, CrosslinkParams, CrosslinkState, ParallelBondParams, ParallelBondState};
+use dem_contacts::{crosslink, parallel_bond, CrosslinkParams, CrosslinkState};
 use dem_core::io::atomic_write;
 use dem_core::BondList;
 
@@ -93,6 +93,28 @@ pub fn write_results(t: &TensileTest, dir: &Path, summary: &Summary) -> Result<(
     Ok(())
 }
 
+/// Intra-tube bonds with their axial force (eV/Å, tension > 0: the pull on i
+/// along i's axis); `None` for bond models without that evaluation here (EVM).
+fn bond_axial_forces(t: &TensileTest) -> Vec<(usize, usize, Option<f64>)> {
+    let sim = &t.bundle.sim;
+    let el = &sim.elements;
+    let mut out = Vec::new();
+    for set in [t.bundle.sets.bonds, t.bundle.sets.bonds_weak] {
+        let bs = sim.bond_set(set);
+        match bs.as_any().downcast_ref::<BondList<ParallelBondLaw>>() {
+            Some(list) => {
+                for (&(i, j), st) in bs.pairs().iter().zip(list.states()) {
+                    let (i, j) = (i as usize, j as usize);
+                    let o = parallel_bond(&list.law.params, st, &el.state(i), &el.state(j));
+                    out.push((i, j, Some(o.forces.force_i.dot(&(el.orient[i] * dem_core::Vec3::x())))));
+                }
+            }
+            None => out.extend(bs.pairs().iter().map(|&(i, j)| (i as usize, j as usize, None))),
+        }
+    }
+    out
+}
+
 /// Legacy-VTK POLYDATA header with the element centres as points.
 fn vtk_points(s: &mut String, title: &str, pos: &[dem_core::Vec3]) {
     let _ = writeln!(s, "# vtk DataFile Version 3.0\n{title}\nASCII\nDATASET POLYDATA\nPOINTS {} double", pos.len());
@@ -171,25 +193,9 @@ pub fn write_vtk(t: &TensileTest, dir: &Path, tag: &str) -> Result<(), RunError>
     }
     write(dir, &format!("elements_{tag}.vtk"), &s)?;
 
-    // Force chains.
-    let mut lines: Vec<(usize, usize, f64, u8)> = Vec::new();
-    for set in [t.bundle.sets.bonds, t.bundle.sets.bonds_weak] {
-        let bs = sim.bond_set(set);
-        if let Some(list) = bs.as_any().downcast_ref::<BondList<ParallelBondLaw>>() {
-            let pp: ParallelBondParams = list.law.params;
-            for (&(i, j), st) in bs.pairs().iter().zip(list.states()) {
-                let st: &ParallelBondState = st;
-                let o = parallel_bond(&pp, st, &el.state(i as usize), &el.state(j as usize));
-                // Axial force, tension positive: the pull on i along i's axis.
-                let axial = o.forces.force_i.dot(&(el.orient[i as usize] * dem_core::Vec3::x()));
-                lines.push((i as usize, j as usize, axial, 0));
-            }
-        } else {
-            for &(i, j) in bs.pairs() {
-                lines.push((i as usize, j as usize, 0.0, 0));
-            }
-        }
-    }
+    // Force chains: bonds (axial force; 0 where the bond model has none here), links, broken links.
+    let mut lines: Vec<(usize, usize, f64, u8)> =
+        bond_axial_forces(t).into_iter().map(|(i, j, f)| (i, j, f.unwrap_or(0.0), 0)).collect();
     if let Some(list) = links.as_any().downcast_ref::<BondList<CrosslinkLaw>>() {
         let xp: CrosslinkParams = list.law.params;
         for (&(i, j), st) in links.pairs().iter().zip(list.states()) {
@@ -231,10 +237,7 @@ pub fn slip_map(t: &TensileTest) -> String {
     let xmax = l.nominal_length_a;
     let h = mt + rh * l.rows as f64 + 40.0;
     let mut s = String::new();
-    let _ = writeln!(
-        s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="12"><rect width="100%" height="100%" fill="white"/>"#
-    );
+    s.push_str(&crate::svg::svg_open(w, h));
     let _ = writeln!(
         s,
         r#"<text x="{}" y="20" text-anchor="middle">slip magnitude |δ| along the bundle, γ = {} (max {:.2} Å = dark red)</text>"#,
@@ -281,7 +284,6 @@ pub fn slip_map(t: &TensileTest) -> String {
 /// in tension and green in compression, width by force; intact cross-links
 /// grey, broken ones black.
 pub fn chains_projection(t: &TensileTest) -> String {
-    use dem_contacts::adapters::ParallelBondLaw;
     let sim = &t.bundle.sim;
     let el = &sim.elements;
     let l = &t.bundle.layout;
@@ -290,26 +292,11 @@ pub fn chains_projection(t: &TensileTest) -> String {
     let xmax = l.nominal_length_a * 1.05;
     let sx = |x: f64| 20.0 + x / xmax * (w - 40.0);
     let sy = |y: f64| h / 2.0 + 10.0 - y / ymax * (h / 2.0 - 30.0);
-    let mut forces = Vec::new();
-    for set in [t.bundle.sets.bonds, t.bundle.sets.bonds_weak] {
-        let bs = sim.bond_set(set);
-        if let Some(list) = bs.as_any().downcast_ref::<BondList<ParallelBondLaw>>() {
-            for (&(i, j), st) in bs.pairs().iter().zip(list.states()) {
-                let o = parallel_bond(&list.law.params, st, &el.state(i as usize), &el.state(j as usize));
-                forces.push((
-                    i as usize,
-                    j as usize,
-                    o.forces.force_i.dot(&(el.orient[i as usize] * dem_core::Vec3::x())),
-                ));
-            }
-        }
-    }
+    let forces: Vec<(usize, usize, f64)> =
+        bond_axial_forces(t).into_iter().filter_map(|(i, j, f)| f.map(|f| (i, j, f))).collect();
     let fmax = forces.iter().map(|f| f.2.abs()).fold(1e-12, f64::max);
     let mut s = String::new();
-    let _ = writeln!(
-        s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="12"><rect width="100%" height="100%" fill="white"/>"#
-    );
+    s.push_str(&crate::svg::svg_open(w, h));
     let _ = writeln!(
         s,
         r#"<text x="{}" y="16" text-anchor="middle">force chains (x–y projection), γ = {}, strain {:.2} %: bonds blue = tension, green = compression (max {:.2} nN); links grey = intact, black = broken</text>"#,

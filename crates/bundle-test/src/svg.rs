@@ -21,6 +21,13 @@ fn nice_ticks(lo: f64, hi: f64, n: usize) -> Vec<f64> {
     (0..=n * 2).map(|k| first + k as f64 * step).take_while(|v| *v <= hi + 1e-9 * span).collect()
 }
 
+/// Opening of an SVG document of `w` × `h` px on a white background.
+pub fn svg_open(w: f64, h: f64) -> String {
+    format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\"><rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
+    )
+}
+
 /// A line plot of `series` with axis labels and a legend.
 pub fn line_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> String {
     let (w, h, ml, mr, mt, mb) = (720.0, 440.0, 80.0, 180.0, 40.0, 60.0);
@@ -48,12 +55,7 @@ pub fn line_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> 
     y1 += pad;
     let sx = |x: f64| ml + (x - x0) / (x1 - x0) * (w - ml - mr);
     let sy = |y: f64| h - mb - (y - y0) / (y1 - y0) * (h - mt - mb);
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="12">"#
-    );
-    let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
+    let mut s = svg_open(w, h);
     let _ = writeln!(
         s,
         r#"<text x="{}" y="22" font-size="15" text-anchor="middle">{}</text>"#,
