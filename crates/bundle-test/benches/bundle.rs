@@ -5,8 +5,9 @@
 
 use bundle_test::{build, RunConfig};
 use cnt_calib::ModelParams;
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use dem_contacts::adapters::{CrosslinkLaw, ParallelBondLaw};
+use dem_contacts::vdw_aniso::LANES;
 use dem_contacts::{crosslink, parallel_bond, vdw_iso, AnisoVdwLaw, CrosslinkParams, IsoVdwParams, ParallelBondParams};
 use dem_core::{neighbour::cell_list_pairs, BodyState, BondList};
 
@@ -36,8 +37,44 @@ fn laws(c: &mut Criterion) {
     let mut g = c.benchmark_group("bundle_laws");
     g.sample_size(10);
     g.throughput(Throughput::Elements(pairs.len() as u64));
-    g.bench_function("vdw_aniso_pair", |bch| bch.iter(|| pairs.iter().map(|(x, y)| law.eval(x, y).1).sum::<f64>()));
-    g.bench_function("vdw_iso_pair", |bch| bch.iter(|| pairs.iter().map(|(x, y)| vdw_iso(&iso, x, y).1).sum::<f64>()));
+    // black_box on the forces: with only the energy used, the compiler
+    // would drop the force and torque arithmetic and time half a law.
+    g.bench_function("vdw_aniso_pair", |bch| {
+        bch.iter(|| {
+            pairs
+                .iter()
+                .map(|(x, y)| {
+                    let (f, u) = law.eval(x, y);
+                    black_box(f);
+                    u
+                })
+                .sum::<f64>()
+        })
+    });
+    g.bench_function("vdw_aniso_pair_lanes", |bch| {
+        bch.iter(|| {
+            pairs
+                .chunks_exact(LANES)
+                .map(|w| {
+                    let (f, u) = law.eval_lanes(std::array::from_fn(|k| &w[k].0), std::array::from_fn(|k| &w[k].1));
+                    black_box(f);
+                    u.iter().sum::<f64>()
+                })
+                .sum::<f64>()
+        })
+    });
+    g.bench_function("vdw_iso_pair", |bch| {
+        bch.iter(|| {
+            pairs
+                .iter()
+                .map(|(x, y)| {
+                    let (f, u) = vdw_iso(&iso, x, y);
+                    black_box(f);
+                    u
+                })
+                .sum::<f64>()
+        })
+    });
     let bonds = b.sim.bond_set(b.sets.bonds).as_any().downcast_ref::<BondList<ParallelBondLaw>>().unwrap();
     let pb: ParallelBondParams = bonds.law.params;
     let bl: Vec<_> = dem_core::BondSet::pairs(bonds)
@@ -47,7 +84,15 @@ fn laws(c: &mut Criterion) {
         .collect();
     g.throughput(Throughput::Elements(bl.len() as u64));
     g.bench_function("parallel_bond", |bch| {
-        bch.iter(|| bl.iter().map(|(x, y, s)| parallel_bond(&pb, s, x, y).energy.total()).sum::<f64>())
+        bch.iter(|| {
+            bl.iter()
+                .map(|(x, y, s)| {
+                    let o = parallel_bond(&pb, s, x, y);
+                    black_box(o.forces);
+                    o.energy.total()
+                })
+                .sum::<f64>()
+        })
     });
     let links = b.sim.bond_set(b.sets.links).as_any().downcast_ref::<BondList<CrosslinkLaw>>().unwrap();
     let xp: CrosslinkParams = links.law.params;
@@ -58,23 +103,72 @@ fn laws(c: &mut Criterion) {
         .collect();
     g.throughput(Throughput::Elements(ll.len() as u64));
     g.bench_function("crosslink", |bch| {
-        bch.iter(|| ll.iter().map(|(x, y, s)| crosslink(&xp, s, x, y).energy).sum::<f64>())
+        bch.iter(|| {
+            ll.iter()
+                .map(|(x, y, s)| {
+                    let o = crosslink(&xp, s, x, y);
+                    black_box(o.forces);
+                    o.energy
+                })
+                .sum::<f64>()
+        })
     });
     g.finish();
     eprintln!("paper bundle at γ = 0.2: {} pairs within {cut} Å, {} bonds, {} links", pairs.len(), bl.len(), ll.len());
 }
 
-fn steps(c: &mut Criterion) {
-    let mut g = c.benchmark_group("bundle_step_wide");
+/// Resident set size of this process, bytes (Linux /proc; 0 elsewhere).
+fn rss_bytes() -> usize {
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<usize>().ok())
+        .map_or(0, |kb| kb * 1024)
+}
+
+/// The step benchmark of one bundle with 1 and 2 threads; prints the growth
+/// of the resident set per element over building the bundle and its first
+/// steps (an upper bound on the memory the simulation holds, since
+/// transient buffers of the assembly count too).
+fn step_group(c: &mut Criterion, group: &str, mut cfg: RunConfig, params: &ModelParams, warm_steps: u64) {
+    let mut g = c.benchmark_group(group);
     g.sample_size(10);
     for threads in [1usize, 2] {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        let mut b = paper(0.2);
+        cfg.crosslinks.gamma = 0.2;
+        let before = rss_bytes();
+        let mut b = build(&cfg, params).unwrap();
+        pool.install(|| b.sim.run(warm_steps.max(1)).unwrap());
+        let bytes = rss_bytes().saturating_sub(before);
+        let n = b.sim.elements.len();
+        eprintln!(
+            "{group}: {n} elements, {} pairs in the list, resident-set growth {:.0} B/element",
+            b.sim.neighbours.pairs.len(),
+            bytes as f64 / n as f64
+        );
+        g.throughput(Throughput::Elements(n as u64));
         g.bench_function(BenchmarkId::new("threads", threads), |bch| {
             bch.iter(|| pool.install(|| b.sim.step().unwrap()))
         });
     }
     g.finish();
+}
+
+fn steps(c: &mut Criterion) {
+    // The established code's setting: every pair within 54.24 Å.
+    let mut wide = ModelParams::paper_defaults();
+    wide.vdw_paper.cutoff_a = 54.24;
+    wide.vdw_paper.taper_start_a = 40.68;
+    step_group(c, "bundle_step_wide", RunConfig::paper(), &wide, 200);
+    // The project's default cutoff (also 54.24 Å; see docs/performance.md).
+    let default = ModelParams::paper_defaults();
+    step_group(c, "bundle_step_default", RunConfig::paper(), &default, 200);
+    // 100 times the paper bundle (400 tubes per row instead of 4): the cost
+    // per element should stay flat.
+    let mut big = RunConfig::paper();
+    big.bundle.tubes_per_row = 400;
+    step_group(c, "bundle_step_x100", big, &default, 1);
 }
 
 fn rebuild(c: &mut Criterion) {

@@ -3,13 +3,14 @@
 
 use cnt_calib::ModelParams;
 use dem_contacts::adapters::{CrosslinkLaw, EndContactLaw, EvmBondLaw, ModeSlots, ParallelBondLaw};
+use dem_contacts::vdw_aniso::{Lanes, LANES};
 use dem_contacts::{
-    vdw_iso, viscous, AnisoVdwLaw, CrosslinkParams, CrosslinkState, EndContactParams, EvmState, IsoVdwParams,
-    ParallelBondParams, ParallelBondState, ViscousParams,
+    vdw_iso, viscous, viscous_relative, AnisoVdwLaw, CrosslinkParams, CrosslinkState, EndContactParams, EvmState,
+    IsoVdwParams, ParallelBondParams, ParallelBondState, ViscousParams,
 };
 use dem_core::{
-    BodyState, BondLaw, BondList, ElementInit, Elements, Energies, PairLaw, PairOut, Quat, RotationScheme, Simulation,
-    StepParams, Vec3,
+    body_x_axis, BodyState, BondLaw, BondList, ElementInit, Elements, Energies, PairLaw, PairOut, Quat, RotationScheme,
+    Simulation, StepParams, Vec3,
 };
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
@@ -79,6 +80,36 @@ impl PairLaw for InterRowLaw {
         out.cons = cons;
         if self.viscous.c_ev_fs_per_a2 > 0.0 || self.viscous.c_rot_ev_fs > 0.0 {
             out.diss = viscous(&self.viscous, &a, &b).0;
+        }
+    }
+
+    fn eval_many(&self, el: &Elements, pairs: &[(u32, u32)], e: &mut Energies, out: &mut [PairOut]) {
+        let VdwLaw::Aniso(p) = &self.vdw else {
+            for (&(i, j), o) in pairs.iter().zip(out.iter_mut()) {
+                self.eval(el, i as usize, j as usize, e, o);
+            }
+            return;
+        };
+        // Groups of LANES through the multi-lane kernel, read straight from
+        // the element arrays; a short last group repeats its final pair and
+        // drops the copies. Energy is added in pair order, as eval would.
+        let damped = self.viscous.c_ev_fs_per_a2 > 0.0 || self.viscous.c_rot_ev_fs > 0.0;
+        for (group, outs) in pairs.chunks(LANES).zip(out.chunks_mut(LANES)) {
+            let mut x = Lanes::<LANES>::default();
+            for k in 0..LANES {
+                let (i, j) = group[k.min(group.len() - 1)];
+                let (i, j) = (i as usize, j as usize);
+                x.set(k, &(el.pos[j] - el.pos[i]), &body_x_axis(&el.orient[i]), &body_x_axis(&el.orient[j]));
+            }
+            let f = p.eval_soa(&x);
+            for (k, (&(i, j), o)) in group.iter().zip(outs.iter_mut()).enumerate() {
+                e[self.slot] += f.energy_ev[k];
+                o.cons = f.forces(k);
+                if damped {
+                    let (i, j) = (i as usize, j as usize);
+                    o.diss = viscous_relative(&self.viscous, &(el.vel[i] - el.vel[j]), &(el.omega[i] - el.omega[j])).0;
+                }
+            }
         }
     }
 }

@@ -35,4 +35,4 @@ pub use parallel_bond::{
 };
 pub use vdw_aniso::{vdw_aniso, AnisoVdwLaw, AnisoVdwParams};
 pub use vdw_iso::{vdw_iso, IsoVdwParams};
-pub use viscous::{viscous, ViscousParams};
+pub use viscous::{viscous, viscous_relative, ViscousParams};

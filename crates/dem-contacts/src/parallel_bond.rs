@@ -144,12 +144,27 @@ pub struct ParallelBondOut {
     pub forces: PairForces,
     /// Energy by mode, eV.
     pub energy: BondEnergy,
-    /// Peak normal stress (tension positive), eV/Å³.
-    pub sigma_ev_per_a3: f64,
-    /// Peak shear stress, eV/Å³.
-    pub tau_ev_per_a3: f64,
+    /// Interface gap in i's body frame (x axial, y and z shear), Å.
+    pub gap_a: Vec3,
+    /// Relative rotation vector in i's body frame (x twist, y and z bend), rad.
+    pub rotation_rad: Vec3,
     /// True if a strength is set and reached.
     pub broken: bool,
+}
+
+impl ParallelBondOut {
+    /// Peak normal stress (tension positive) and peak shear stress on the
+    /// bond cross-section, both eV/Å³ (×160.2 for GPa). Computed on demand,
+    /// because the step loop needs it only when a strength is set.
+    pub fn peak_stress_ev_per_a3(&self, p: &ParallelBondParams) -> (f64, f64) {
+        let (d, th) = (&self.gap_a, &self.rotation_rad);
+        let sec = &p.section;
+        let bend_moment = p.k_bend_ev_per_rad2 * th.yz().norm();
+        let sigma = p.k_axial_ev_per_a2 * d.x / sec.area_a2 + bend_moment * sec.outer_radius_a / sec.inertia_a4;
+        let tau = p.k_shear_ev_per_a2 * d.yz().norm() / sec.area_a2
+            + (p.k_twist_ev_per_rad2 * th.x).abs() * sec.outer_radius_a / sec.polar_a4;
+        (sigma, tau)
+    }
 }
 
 /// Evaluates the parallel bond between i (`a`) and j (`b`).
@@ -175,11 +190,10 @@ pub fn parallel_bond(p: &ParallelBondParams, s: &ParallelBondState, a: &BodyStat
         bend: 0.5 * p.k_bend_ev_per_rad2 * (th.y * th.y + th.z * th.z),
         twist: 0.5 * p.k_twist_ev_per_rad2 * th.x * th.x,
     };
-    let sec = &p.section;
-    let sigma = kd.x / sec.area_a2 + kt.yz().norm() * sec.outer_radius_a / sec.inertia_a4;
-    let tau = kd.yz().norm() / sec.area_a2 + kt.x.abs() * sec.outer_radius_a / sec.polar_a4;
-    let broken = p
-        .strength
-        .is_some_and(|st| sigma >= st.tensile_gpa * GPA_IN_EV_PER_A3 || tau >= st.shear_gpa * GPA_IN_EV_PER_A3);
-    ParallelBondOut { forces, energy, sigma_ev_per_a3: sigma, tau_ev_per_a3: tau, broken }
+    let mut out = ParallelBondOut { forces, energy, gap_a: d, rotation_rad: th, broken: false };
+    if let Some(st) = p.strength {
+        let (sigma, tau) = out.peak_stress_ev_per_a3(p);
+        out.broken = sigma >= st.tensile_gpa * GPA_IN_EV_PER_A3 || tau >= st.shear_gpa * GPA_IN_EV_PER_A3;
+    }
+    out
 }

@@ -132,19 +132,33 @@ impl NegPow {
             NegPow::Real(p)
         }
     }
+    /// x^(−p) on every lane from 1/x (so callers share one division between
+    /// powers), squaring step by step across the lanes so their
+    /// multiplication chains overlap.
     #[inline(always)]
-    fn eval(self, x: f64) -> f64 {
+    fn eval_inv_lanes<const W: usize>(self, inv: &[f64; W]) -> [f64; W] {
         match self {
             NegPow::Half(n) => {
-                let inv = 1.0 / x;
-                let whole = pow_u(inv, n / 2);
-                if n & 1 == 0 {
-                    whole
-                } else {
-                    whole * inv.sqrt()
+                let (mut x, mut r, mut e) = (*inv, [1.0; W], n / 2);
+                while e > 0 {
+                    if e & 1 == 1 {
+                        for (rk, xk) in r.iter_mut().zip(&x) {
+                            *rk *= xk;
+                        }
+                    }
+                    for xk in x.iter_mut() {
+                        *xk *= *xk;
+                    }
+                    e >>= 1;
                 }
+                if n & 1 == 1 {
+                    for (rk, ik) in r.iter_mut().zip(inv) {
+                        *rk *= ik.sqrt();
+                    }
+                }
+                r
             }
-            NegPow::Real(p) => x.powf(-p),
+            NegPow::Real(p) => std::array::from_fn(|k| inv[k].powf(p)),
         }
     }
 }
@@ -203,7 +217,8 @@ pub fn theta_norm(coef: &[f64; 5], c: f64) -> (f64, f64) {
 }
 
 /// The law with every parameter-only quantity precomputed: Θ as a degree-5
-/// polynomial in y = cos²θ (T_2k(c) = T_k(2y − 1)), w at the switch, 1/R.
+/// polynomial in y = cos²θ (T_2k(c) = T_k(2y − 1)), the exponents' fast
+/// paths, 1/l_s, 1/R.
 /// Build once per parameter set; [`vdw_aniso`] builds one per call.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AnisoVdwLaw {
@@ -213,10 +228,13 @@ pub struct AnisoVdwLaw {
     pow_alpha: NegPow,
     pow_beta: NegPow,
     pow_delta: NegPow,
-    w_const: f64,
+    inv_switch: f64,
     inv_r: f64,
     cut2: f64,
 }
+
+/// Lanes of [`AnisoVdwLaw::eval_lanes`].
+pub const LANES: usize = 4;
 
 impl AnisoVdwLaw {
     /// Precomputes the law for `p`.
@@ -252,26 +270,36 @@ impl AnisoVdwLaw {
             pow_alpha: NegPow::new(p.alpha),
             pow_beta: NegPow::new(p.beta),
             pow_delta: NegPow::new(-p.delta),
-            w_const: p.c_g * pow_neg(p.w_switch, -p.delta),
+            inv_switch: 1.0 / p.w_switch,
             inv_r: 1.0 / p.radius_a,
             cut2: p.cutoff_a * p.cutoff_a,
         }
     }
 
     /// V(D) and dV/dD with the precomputed exponents (same as [`radial`]).
-    #[inline(always)]
+    #[cfg(test)]
     fn radial(&self, d: f64) -> (f64, f64) {
+        let (v, dv) = self.radial_lanes(&[d]);
+        (v[0], dv[0])
+    }
+
+    /// V(D) and dV/dD on every lane, branch-free: the tangent continuation
+    /// below D_c adds V'·(D − max(D, D_c)), which is exactly 0 above it.
+    #[inline(always)]
+    fn radial_lanes<const W: usize>(&self, d: &[f64; W]) -> ([f64; W], [f64; W]) {
         let p = &self.params;
-        let dd = d.max(p.core_d);
-        let ra = p.a * self.pow_alpha.eval(dd);
-        let rb = p.b * self.pow_beta.eval(dd);
-        let v = 4.0 * p.eps_ev * (ra - rb);
-        let dv = 4.0 * p.eps_ev * (-p.alpha * ra + p.beta * rb) / dd;
-        if d >= p.core_d {
-            (v, dv)
-        } else {
-            (v + dv * (d - p.core_d), dv)
+        let dd: [f64; W] = std::array::from_fn(|k| d[k].max(p.core_d));
+        let inv: [f64; W] = std::array::from_fn(|k| 1.0 / dd[k]);
+        let ra = self.pow_alpha.eval_inv_lanes(&inv);
+        let rb = self.pow_beta.eval_inv_lanes(&inv);
+        let mut v = [0.0; W];
+        let mut dv = [0.0; W];
+        for k in 0..W {
+            let (ra, rb) = (p.a * ra[k], p.b * rb[k]);
+            dv[k] = 4.0 * p.eps_ev * (-p.alpha * ra + p.beta * rb) * inv[k];
+            v[k] = 4.0 * p.eps_ev * (ra - rb) + dv[k] * (d[k] - dd[k]);
         }
+        (v, dv)
     }
 
     /// Θ and dΘ/dc at c = cos θ.
@@ -288,53 +316,181 @@ impl AnisoVdwLaw {
     /// and U (eV). Zero beyond the cutoff.
     #[inline]
     pub fn eval(&self, a: &BodyState, b: &BodyState) -> (PairForces, f64) {
-        let p = &self.params;
         let r = b.pos - a.pos;
-        let l2 = r.norm_squared();
-        if l2 >= self.cut2 {
+        if r.norm_squared() >= self.cut2 {
             return (PairForces::ZERO, 0.0);
         }
-        let l = l2.sqrt();
-        let inv_l = 1.0 / l;
-        let n = r * inv_l;
-        let b1 = a.axis();
-        let mut b2 = b.axis();
-        if b1.dot(&b2) < 0.0 {
-            b2 = -b2;
+        let mut x = Lanes::<1>::default();
+        x.set(0, &r, &a.axis(), &b.axis());
+        let o = self.kernel(&x);
+        (o.forces(0), o.energy_ev[0])
+    }
+
+    /// Evaluates [`LANES`] contacts at once, lane k between `a[k]` (i) and
+    /// `b[k]` (j). Each lane gets bit for bit what [`AnisoVdwLaw::eval`]
+    /// gives.
+    #[inline]
+    pub fn eval_lanes(&self, a: [&BodyState; LANES], b: [&BodyState; LANES]) -> ([PairForces; LANES], [f64; LANES]) {
+        let mut x = Lanes::<LANES>::default();
+        for k in 0..LANES {
+            x.set(k, &(b[k].pos - a[k].pos), &a[k].axis(), &b[k].axis());
         }
-        let g = b1.dot(&b2).min(1.0);
-        let sum = b1 + b2;
-        let inv_m = 1.0 / sum.norm(); // |b1 + b2| ≥ √2 because g ≥ 0
-        let b3 = sum * inv_m;
-        let c = b3.dot(&n).clamp(-1.0, 1.0);
+        let o = self.kernel(&x);
+        (std::array::from_fn(|k| o.forces(k)), o.energy_ev)
+    }
 
-        let (th, dth_dc) = self.theta(c);
-        let inv_rth = self.inv_r / th;
-        let dval = l * inv_rth - 2.0;
-        let (v, dv) = self.radial(dval);
-        let (w_t, dw_t) = taper(l, p.taper_start_a, p.cutoff_a);
-        let x = l * self.inv_r;
-        let (wa, dwa) = if x > p.w_switch {
-            let wa = p.c_g * self.pow_delta.eval(x);
-            (wa, p.delta * wa * inv_l)
-        } else {
-            (self.w_const, 0.0)
-        };
-        let s2 = 1.0 - g * g;
-        let gg = 1.0 + 2.0 * wa * s2;
-        let u = gg * w_t * v;
+    /// Evaluates [`LANES`] contacts given in structure-of-arrays form (the
+    /// fast path of the step loop); same arithmetic as [`AnisoVdwLaw::eval`].
+    #[inline]
+    pub fn eval_soa(&self, x: &Lanes<LANES>) -> LanesOut<LANES> {
+        self.kernel(x)
+    }
 
-        let u_l = 2.0 * dwa * s2 * w_t * v + gg * dw_t * v + gg * w_t * dv * inv_rth;
-        let u_c = gg * w_t * dv * (-l * dth_dc * inv_rth / th);
-        let u_g = -4.0 * wa * g * w_t * v;
+    /// The law on W lanes, stage by stage across the lanes in
+    /// structure-of-arrays form so that the compiler can put two lanes in
+    /// one SSE2 register; nothing branches on the data. Beyond the cutoff
+    /// the taper and its slope are exactly 0, so every output is 0 too.
+    #[inline(always)]
+    fn kernel<const W: usize>(&self, x: &Lanes<W>) -> LanesOut<W> {
+        let p = &self.params;
+        let [rx, ry, rz] = &x.r_a;
+        let [ax, ay, az] = &x.axis_i;
+        let [bx0, by0, bz0] = &x.axis_j;
+        let mut l = [0.0; W];
+        let mut g = [0.0; W];
+        let (mut bx, mut by, mut bz) = ([0.0; W], [0.0; W], [0.0; W]);
+        let (mut nx, mut ny, mut nz) = ([0.0; W], [0.0; W], [0.0; W]);
+        let (mut cx, mut cy, mut cz) = ([0.0; W], [0.0; W], [0.0; W]);
+        let mut inv_l = [0.0; W];
+        let mut inv_m = [0.0; W];
+        let mut c = [0.0; W];
+        let mut th = [0.0; W];
+        let mut dth = [0.0; W];
+        let mut inv_th = [0.0; W];
+        let mut dval = [0.0; W];
+        let t = &self.theta_poly;
+        for k in 0..W {
+            l[k] = (rx[k] * rx[k] + ry[k] * ry[k] + rz[k] * rz[k]).sqrt();
+            let g0 = ax[k] * bx0[k] + ay[k] * by0[k] + az[k] * bz0[k];
+            // Flip b2 so that cos γ ≥ 0 (a select, not a branch).
+            let sgn = if g0 < 0.0 { -1.0 } else { 1.0 };
+            (bx[k], by[k], bz[k]) = (bx0[k] * sgn, by0[k] * sgn, bz0[k] * sgn);
+            g[k] = (g0 * sgn).min(1.0);
+            let (sx, sy, sz) = (ax[k] + bx[k], ay[k] + by[k], az[k] + bz[k]);
+            let m = (sx * sx + sy * sy + sz * sz).sqrt(); // ≥ √2 because g ≥ 0
+                                                          // One division for both 1/L and 1/|b1 + b2|.
+            let q = 1.0 / (l[k] * m);
+            inv_l[k] = m * q;
+            inv_m[k] = l[k] * q;
+            (nx[k], ny[k], nz[k]) = (rx[k] * inv_l[k], ry[k] * inv_l[k], rz[k] * inv_l[k]);
+            // b3 = (b1 + b2)/|b1 + b2|
+            (cx[k], cy[k], cz[k]) = (sx * inv_m[k], sy * inv_m[k], sz * inv_m[k]);
+            c[k] = (cx[k] * nx[k] + cy[k] * ny[k] + cz[k] * nz[k]).clamp(-1.0, 1.0);
+            let y = c[k] * c[k];
+            th[k] = t[0] + y * (t[1] + y * (t[2] + y * (t[3] + y * (t[4] + y * t[5]))));
+            let dy = t[1] + y * (2.0 * t[2] + y * (3.0 * t[3] + y * (4.0 * t[4] + y * 5.0 * t[5])));
+            dth[k] = 2.0 * c[k] * dy;
+            inv_th[k] = 1.0 / th[k];
+            dval[k] = l[k] * self.inv_r * inv_th[k] - 2.0;
+        }
+        let (v, dv) = self.radial_lanes(&dval);
+        // w(L) = C_g max(L/R, l_s)^δ from 1/max(L/R, l_s); its slope is 0 below the switch.
+        let inv_x: [f64; W] = std::array::from_fn(|k| (p.radius_a * inv_l[k]).min(self.inv_switch));
+        let wa0 = self.pow_delta.eval_inv_lanes(&inv_x);
+        let inv_span = 1.0 / (p.cutoff_a - p.taper_start_a);
+        let mut o = LanesOut::<W>::default();
+        for k in 0..W {
+            let tt = ((l[k] - p.taper_start_a) * inv_span).clamp(0.0, 1.0);
+            let w_t = 1.0 - tt * tt * (3.0 - 2.0 * tt);
+            let dw_t = -6.0 * tt * (1.0 - tt) * inv_span;
+            let wa = p.c_g * wa0[k];
+            let dwa = if l[k] * self.inv_r > p.w_switch { p.delta * wa * inv_l[k] } else { 0.0 };
+            let s2 = 1.0 - g[k] * g[k];
+            let gg = 1.0 + 2.0 * wa * s2;
+            o.energy_ev[k] = gg * w_t * v[k];
+            let inv_rth = self.inv_r * inv_th[k];
+            let u_l = 2.0 * dwa * s2 * w_t * v[k] + gg * dw_t * v[k] + gg * w_t * dv[k] * inv_rth;
+            let u_c = gg * w_t * dv[k] * (-l[k] * dth[k] * inv_rth * inv_th[k]);
+            let u_g = -4.0 * wa * g[k] * w_t * v[k];
+            // ∂U/∂x_j = U_L n + U_c (b3 − c n)/L
+            let (uc_l, uc_m) = (u_c * inv_l[k], u_c * inv_m[k]);
+            o.grad_j[0][k] = nx[k] * u_l + (cx[k] - nx[k] * c[k]) * uc_l;
+            o.grad_j[1][k] = ny[k] * u_l + (cy[k] - ny[k] * c[k]) * uc_l;
+            o.grad_j[2][k] = nz[k] * u_l + (cz[k] - nz[k] * c[k]) * uc_l;
+            // perp = n − b3 c; torques −(b × perp)·U_c/|b1 + b2| ∓ (b1 × b2)·U_g
+            let (px, py, pz) = (nx[k] - cx[k] * c[k], ny[k] - cy[k] * c[k], nz[k] - cz[k] * c[k]);
+            let b12x = (ay[k] * bz[k] - az[k] * by[k]) * u_g;
+            let b12y = (az[k] * bx[k] - ax[k] * bz[k]) * u_g;
+            let b12z = (ax[k] * by[k] - ay[k] * bx[k]) * u_g;
+            o.torque_i[0][k] = -((ay[k] * pz - az[k] * py) * uc_m + b12x);
+            o.torque_i[1][k] = -((az[k] * px - ax[k] * pz) * uc_m + b12y);
+            o.torque_i[2][k] = -((ax[k] * py - ay[k] * px) * uc_m + b12z);
+            o.torque_j[0][k] = -((by[k] * pz - bz[k] * py) * uc_m - b12x);
+            o.torque_j[1][k] = -((bz[k] * px - bx[k] * pz) * uc_m - b12y);
+            o.torque_j[2][k] = -((bx[k] * py - by[k] * px) * uc_m - b12z);
+        }
+        o
+    }
+}
 
-        // ∂U/∂x_j = U_L n + U_c (b3 − c n)/L
-        let grad_j = n * u_l + (b3 - n * c) * (u_c * inv_l);
-        let perp = n - b3 * c;
-        let b12 = b1.cross(&b2) * u_g;
-        let tau_i = -(b1.cross(&perp) * (u_c * inv_m) + b12);
-        let tau_j = -(b2.cross(&perp) * (u_c * inv_m) - b12);
-        (PairForces { force_i: grad_j, force_j: -grad_j, torque_i: tau_i, torque_j: tau_j }, u)
+/// Inputs of W contacts in structure-of-arrays form: `r_a[d][k]` is
+/// component d of x_j − x_i (Å) of lane k, `axis_i`/`axis_j` the unit
+/// segment axes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Lanes<const W: usize> {
+    /// Centre offsets x_j − x_i, Å.
+    pub r_a: [[f64; W]; 3],
+    /// Axes of the i segments (unit).
+    pub axis_i: [[f64; W]; 3],
+    /// Axes of the j segments (unit).
+    pub axis_j: [[f64; W]; 3],
+}
+
+impl<const W: usize> Default for Lanes<W> {
+    fn default() -> Self {
+        Self { r_a: [[0.0; W]; 3], axis_i: [[0.0; W]; 3], axis_j: [[0.0; W]; 3] }
+    }
+}
+
+impl<const W: usize> Lanes<W> {
+    /// Fills lane k from an offset (Å) and two unit axes.
+    #[inline]
+    pub fn set(&mut self, k: usize, r_a: &Vec3, axis_i: &Vec3, axis_j: &Vec3) {
+        for d in 0..3 {
+            self.r_a[d][k] = r_a[d];
+            self.axis_i[d][k] = axis_i[d];
+            self.axis_j[d][k] = axis_j[d];
+        }
+    }
+}
+
+/// Outputs of W contacts: the force on j (eV/Å; the force on i is its
+/// negative), the torques on i and j (eV) and the energy (eV), by lane.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LanesOut<const W: usize> {
+    /// ∂U/∂x_j, the force on i (force on j is minus this), eV/Å.
+    pub grad_j: [[f64; W]; 3],
+    /// World torque on i, eV.
+    pub torque_i: [[f64; W]; 3],
+    /// World torque on j, eV.
+    pub torque_j: [[f64; W]; 3],
+    /// U, eV.
+    pub energy_ev: [f64; W],
+}
+
+impl<const W: usize> Default for LanesOut<W> {
+    fn default() -> Self {
+        Self { grad_j: [[0.0; W]; 3], torque_i: [[0.0; W]; 3], torque_j: [[0.0; W]; 3], energy_ev: [0.0; W] }
+    }
+}
+
+impl<const W: usize> LanesOut<W> {
+    /// Lane k as forces and torques on both elements.
+    #[inline]
+    pub fn forces(&self, k: usize) -> PairForces {
+        let v = |a: &[[f64; W]; 3]| Vec3::new(a[0][k], a[1][k], a[2][k]);
+        let g = v(&self.grad_j);
+        PairForces { force_i: g, force_j: -g, torque_i: v(&self.torque_i), torque_j: v(&self.torque_j) }
     }
 }
 
@@ -374,6 +530,38 @@ mod tests {
             let (a, da) = theta_norm(&p.c, c);
             let (b, db) = law.theta(c);
             assert!((a - b).abs() < 1e-13 && (da - db).abs() < 1e-12, "c = {c}: {a} {b}, {da} {db}");
+        }
+    }
+
+    #[test]
+    fn lanes_equal_single_evaluations_bit_for_bit() {
+        use dem_core::Quat;
+        let law = AnisoVdwLaw::new(&AnisoVdwParams::default());
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for _ in 0..200 {
+            let mut a = [BodyState::at_rest(Vec3::zeros(), Quat::identity()); LANES];
+            let mut b = a;
+            for k in 0..LANES {
+                let spread = 1.0 + 120.0 * rnd().abs(); // the core, the taper and beyond the cutoff
+                a[k] = BodyState::at_rest(
+                    Vec3::new(rnd(), rnd(), rnd()),
+                    Quat::from_scaled_axis(Vec3::new(rnd(), rnd(), rnd()) * 0.6),
+                );
+                b[k] = BodyState::at_rest(
+                    Vec3::new(rnd(), rnd(), rnd()).normalize() * spread,
+                    Quat::from_scaled_axis(Vec3::new(rnd(), rnd(), rnd()) * 4.0),
+                );
+            }
+            let (f, u) = law.eval_lanes(std::array::from_fn(|k| &a[k]), std::array::from_fn(|k| &b[k]));
+            for k in 0..LANES {
+                let (f1, u1) = law.eval(&a[k], &b[k]);
+                // Exact equality (beyond the cutoff the lanes give −0 where eval gives 0).
+                assert!(f[k] == f1 && u[k] == u1, "lane {k}: {u1} vs {}", u[k]);
+            }
         }
     }
 

@@ -1,7 +1,7 @@
 //! Viscous damping on a pair (dashpot in parallel with the vdW contact),
 //! on centre velocities: F_i = −c(v_i − v_j), τ_i = −c_r(ω_i − ω_j).
 
-use dem_core::{BodyState, PairForces};
+use dem_core::{BodyState, PairForces, Vec3};
 use serde::{Deserialize, Serialize};
 
 /// Dashpot coefficients.
@@ -15,8 +15,13 @@ pub struct ViscousParams {
 
 /// Returns the dashpot forces and the power they dissipate (≥ 0), eV/fs.
 pub fn viscous(p: &ViscousParams, a: &BodyState, b: &BodyState) -> (PairForces, f64) {
-    let dv = a.vel - b.vel;
-    let dw = a.omega - b.omega;
+    viscous_relative(p, &(a.vel - b.vel), &(a.omega - b.omega))
+}
+
+/// [`viscous`] from the relative velocity v_i − v_j (Å/fs) and relative
+/// angular velocity ω_i − ω_j (rad/fs).
+#[inline]
+pub fn viscous_relative(p: &ViscousParams, dv: &Vec3, dw: &Vec3) -> (PairForces, f64) {
     let f = -dv * p.c_ev_fs_per_a2;
     let t = -dw * p.c_rot_ev_fs;
     let power = p.c_ev_fs_per_a2 * dv.norm_squared() + p.c_rot_ev_fs * dw.norm_squared();

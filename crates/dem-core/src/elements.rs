@@ -70,10 +70,17 @@ impl BodyState {
     /// the first column of the rotation matrix, computed directly.
     #[inline]
     pub fn axis(&self) -> Vec3 {
-        let q = self.orient.quaternion();
-        let (w, x, y, z) = (q.w, q.i, q.j, q.k);
-        Vec3::new(1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z), 2.0 * (x * z - w * y))
+        body_x_axis(&self.orient)
     }
+}
+
+/// The body x axis of orientation `q` in the world frame, unit length: the
+/// first column of its rotation matrix, computed directly.
+#[inline]
+pub fn body_x_axis(q: &Quat) -> Vec3 {
+    let q = q.quaternion();
+    let (w, x, y, z) = (q.w, q.i, q.j, q.k);
+    Vec3::new(1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z), 2.0 * (x * z - w * y))
 }
 
 /// All elements, one array per quantity.

@@ -78,6 +78,16 @@ pub trait PairLaw: Send + Sync {
     /// cutoff: writes its forces into `out` (which arrives zeroed) and adds
     /// its potential energy (eV) into `energy` slots.
     fn eval(&self, elements: &Elements, i: usize, j: usize, energy: &mut Energies, out: &mut PairOut);
+
+    /// Evaluates candidate pairs that are all below the list cutoff:
+    /// `out[k]` (arriving zeroed) receives the forces of `pairs[k]`. The step
+    /// loop calls this with short runs of pairs so that laws with a
+    /// multi-lane kernel can use it; the default evaluates them one by one.
+    fn eval_many(&self, elements: &Elements, pairs: &[(u32, u32)], energy: &mut Energies, out: &mut [PairOut]) {
+        for (&(i, j), o) in pairs.iter().zip(out.iter_mut()) {
+            self.eval(elements, i as usize, j as usize, energy, o);
+        }
+    }
 }
 
 /// A law evaluated on stored bonds with a per-bond reference state.

@@ -20,7 +20,7 @@ pub mod neighbour;
 pub mod sim;
 pub mod units;
 
-pub use elements::{BodyState, Dof, ElementInit, Elements};
+pub use elements::{body_x_axis, BodyState, Dof, ElementInit, Elements};
 pub use interaction::{
     BondLaw, BondList, BondSet, BrokenBond, Energies, PairForces, PairLaw, PairOut, MAX_ENERGY_SLOTS,
 };

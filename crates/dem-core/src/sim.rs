@@ -6,9 +6,10 @@
 //!    by RK4 over Δt;
 //! 2. **rebuild** the Verlet list if some element moved more than skin/2;
 //! 3. **evaluate** every pair law over the list and every bond list, in
-//!    fixed-size chunks on rayon, each result written to its own slot;
-//! 4. **reduce**: each element gathers its contributions in interaction
-//!    order (a fixed order, so any thread count gives identical bits);
+//!    fixed-size chunks on rayon; each chunk sums its forces into its own
+//!    block of per-element accumulators (one per element the chunk touches);
+//! 4. **reduce**: each element adds its accumulators in chunk order (a fixed
+//!    order, so any thread count gives identical bits);
 //!    broken bonds are removed in ascending order and their energy booked;
 //! 5. **damp**: local damping F ← F − α|F|sign(v) per free component, using
 //!    the mid-step velocity v(t + Δt/2) and ω likewise;
@@ -115,9 +116,49 @@ pub struct Simulation {
     initialized: bool,
     ledger_started: bool,
     csr_dirty: bool,
-    outs: Vec<PairOut>,
-    csr_start: Vec<u32>,
-    csr: Vec<u32>,
+    plan: ReductionPlan,
+    acc: Vec<Acc>,
+}
+
+/// Sums of one chunk's interactions on one element: total force (eV/Å) and
+/// torque (eV), and their dissipative parts.
+#[derive(Clone, Copy, Debug, Default)]
+struct Acc {
+    force: Vec3,
+    torque: Vec3,
+    force_diss: Vec3,
+    torque_diss: Vec3,
+}
+
+impl Acc {
+    #[inline]
+    fn add_i(&mut self, o: &PairOut) {
+        self.force += o.cons.force_i + o.diss.force_i;
+        self.torque += o.cons.torque_i + o.diss.torque_i;
+        self.force_diss += o.diss.force_i;
+        self.torque_diss += o.diss.torque_i;
+    }
+    #[inline]
+    fn add_j(&mut self, o: &PairOut) {
+        self.force += o.cons.force_j + o.diss.force_j;
+        self.torque += o.cons.torque_j + o.diss.torque_j;
+        self.force_diss += o.diss.force_j;
+        self.torque_diss += o.diss.torque_j;
+    }
+}
+
+/// Where each interaction's forces go: chunk blocks of accumulators and,
+/// per element, the accumulator slots that hold its contributions.
+#[derive(Clone, Debug, Default)]
+struct ReductionPlan {
+    /// Per interaction (pair list, then each bond set): local indices of i and j in its chunk's block.
+    local: Vec<(u32, u32)>,
+    /// Start of each chunk's block in the accumulator array (one past the last at the end).
+    block_start: Vec<u32>,
+    /// CSR over elements into `slots`.
+    slot_start: Vec<u32>,
+    /// Accumulator indices per element, in block order.
+    slots: Vec<u32>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -132,6 +173,9 @@ struct Snapshot {
     bond_states: Vec<Vec<u8>>,
     user: Vec<u8>,
 }
+
+/// Pairs handed to [`PairLaw::eval_many`] at once.
+const RUN: usize = 32;
 
 /// Per-chunk sums of booked energies: (external work, local, interaction).
 type Flows = (f64, f64, f64);
@@ -155,9 +199,8 @@ impl Simulation {
             initialized: false,
             ledger_started: false,
             csr_dirty: true,
-            outs: Vec::new(),
-            csr_start: Vec::new(),
-            csr: Vec::new(),
+            plan: ReductionPlan::default(),
+            acc: Vec::new(),
         }
     }
 
@@ -258,58 +301,123 @@ impl Simulation {
         self.csr_dirty = true;
     }
 
-    fn interaction_pairs(&self) -> impl Iterator<Item = (u32, u32)> + '_ {
-        self.neighbours.pairs.iter().copied().chain(self.bonds.iter().flat_map(|b| b.pairs().iter().copied()))
-    }
-
-    fn rebuild_csr(&mut self) {
+    /// Cuts the interactions into fixed chunks and gives each chunk a dense
+    /// block of accumulators for the elements it touches, so the evaluation
+    /// writes into cache-sized blocks instead of one record per interaction.
+    fn rebuild_plan(&mut self) {
+        let chunk = self.params.chunk.max(1);
         let n = self.elements.len();
+        let mut block_of = vec![u32::MAX; n];
+        let mut local_of = vec![0u32; n];
+        let mut plan = ReductionPlan::default();
+        plan.block_start.push(0);
+        // Chunk boundaries restart at every interaction set so a chunk never
+        // spans a pair list and a bond list.
+        let mut sets: Vec<&[(u32, u32)]> = vec![&self.neighbours.pairs];
+        sets.extend(self.bonds.iter().map(|b| b.pairs()));
+        let mut owners: Vec<u32> = Vec::new();
+        for set in sets {
+            for pairs in set.chunks(chunk) {
+                let b = (plan.block_start.len() - 1) as u32;
+                let base = *plan.block_start.last().unwrap_or(&0);
+                let mut count = 0u32;
+                let mut local = |e: u32, owners: &mut Vec<u32>| -> u32 {
+                    let e = e as usize;
+                    if block_of[e] != b {
+                        block_of[e] = b;
+                        local_of[e] = count;
+                        owners.push(e as u32);
+                        count += 1;
+                    }
+                    local_of[e]
+                };
+                for &(i, j) in pairs {
+                    let li = local(i, &mut owners);
+                    let lj = local(j, &mut owners);
+                    plan.local.push((li, lj));
+                }
+                plan.block_start.push(base + count);
+            }
+        }
+        // Element → accumulator slots, in block order (a fixed order).
         let mut start = vec![0u32; n + 1];
-        for (i, j) in self.interaction_pairs() {
-            start[i as usize + 1] += 1;
-            start[j as usize + 1] += 1;
+        for &e in &owners {
+            start[e as usize + 1] += 1;
         }
         for k in 0..n {
             start[k + 1] += start[k];
         }
         let mut fill = start.clone();
-        let mut csr = vec![0u32; start[n] as usize];
-        for (k, (i, j)) in self.interaction_pairs().enumerate() {
-            csr[fill[i as usize] as usize] = (k as u32) << 1;
-            fill[i as usize] += 1;
-            csr[fill[j as usize] as usize] = ((k as u32) << 1) | 1;
-            fill[j as usize] += 1;
+        let mut slots = vec![0u32; owners.len()];
+        for (s, &e) in owners.iter().enumerate() {
+            slots[fill[e as usize] as usize] = s as u32;
+            fill[e as usize] += 1;
         }
-        self.csr_start = start;
-        self.csr = csr;
+        plan.slot_start = start;
+        plan.slots = slots;
+        self.acc.clear();
+        self.acc.resize(owners.len(), Acc::default());
+        self.plan = plan;
         self.csr_dirty = false;
     }
 
     /// Evaluates all interactions and reduces them onto the elements.
     fn compute_forces(&mut self) {
         if self.csr_dirty {
-            self.rebuild_csr();
+            self.rebuild_plan();
         }
         let chunk = self.params.chunk.max(1);
-        let np = self.neighbours.pairs.len();
-        let total = np + self.bonds.iter().map(|b| b.pairs().len()).sum::<usize>();
-        self.outs.resize(total, PairOut::ZERO);
         let el = &self.elements;
         let cut2 = self.params.cutoff_a * self.params.cutoff_a;
+        let plan = &self.plan;
+        // One accumulator block per chunk, handed out in order.
+        let mut blocks: Vec<&mut [Acc]> = Vec::with_capacity(plan.block_start.len());
+        let mut rest: &mut [Acc] = &mut self.acc;
+        for w in plan.block_start.windows(2) {
+            let (head, tail) = rest.split_at_mut((w[1] - w[0]) as usize);
+            blocks.push(head);
+            rest = tail;
+        }
+        let mut blocks = blocks.into_iter();
         let mut energy: Energies = [0.0; MAX_ENERGY_SLOTS];
-        let (pair_outs, mut rest) = self.outs.split_at_mut(np);
+        let np = self.neighbours.pairs.len();
+        let (pair_local, mut bond_local) = plan.local.split_at(np);
+        let pair_blocks: Vec<&mut [Acc]> = blocks.by_ref().take(np.div_ceil(chunk)).collect();
         if let Some(law) = self.pair_law.as_deref() {
-            let partial: Vec<Energies> = pair_outs
-                .par_chunks_mut(chunk)
+            let partial: Vec<Energies> = pair_blocks
+                .into_par_iter()
                 .zip(self.neighbours.pairs.par_chunks(chunk))
-                .map(|(outs, pairs)| {
+                .zip(pair_local.par_chunks(chunk))
+                .map(|((acc, pairs), local)| {
+                    acc.fill(Acc::default());
                     let mut e = [0.0; MAX_ENERGY_SLOTS];
-                    for (o, &(i, j)) in outs.iter_mut().zip(pairs) {
-                        let (i, j) = (i as usize, j as usize);
-                        *o = PairOut::ZERO;
-                        if (el.pos[j] - el.pos[i]).norm_squared() < cut2 {
-                            law.eval(el, i, j, &mut e, o);
+                    // Pairs below the cutoff go to the law in runs of up to RUN.
+                    let mut run = [(0u32, 0u32); RUN];
+                    let mut run_local = [(0u32, 0u32); RUN];
+                    let mut outs = [PairOut::ZERO; RUN];
+                    let mut len = 0;
+                    let mut flush = |len: usize, run: &[(u32, u32)], run_local: &[(u32, u32)], e: &mut Energies| {
+                        let outs = &mut outs[..len];
+                        outs.fill(PairOut::ZERO);
+                        law.eval_many(el, &run[..len], e, outs);
+                        for (o, &(li, lj)) in outs.iter().zip(run_local) {
+                            acc[li as usize].add_i(o);
+                            acc[lj as usize].add_j(o);
                         }
+                    };
+                    for (&(i, j), &lij) in pairs.iter().zip(local) {
+                        if (el.pos[j as usize] - el.pos[i as usize]).norm_squared() < cut2 {
+                            run[len] = (i, j);
+                            run_local[len] = lij;
+                            len += 1;
+                            if len == RUN {
+                                flush(len, &run, &run_local, &mut e);
+                                len = 0;
+                            }
+                        }
+                    }
+                    if len > 0 {
+                        flush(len, &run, &run_local, &mut e);
                     }
                     e
                 })
@@ -317,28 +425,35 @@ impl Simulation {
             for e in &partial {
                 add_energies(&mut energy, e);
             }
+        } else {
+            for acc in pair_blocks {
+                acc.fill(Acc::default());
+            }
         }
         let mut broken_all: Vec<(usize, Vec<usize>, Vec<f64>)> = Vec::new();
         for (s, set) in self.bonds.iter().enumerate() {
             let len = set.pairs().len();
-            let (mine, tail) = rest.split_at_mut(len);
-            rest = tail;
-            let partial: Vec<(Energies, Vec<(usize, f64)>)> = mine
-                .par_chunks_mut(chunk)
+            let (mine, tail) = bond_local.split_at(len);
+            bond_local = tail;
+            let set_blocks: Vec<&mut [Acc]> = blocks.by_ref().take(len.div_ceil(chunk)).collect();
+            let partial: Vec<(Energies, Vec<(usize, f64)>)> = set_blocks
+                .into_par_iter()
+                .zip(mine.par_chunks(chunk))
                 .enumerate()
-                .map(|(c, outs)| {
+                .map(|(c, (acc, local))| {
+                    acc.fill(Acc::default());
                     let mut e = [0.0; MAX_ENERGY_SLOTS];
                     let mut broken = Vec::new();
-                    for (m, o) in outs.iter_mut().enumerate() {
+                    for (m, &(li, lj)) in local.iter().enumerate() {
                         let k = c * chunk + m;
                         let mut eb = [0.0; MAX_ENERGY_SLOTS];
                         let (out, is_broken) = set.eval_one(el, k, &mut eb);
                         if is_broken {
                             broken.push((k, eb.iter().sum()));
-                            *o = PairOut::ZERO;
                         } else {
                             add_energies(&mut e, &eb);
-                            *o = out;
+                            acc[li as usize].add_i(&out);
+                            acc[lj as usize].add_j(&out);
                         }
                     }
                     (e, broken)
@@ -367,30 +482,25 @@ impl Simulation {
     }
 
     fn gather(&mut self) {
-        let outs = &self.outs;
-        let start = &self.csr_start;
-        let csr = &self.csr;
+        let acc = &self.acc;
+        let start = &self.plan.slot_start;
+        let slots = &self.plan.slots;
         let el = &mut self.elements;
         let (fa, ta) = (&el.applied_force, &el.applied_torque);
         (&mut el.force, &mut el.torque, &mut el.force_diss, &mut el.torque_diss).into_par_iter().enumerate().for_each(
             |(i, (f, t, fd, td))| {
-                let mut acc = [fa[i], ta[i], Vec3::zeros(), Vec3::zeros()];
-                for &e in &csr[start[i] as usize..start[i + 1] as usize] {
-                    let o = &outs[(e >> 1) as usize];
-                    let (c, d) = if e & 1 == 0 {
-                        ((o.cons.force_i, o.cons.torque_i), (o.diss.force_i, o.diss.torque_i))
-                    } else {
-                        ((o.cons.force_j, o.cons.torque_j), (o.diss.force_j, o.diss.torque_j))
-                    };
-                    acc[0] += c.0 + d.0;
-                    acc[1] += c.1 + d.1;
-                    acc[2] += d.0;
-                    acc[3] += d.1;
+                let mut sum = Acc { force: fa[i], torque: ta[i], ..Acc::default() };
+                for &s in &slots[start[i] as usize..start[i + 1] as usize] {
+                    let a = &acc[s as usize];
+                    sum.force += a.force;
+                    sum.torque += a.torque;
+                    sum.force_diss += a.force_diss;
+                    sum.torque_diss += a.torque_diss;
                 }
-                *f = acc[0];
-                *t = acc[1];
-                *fd = acc[2];
-                *td = acc[3];
+                *f = sum.force;
+                *t = sum.torque;
+                *fd = sum.force_diss;
+                *td = sum.torque_diss;
             },
         );
     }
