@@ -9,8 +9,8 @@ use dem_contacts::{
     IsoVdwParams, ParallelBondParams, ParallelBondState, ViscousParams,
 };
 use dem_core::{
-    body_x_axis, BodyState, BondLaw, BondList, ElementInit, Elements, Energies, PairLaw, PairOut, Quat, RotationScheme,
-    Simulation, StepParams, Vec3,
+    body_x_axis, BodyState, BondLaw, BondList, ElementInit, Elements, Energies, PairForces, PairLaw, PairOut, Quat,
+    RotationScheme, Simulation, StepParams, Vec3,
 };
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
@@ -86,6 +86,7 @@ impl PairLaw for InterRowLaw {
     fn eval_many(&self, el: &Elements, pairs: &[(u32, u32)], e: &mut Energies, out: &mut [PairOut]) {
         let VdwLaw::Aniso(p) = &self.vdw else {
             for (&(i, j), o) in pairs.iter().zip(out.iter_mut()) {
+                *o = PairOut::ZERO;
                 self.eval(el, i as usize, j as usize, e, o);
             }
             return;
@@ -105,10 +106,12 @@ impl PairLaw for InterRowLaw {
             for (k, (&(i, j), o)) in group.iter().zip(outs.iter_mut()).enumerate() {
                 e[self.slot] += f.energy_ev[k];
                 o.cons = f.forces(k);
-                if damped {
+                o.diss = if damped {
                     let (i, j) = (i as usize, j as usize);
-                    o.diss = viscous_relative(&self.viscous, &(el.vel[i] - el.vel[j]), &(el.omega[i] - el.omega[j])).0;
-                }
+                    viscous_relative(&self.viscous, &(el.vel[i] - el.vel[j]), &(el.omega[i] - el.omega[j])).0
+                } else {
+                    PairForces::ZERO
+                };
             }
         }
     }

@@ -234,7 +234,7 @@ pub struct AnisoVdwLaw {
 }
 
 /// Lanes of [`AnisoVdwLaw::eval_lanes`].
-pub const LANES: usize = 4;
+pub const LANES: usize = 8;
 
 impl AnisoVdwLaw {
     /// Precomputes the law for `p`.

@@ -80,11 +80,13 @@ pub trait PairLaw: Send + Sync {
     fn eval(&self, elements: &Elements, i: usize, j: usize, energy: &mut Energies, out: &mut PairOut);
 
     /// Evaluates candidate pairs that are all below the list cutoff:
-    /// `out[k]` (arriving zeroed) receives the forces of `pairs[k]`. The step
-    /// loop calls this with short runs of pairs so that laws with a
-    /// multi-lane kernel can use it; the default evaluates them one by one.
+    /// `out[k]` receives the forces of `pairs[k]` and must be overwritten
+    /// completely (it arrives holding anything). The step loop calls this
+    /// with short runs of pairs so that laws with a multi-lane kernel can use
+    /// it; the default zeroes each entry and calls `eval`.
     fn eval_many(&self, elements: &Elements, pairs: &[(u32, u32)], energy: &mut Energies, out: &mut [PairOut]) {
         for (&(i, j), o) in pairs.iter().zip(out.iter_mut()) {
+            *o = PairOut::ZERO;
             self.eval(elements, i as usize, j as usize, energy, o);
         }
     }

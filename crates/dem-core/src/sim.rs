@@ -120,8 +120,8 @@ pub struct Simulation {
     acc: Vec<Acc>,
 }
 
-/// Sums of one chunk's interactions on one element: total force (eV/Å) and
-/// torque (eV), and their dissipative parts.
+/// Sums of one chunk's interactions on one element: conservative force
+/// (eV/Å) and torque (eV), and the dissipative ones.
 #[derive(Clone, Copy, Debug, Default)]
 struct Acc {
     force: Vec3,
@@ -133,15 +133,15 @@ struct Acc {
 impl Acc {
     #[inline]
     fn add_i(&mut self, o: &PairOut) {
-        self.force += o.cons.force_i + o.diss.force_i;
-        self.torque += o.cons.torque_i + o.diss.torque_i;
+        self.force += o.cons.force_i;
+        self.torque += o.cons.torque_i;
         self.force_diss += o.diss.force_i;
         self.torque_diss += o.diss.torque_i;
     }
     #[inline]
     fn add_j(&mut self, o: &PairOut) {
-        self.force += o.cons.force_j + o.diss.force_j;
-        self.torque += o.cons.torque_j + o.diss.torque_j;
+        self.force += o.cons.force_j;
+        self.torque += o.cons.torque_j;
         self.force_diss += o.diss.force_j;
         self.torque_diss += o.diss.torque_j;
     }
@@ -398,7 +398,6 @@ impl Simulation {
                     let mut len = 0;
                     let mut flush = |len: usize, run: &[(u32, u32)], run_local: &[(u32, u32)], e: &mut Energies| {
                         let outs = &mut outs[..len];
-                        outs.fill(PairOut::ZERO);
                         law.eval_many(el, &run[..len], e, outs);
                         for (o, &(li, lj)) in outs.iter().zip(run_local) {
                             acc[li as usize].add_i(o);
@@ -489,7 +488,7 @@ impl Simulation {
         let (fa, ta) = (&el.applied_force, &el.applied_torque);
         (&mut el.force, &mut el.torque, &mut el.force_diss, &mut el.torque_diss).into_par_iter().enumerate().for_each(
             |(i, (f, t, fd, td))| {
-                let mut sum = Acc { force: fa[i], torque: ta[i], ..Acc::default() };
+                let mut sum = Acc::default();
                 for &s in &slots[start[i] as usize..start[i + 1] as usize] {
                     let a = &acc[s as usize];
                     sum.force += a.force;
@@ -497,8 +496,8 @@ impl Simulation {
                     sum.force_diss += a.force_diss;
                     sum.torque_diss += a.torque_diss;
                 }
-                *f = sum.force;
-                *t = sum.torque;
+                *f = fa[i] + sum.force + sum.force_diss;
+                *t = ta[i] + sum.torque + sum.torque_diss;
                 *fd = sum.force_diss;
                 *td = sum.torque_diss;
             },
