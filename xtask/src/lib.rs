@@ -24,6 +24,9 @@ pub struct Options {
     pub quick: bool,
     /// Output folder (default `docs/reproduction`, or `target/reproduction-quick` with --quick).
     pub out: Option<PathBuf>,
+    /// Rebuild `table1.csv`, the figures and `report.md` from the runs
+    /// already in the output folder, without running them again.
+    pub report_only: bool,
 }
 
 /// One case of the suite.
@@ -162,6 +165,13 @@ pub fn reproduce(opts: &Options) -> Result<PathBuf, String> {
     let params = ModelParams { vdw_fitted: calib.model.vdw_fitted, ..ModelParams::paper_defaults() };
     let base = if opts.quick { RunConfig::small() } else { RunConfig::paper() };
     let list = cases(&base);
+    if opts.report_only {
+        let done = list.iter().map(|c| load_done(&out, c)).collect::<Result<Vec<_>, _>>()?;
+        let pulls = pullouts(&out, &base, &params, opts)?;
+        let seconds = done.iter().map(|d| d.summary.wall_seconds).sum::<f64>();
+        report(&out, opts, &paper, &done, &pulls, &calib, seconds)?;
+        return Ok(out);
+    }
     let mut done: Vec<Done> = Vec::new();
     for (k, case) in list.iter().enumerate() {
         let t0 = Instant::now();
@@ -192,14 +202,64 @@ pub fn reproduce(opts: &Options) -> Result<PathBuf, String> {
             summary,
         });
     }
+    let pulls = pullouts(&out, &base, &params, opts)?;
+    report(&out, opts, &paper, &done, &pulls, &calib, t_suite.elapsed().as_secs_f64())?;
+    Ok(out)
+}
+
+/// The two pull-outs (anisotropic and isotropic law), read from
+/// `pullout.json` in report-only mode when present, else run and saved there.
+fn pullouts(out: &Path, base: &RunConfig, params: &ModelParams, opts: &Options) -> Result<Vec<Pullout>, String> {
+    let file = out.join("pullout.json");
+    if opts.report_only {
+        if let Ok(text) = std::fs::read_to_string(&file) {
+            return serde_json::from_str(&text).map_err(|e| format!("{}: {e}", file.display()));
+        }
+    }
+    eprintln!("reproduce: pulling one tube out of a 7-tube bundle (anisotropic, then isotropic law) ...");
     let pull_speed = base.protocol.grip_speed_a_per_fs;
     let pulls: Vec<Pullout> = ["paper", "isotropic"]
         .iter()
-        .map(|law| pullout(&base, &params, law, if opts.quick { 12 } else { 20 }, pull_speed, 3.0 * 13.56))
+        .map(|law| pullout(base, params, law, if opts.quick { 12 } else { 20 }, pull_speed, 3.0 * 13.56))
         .collect::<Result<_, _>>()
         .map_err(|e| e.to_string())?;
-    report(&out, opts, &paper, &done, &pulls, &calib, t_suite.elapsed().as_secs_f64())?;
-    Ok(out)
+    write(out, "pullout.json", &serde_json::to_string(&pulls).expect("pull-outs serialise"))?;
+    Ok(pulls)
+}
+
+/// A finished case read back from its folder: the summary and the
+/// stress-strain curve; its figures are the ones the suite already wrote.
+fn load_done(out: &Path, case: &Case) -> Result<Done, String> {
+    let dir = out.join("runs").join(&case.id);
+    let read = |name: &str| -> Result<String, String> {
+        std::fs::read_to_string(dir.join(name))
+            .map_err(|e| format!("{}: {e} (run the suite first)", dir.join(name).display()))
+    };
+    let summary: Summary =
+        serde_json::from_str(&read("summary.json")?).map_err(|e| format!("{}/summary.json: {e}", dir.display()))?;
+    let csv = read("stress_strain.csv")?;
+    let mut lines = csv.lines();
+    let head: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let col = |name: &str| {
+        head.iter().position(|h| *h == name).ok_or(format!("{}/stress_strain.csv: no column {name}", dir.display()))
+    };
+    let (ce, cs) = (col("strain_percent")?, col("stress_GPa")?);
+    let mut curve = Vec::new();
+    for l in lines {
+        let v: Vec<&str> = l.split(',').collect();
+        let num = |k: usize| v.get(k).and_then(|x| x.parse::<f64>().ok());
+        if let (Some(e), Some(st)) = (num(ce), num(cs)) {
+            curve.push((e, st));
+        }
+    }
+    Ok(Done {
+        case: case.clone(),
+        summary,
+        curve,
+        energy_svg: String::new(),
+        slip_svg: String::new(),
+        chains_svg: String::new(),
+    })
 }
 
 fn find<'a>(done: &'a [Done], id: &str) -> Option<&'a Done> {
@@ -274,9 +334,16 @@ fn report(
     write(out, "fig4c.svg", &curves("Fig. 4c: cross-link stiffness β (γ = 0.2)", &ids_c))?;
     for g in ["0", "0.1", "0.2"] {
         if let Some(d) = find(done, &format!("table1-g{g}-s1")) {
-            write(out, &format!("fig3-energy-g{g}.svg"), &d.energy_svg)?;
-            write(out, &format!("fig3-slip-g{g}.svg"), &d.slip_svg)?;
-            write(out, &format!("fig2-chains-g{g}.svg"), &d.chains_svg)?;
+            // Empty when rebuilt from disk: the figures written by the runs stay.
+            for (name, svg) in [
+                (format!("fig3-energy-g{g}.svg"), &d.energy_svg),
+                (format!("fig3-slip-g{g}.svg"), &d.slip_svg),
+                (format!("fig2-chains-g{g}.svg"), &d.chains_svg),
+            ] {
+                if !svg.is_empty() {
+                    write(out, &name, svg)?;
+                }
+            }
         }
     }
     let pull_series: Vec<Series> = pulls
@@ -318,6 +385,7 @@ fn report(
     for d in done {
         let _ = writeln!(r, "{}", line(d));
     }
+    sensitivity_section(&mut r, done, paper);
     if let Some(md) = find(done, "md-g0.5-alpha2") {
         let _ = writeln!(r, "\n## MD comparison\n\nγ = 0.5 with α = 2: σ_c = {:.2} GPa; the paper extrapolates ≈ 18 GPa from MD of (5,5) bundles.", md.summary.sigma_c_GPa);
     }
@@ -369,16 +437,132 @@ fn report(
     let _ = writeln!(r, "## Ideal bundle\n\nE_CNT·S_t/S_c = {e_cnt} GPa × {st} / {sc:.1} = {:.0} GPa (paper 385 GPa); ideal strength 150 GPa × S_t/S_c = {:.0} GPa (paper 56 GPa).\n", e_cnt * st / sc, 150.0 * st / sc);
     let _ = writeln!(r, "## Parameters and where they come from\n\n- segment, bonds, cross-link: the paper's values (`ModelParams::paper_defaults`; docs/calibration.md derives each);\n- vdW: the published anisotropic set, and the set fitted by cnt-calib to a 12-6 LJ reference;\n- protocol and damping: `RunConfig::{}` (docs/bundle-test.md gives the studies behind the defaults).\n\n```toml\n{}```\n", if opts.quick { "small" } else { "paper" }, toml_of(&done[0].case.cfg));
     let total_steps: u64 = done.iter().map(|d| d.summary.steps).sum();
+    let run_seconds: f64 = done.iter().map(|d| d.summary.wall_seconds).sum();
     let _ = writeln!(
         r,
-        "## Cost\n\n{} runs, {} steps in all; suite wall time {:.0} s ({:.1} min) on {} threads.",
+        "## Cost\n\n{} runs, {} steps in all, {:.0} s of tensile runs ({:.2} ms per step on average); {} {:.0} s ({:.1} min) on {} threads. Per-run wall time and ms/step are in the table \"Every run\"; docs/performance.md has the benchmarks.",
         done.len(),
         total_steps,
+        run_seconds,
+        1e3 * run_seconds / total_steps.max(1) as f64,
+        if opts.report_only { "sum of the run wall times (report rebuilt from saved runs):" } else { "suite wall time, calibration and pull-outs included:" },
         suite_seconds,
         suite_seconds / 60.0,
         std::thread::available_parallelism().map_or(1, |n| n.get())
     );
     write(out, "report.md", &r)
+}
+
+/// Each sensitivity run against the seed-1 Table I run at its γ, and what
+/// that says about the gaps to the paper.
+fn sensitivity_section(r: &mut String, done: &[Done], paper: &[[f64; 4]]) {
+    let pct = |a: f64, b: f64| 100.0 * (a - b) / b;
+    let e = |d: &Done| d.summary.E_GPa.unwrap_or(f64::NAN);
+    let _ = writeln!(
+        r,
+        "\n## Sensitivity: one change at a time against the seed-1 run at the same γ\n\n| run | changed | E (GPa) | ΔE | σ_c (GPa) | Δσ_c | ε_c (%) | Δε_c | links placed |\n|---|---|---|---|---|---|---|---|---|"
+    );
+    let what = |id: &str| {
+        if id.contains("halfspeed") {
+            "grip speed ÷ 2"
+        } else if id.contains("viscous10x") {
+            "viscous c × 10"
+        } else if id.contains("nvdw") {
+            "γ counted on the paper's N_vdw basis"
+        } else if id.contains("no-stagger") {
+            "tube ends all in the same planes"
+        } else {
+            "?"
+        }
+    };
+    let mut by_id = Vec::new();
+    for d in done.iter().filter(|d| d.case.group == "sensitivity") {
+        let g = d.case.cfg.crosslinks.gamma;
+        let Some(b) = find(done, &format!("table1-g{g}-s1")) else { continue };
+        let _ = writeln!(
+            r,
+            "| {} | {} | {:.1} | {:+.1} % | {:.3} | {:+.1} % | {:.2} | {:+.1} % | {} (base {}) |",
+            d.case.id,
+            what(&d.case.id),
+            e(d),
+            pct(e(d), e(b)),
+            d.summary.sigma_c_GPa,
+            pct(d.summary.sigma_c_GPa, b.summary.sigma_c_GPa),
+            d.summary.eps_c_percent,
+            pct(d.summary.eps_c_percent, b.summary.eps_c_percent),
+            d.summary.crosslinks,
+            b.summary.crosslinks
+        );
+        by_id.push((d.case.id.clone(), d, b));
+    }
+    let get = |id: &str| by_id.iter().find(|(k, _, _)| k == id).map(|(_, d, b)| (*d, *b));
+    let paper_at = |g: f64| paper.iter().find(|row| row[0] == g);
+    let mut notes = Vec::new();
+    if let (Some(b), Some(row)) = (find(done, "table1-g0.2-s1"), paper_at(0.2)) {
+        notes.push(format!(
+            "At γ = 0.2 the seed-1 run gives E {:.0} GPa (paper {}, {:+.0} %), σ_c {:.2} GPa (paper {}, {:+.0} %), ε_c {:.2} % (paper {}, {:+.0} %).",
+            e(b),
+            row[1],
+            pct(e(b), row[1]),
+            b.summary.sigma_c_GPa,
+            row[2],
+            pct(b.summary.sigma_c_GPa, row[2]),
+            b.summary.eps_c_percent,
+            row[3],
+            pct(b.summary.eps_c_percent, row[3])
+        ));
+    }
+    if let Some((d, b)) = get("sens-g0.2-halfspeed") {
+        let ds = pct(d.summary.sigma_c_GPa, b.summary.sigma_c_GPa);
+        notes.push(format!(
+            "Rate: halving the grip speed moves σ_c by {ds:+.1} % and E by {:+.1} %{}.",
+            pct(e(d), e(b)),
+            if ds.abs() < 5.0 {
+                "; the loading rate accounts for a few per cent of σ_c"
+            } else {
+                "; the loading rate matters at this size"
+            }
+        ));
+    }
+    for g in [0.0, 0.2] {
+        if let Some((d, b)) = get(&format!("sens-g{g}-viscous10x")) {
+            let ds = pct(d.summary.sigma_c_GPa, b.summary.sigma_c_GPa);
+            notes.push(format!(
+                "Damping at γ = {g}: ten times the inter-tube viscosity moves σ_c by {ds:+.0} % and E by {:+.1} %{}.",
+                pct(e(d), e(b)),
+                if ds.abs() > 20.0 {
+                    "; σ_c depends strongly on c, whose value the paper does not give (it cites a calibration to experiments)"
+                } else {
+                    ""
+                }
+            ));
+        }
+    }
+    if let Some((d, b)) = get("sens-g0.2-nvdw-basis") {
+        notes.push(format!(
+            "Counting basis: counting γ on the paper's N_vdw instead of face-to-face pairs places {} instead of {} links and moves σ_c by {:+.0} %, E by {:+.1} %.",
+            d.summary.crosslinks,
+            b.summary.crosslinks,
+            pct(d.summary.sigma_c_GPa, b.summary.sigma_c_GPa),
+            pct(e(d), e(b))
+        ));
+    }
+    if let Some((d, b)) = get("sens-g0.2-no-stagger") {
+        notes.push(format!(
+            "Stagger: with all tube ends in the same planes σ_c is {:.2} GPa instead of {:.2} GPa ({:+.0} %){}.",
+            d.summary.sigma_c_GPa,
+            b.summary.sigma_c_GPa,
+            pct(d.summary.sigma_c_GPa, b.summary.sigma_c_GPa),
+            if d.summary.sigma_c_GPa < b.summary.sigma_c_GPa {
+                ": aligned ends make cross-sections that only vdW and cross-links bridge"
+            } else {
+                ""
+            }
+        ));
+    }
+    if !notes.is_empty() {
+        let _ = writeln!(r, "\n{}", notes.iter().map(|n| format!("- {n}")).collect::<Vec<_>>().join("\n"));
+    }
 }
 
 fn toml_of(cfg: &RunConfig) -> String {

@@ -1,4 +1,5 @@
-//! `cargo xtask reproduce [--quick] [--out DIR]`: the paper-reproduction suite.
+//! `cargo xtask reproduce [--quick] [--report-only] [--out DIR]`: the paper-reproduction suite
+//! (`--report-only` rebuilds the report from the runs already saved).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -6,7 +7,7 @@ use std::process::ExitCode;
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let Some(task) = args.first() else {
-        eprintln!("usage: cargo xtask reproduce [--quick] [--out DIR]");
+        eprintln!("usage: cargo xtask reproduce [--quick] [--report-only] [--out DIR]");
         return ExitCode::from(2);
     };
     if task != "reproduce" {
@@ -18,6 +19,7 @@ fn main() -> ExitCode {
     while let Some(a) = it.next() {
         match a.as_str() {
             "--quick" => opts.quick = true,
+            "--report-only" => opts.report_only = true,
             "--out" => match it.next() {
                 Some(d) => opts.out = Some(PathBuf::from(d)),
                 None => {
@@ -26,7 +28,7 @@ fn main() -> ExitCode {
                 }
             },
             other => {
-                eprintln!("cargo xtask reproduce: unknown flag '{other}' (--quick, --out DIR)");
+                eprintln!("cargo xtask reproduce: unknown flag '{other}' (--quick, --report-only, --out DIR)");
                 return ExitCode::from(2);
             }
         }

@@ -4,7 +4,7 @@
 fn quick_suite_writes_report_and_table() {
     let out = std::env::temp_dir().join(format!("xtask-quick-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let dir = xtask::reproduce(&xtask::Options { quick: true, out: Some(out.clone()) }).unwrap();
+    let dir = xtask::reproduce(&xtask::Options { quick: true, out: Some(out.clone()), report_only: false }).unwrap();
     let table = std::fs::read_to_string(dir.join("table1.csv")).unwrap();
     let rows: Vec<&str> = table.lines().collect();
     assert_eq!(rows.len(), 5, "{table}");
@@ -15,7 +15,16 @@ fn quick_suite_writes_report_and_table() {
         assert!((v[10] - (v[1] - v[7]) / v[7]).abs() < 1e-3);
     }
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
-    for needle in ["Table I", "MD comparison", "vdW parameter sets", "pull-out", "Relaxation", "Ideal bundle", "Cost"] {
+    for needle in [
+        "Table I",
+        "Sensitivity",
+        "MD comparison",
+        "vdW parameter sets",
+        "pull-out",
+        "Relaxation",
+        "Ideal bundle",
+        "Cost",
+    ] {
         assert!(report.contains(needle), "report lacks {needle}");
     }
     for f in [
@@ -29,5 +38,12 @@ fn quick_suite_writes_report_and_table() {
     ] {
         assert!(dir.join(f).exists(), "{f} missing");
     }
+    // Rebuilt from the saved runs, the table is the same to the digit and
+    // the report keeps its sections.
+    std::fs::remove_file(dir.join("table1.csv")).unwrap();
+    xtask::reproduce(&xtask::Options { quick: true, out: Some(out.clone()), report_only: true }).unwrap();
+    assert_eq!(std::fs::read_to_string(dir.join("table1.csv")).unwrap(), table);
+    let rebuilt = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(rebuilt.contains("report rebuilt from saved runs") && rebuilt.contains("Sensitivity"));
     std::fs::remove_dir_all(&out).ok();
 }

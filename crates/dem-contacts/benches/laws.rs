@@ -48,20 +48,55 @@ fn benches(c: &mut Criterion) {
     let mut g = c.benchmark_group("laws");
     g.throughput(Throughput::Elements(n as u64));
     let law = AnisoVdwLaw::new(&pa);
-    g.bench_function("vdw_aniso_pair", |b| b.iter(|| pairs.iter().map(|(x, y)| law.eval(x, y).1).sum::<f64>()));
-    g.bench_function("vdw_iso_pair", |b| b.iter(|| pairs.iter().map(|(x, y)| vdw_iso(&pi, x, y).1).sum::<f64>()));
-    g.bench_function("viscous_pair", |b| b.iter(|| pairs.iter().map(|(x, y)| viscous(&pv, x, y).1).sum::<f64>()));
+    g.bench_function("vdw_aniso_pair", |b| b.iter(|| pairs.iter().map(|(x, y)| consume(law.eval(x, y))).sum::<f64>()));
+    g.bench_function("vdw_iso_pair", |b| {
+        b.iter(|| pairs.iter().map(|(x, y)| consume(vdw_iso(&pi, x, y))).sum::<f64>())
+    });
+    g.bench_function("viscous_pair", |b| {
+        b.iter(|| pairs.iter().map(|(x, y)| consume(viscous(&pv, x, y))).sum::<f64>())
+    });
     g.bench_function("parallel_bond", |b| {
-        b.iter(|| bonded.iter().map(|(x, y, s, _)| parallel_bond(&pb, s, x, y).energy.total()).sum::<f64>())
+        b.iter(|| {
+            bonded
+                .iter()
+                .map(|(x, y, s, _)| {
+                    let o = parallel_bond(&pb, s, x, y);
+                    consume((o.forces, o.energy.total()))
+                })
+                .sum::<f64>()
+        })
     });
     g.bench_function("evm_bond", |b| {
-        b.iter(|| bonded.iter().map(|(x, y, _, s)| evm_bond(&pe, s, x, y).1.total()).sum::<f64>())
+        b.iter(|| {
+            bonded
+                .iter()
+                .map(|(x, y, _, s)| {
+                    let (f, e) = evm_bond(&pe, s, x, y);
+                    consume((f, e.total()))
+                })
+                .sum::<f64>()
+        })
     });
     g.bench_function("crosslink", |b| {
-        b.iter(|| links.iter().map(|(x, y, s)| crosslink(&pc, s, x, y).energy).sum::<f64>())
+        b.iter(|| {
+            links
+                .iter()
+                .map(|(x, y, s)| {
+                    let o = crosslink(&pc, s, x, y);
+                    consume((o.forces, o.energy))
+                })
+                .sum::<f64>()
+        })
     });
     g.finish();
     black_box(());
+}
+
+/// Keeps the forces alive: timing only the energy would let the compiler drop
+/// the force and torque arithmetic.
+fn consume((f, u): (dem_core::PairForces, f64)) -> f64 {
+    black_box(f);
+    u
 }
 
 criterion_group!(laws, benches);
