@@ -27,6 +27,9 @@ pub struct Options {
     /// Rebuild `table1.csv`, the figures and `report.md` from the runs
     /// already in the output folder, without running them again.
     pub report_only: bool,
+    /// Read back the cases already finished in the output folder (same
+    /// configuration) and run only the others.
+    pub resume: bool,
 }
 
 /// One case of the suite.
@@ -85,13 +88,6 @@ fn cases(base: &RunConfig) -> Vec<Case> {
         c.crosslinks.gamma = 0.5;
         c.crosslinks.alpha = 2.0;
     }));
-    for g in [0.0, 0.2] {
-        v.push(mk(format!("fitted-g{g}"), "vdw_sets", &|c| {
-            c.crosslinks.gamma = g;
-            c.model.vdw = "fitted".into();
-        }));
-    }
-    // Sensitivity: each changes one thing against the γ = 0.2 (and γ = 0) seed-1 runs.
     // Grip speed at γ = 0.2 only: at γ = 0 the peak is set by vdW sliding,
     // which the viscous run below probes.
     v.push(mk("sens-g0.2-halfspeed".into(), "sensitivity", &|c| {
@@ -112,6 +108,13 @@ fn cases(base: &RunConfig) -> Vec<Case> {
         c.crosslinks.gamma = 0.2;
         c.bundle.stagger = "none".into();
     }));
+    for g in [0.0, 0.2] {
+        v.push(mk(format!("fitted-g{g}"), "vdw_sets", &|c| {
+            c.crosslinks.gamma = g;
+            c.model.vdw = "fitted".into();
+        }));
+    }
+    // Sensitivity: each changes one thing against the γ = 0.2 (and γ = 0) seed-1 runs.
     v
 }
 
@@ -165,45 +168,70 @@ pub fn reproduce(opts: &Options) -> Result<PathBuf, String> {
     let params = ModelParams { vdw_fitted: calib.model.vdw_fitted, ..ModelParams::paper_defaults() };
     let base = if opts.quick { RunConfig::small() } else { RunConfig::paper() };
     let list = cases(&base);
-    if opts.report_only {
-        let done = list.iter().map(|c| load_done(&out, c)).collect::<Result<Vec<_>, _>>()?;
-        let pulls = pullouts(&out, &base, &params, opts)?;
-        let seconds = done.iter().map(|d| d.summary.wall_seconds).sum::<f64>();
-        report(&out, opts, &paper, &done, &pulls, &calib, seconds)?;
-        return Ok(out);
-    }
+    let pulls = pullouts(&out, &base, &params, opts)?;
     let mut done: Vec<Done> = Vec::new();
+    let mut failed: Vec<(String, String)> = Vec::new();
     for (k, case) in list.iter().enumerate() {
-        let t0 = Instant::now();
         let dir = out.join("runs").join(&case.id);
-        let mut t = TensileTest::new(case.cfg.clone(), params.clone())
+        // A case already finished in this folder (same configuration) is
+        // read back instead of run again, so an interrupted suite resumes.
+        if let Some(d) = (opts.resume || opts.report_only).then(|| load_done(&out, case).ok()).flatten() {
+            eprintln!("reproduce: [{}/{}] {:<26} read from {}", k + 1, list.len(), case.id, dir.display());
+            done.push(d);
+            continue;
+        }
+        if opts.report_only {
+            failed.push((case.id.clone(), "not run".into()));
+            continue;
+        }
+        let t0 = Instant::now();
+        let result = TensileTest::new(case.cfg.clone(), params.clone())
             .and_then(|t| t.with_output(&dir))
-            .map_err(|e| format!("{}: {e}", case.id))?;
-        let summary = t.run().map_err(|e| format!("{}: {e}", case.id))?;
+            .and_then(|mut t| t.run().map(|summary| (t, summary)));
+        let (t, summary) = match result {
+            Ok(x) => x,
+            Err(e) => {
+                // One failed case is reported, not allowed to sink the suite.
+                eprintln!("reproduce: [{}/{}] {:<26} FAILED: {e}", k + 1, list.len(), case.id);
+                failed.push((case.id.clone(), e.to_string()));
+                continue;
+            }
+        };
         write_results(&t, &dir, &summary).map_err(|e| format!("{}: {e}", case.id))?;
-        let _ = std::fs::remove_file(dir.join("checkpoint.bin"));
-        eprintln!(
-            "reproduce: [{}/{}] {:<26} E {:>7} GPa  σ_c {:6.3} GPa  ε_c {:5.2} %  ({:.0} s, {:.2} ms/step)",
-            k + 1,
-            list.len(),
-            case.id,
-            summary.E_GPa.map_or("n/a".into(), |e| format!("{e:.1}")),
-            summary.sigma_c_GPa,
-            summary.eps_c_percent,
-            t0.elapsed().as_secs_f64(),
-            summary.ms_per_step
-        );
-        done.push(Done {
+        let d = Done {
             case: case.clone(),
             curve: t.state.samples.iter().map(|s| (s.strain_percent, s.stress_gpa)).collect(),
             energy_svg: energy_plot(&t),
             slip_svg: slip_map(&t),
             chains_svg: chains_projection(&t),
             summary,
-        });
+        };
+        for (name, svg) in [("energy.svg", &d.energy_svg), ("slip.svg", &d.slip_svg), ("chains.svg", &d.chains_svg)] {
+            write(&dir, name, svg)?;
+        }
+        let _ = std::fs::remove_file(dir.join("checkpoint.bin"));
+        eprintln!(
+            "reproduce: [{}/{}] {:<26} E {:>7} GPa  σ_c {:6.3} GPa  ε_c {:5.2} %  ({:.0} s, {:.2} ms/step)",
+            k + 1,
+            list.len(),
+            case.id,
+            d.summary.E_GPa.map_or("n/a".into(), |e| format!("{e:.1}")),
+            d.summary.sigma_c_GPa,
+            d.summary.eps_c_percent,
+            t0.elapsed().as_secs_f64(),
+            d.summary.ms_per_step
+        );
+        done.push(d);
     }
-    let pulls = pullouts(&out, &base, &params, opts)?;
-    report(&out, opts, &paper, &done, &pulls, &calib, t_suite.elapsed().as_secs_f64())?;
+    if done.is_empty() {
+        return Err("no case finished".into());
+    }
+    let suite_seconds = if opts.report_only {
+        done.iter().map(|d| d.summary.wall_seconds).sum::<f64>()
+    } else {
+        t_suite.elapsed().as_secs_f64()
+    };
+    report(&out, opts, &paper, &done, &failed, &pulls, &calib, suite_seconds)?;
     Ok(out)
 }
 
@@ -211,7 +239,7 @@ pub fn reproduce(opts: &Options) -> Result<PathBuf, String> {
 /// `pullout.json` in report-only mode when present, else run and saved there.
 fn pullouts(out: &Path, base: &RunConfig, params: &ModelParams, opts: &Options) -> Result<Vec<Pullout>, String> {
     let file = out.join("pullout.json");
-    if opts.report_only {
+    if opts.report_only || opts.resume {
         if let Ok(text) = std::fs::read_to_string(&file) {
             return serde_json::from_str(&text).map_err(|e| format!("{}: {e}", file.display()));
         }
@@ -235,6 +263,11 @@ fn load_done(out: &Path, case: &Case) -> Result<Done, String> {
         std::fs::read_to_string(dir.join(name))
             .map_err(|e| format!("{}: {e} (run the suite first)", dir.join(name).display()))
     };
+    let saved: RunConfig =
+        toml::from_str(&read("config.toml")?).map_err(|e| format!("{}/config.toml: {e}", dir.display()))?;
+    if saved != case.cfg {
+        return Err(format!("{}: saved configuration differs from the case", dir.display()));
+    }
     let summary: Summary =
         serde_json::from_str(&read("summary.json")?).map_err(|e| format!("{}/summary.json: {e}", dir.display()))?;
     let csv = read("stress_strain.csv")?;
@@ -256,9 +289,9 @@ fn load_done(out: &Path, case: &Case) -> Result<Done, String> {
         case: case.clone(),
         summary,
         curve,
-        energy_svg: String::new(),
-        slip_svg: String::new(),
-        chains_svg: String::new(),
+        energy_svg: read("energy.svg").unwrap_or_default(),
+        slip_svg: read("slip.svg").unwrap_or_default(),
+        chains_svg: read("chains.svg").unwrap_or_default(),
     })
 }
 
@@ -271,6 +304,7 @@ fn report(
     opts: &Options,
     paper: &[[f64; 4]],
     done: &[Done],
+    failed: &[(String, String)],
     pulls: &[Pullout],
     calib: &cnt_calib::CalibReport,
     suite_seconds: f64,
@@ -385,6 +419,12 @@ fn report(
     for d in done {
         let _ = writeln!(r, "{}", line(d));
     }
+    if !failed.is_empty() {
+        let _ = writeln!(r, "\n## Cases missing from this report\n\n| case | why |\n|---|---|");
+        for (id, why) in failed {
+            let _ = writeln!(r, "| {id} | {why} |");
+        }
+    }
     sensitivity_section(&mut r, done, paper);
     if let Some(md) = find(done, "md-g0.5-alpha2") {
         let _ = writeln!(r, "\n## MD comparison\n\nγ = 0.5 with α = 2: σ_c = {:.2} GPa; the paper extrapolates ≈ 18 GPa from MD of (5,5) bundles.", md.summary.sigma_c_GPa);
@@ -419,7 +459,21 @@ fn report(
     }
     let _ = writeln!(r, "\n## Energy components (Fig. 3, below), slip (Fig. 3, above), force chains (Fig. 2)\n");
     for g in ["0", "0.1", "0.2"] {
-        let _ = writeln!(r, "![energy γ={g}](fig3-energy-g{g}.svg)\n![slip γ={g}](fig3-slip-g{g}.svg)\n![chains γ={g}](fig2-chains-g{g}.svg)\n");
+        for (label, file) in [
+            ("energy", format!("fig3-energy-g{g}.svg")),
+            ("slip", format!("fig3-slip-g{g}.svg")),
+            ("chains", format!("fig2-chains-g{g}.svg")),
+        ] {
+            if out.join(&file).exists() {
+                let _ = writeln!(r, "![{label} γ={g}]({file})");
+            } else {
+                let _ = writeln!(
+                    r,
+                    "({label} figure for γ = {g}: not drawn; its run finished before the suite saved per-run figures)"
+                );
+            }
+        }
+        let _ = writeln!(r);
     }
     let _ = writeln!(
         r,

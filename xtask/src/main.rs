@@ -1,5 +1,6 @@
-//! `cargo xtask reproduce [--quick] [--report-only] [--out DIR]`: the paper-reproduction suite
-//! (`--report-only` rebuilds the report from the runs already saved).
+//! `cargo xtask reproduce [--quick] [--resume] [--report-only] [--out DIR]`: the paper-reproduction suite
+//! (`--resume` reuses the cases already finished in the output folder;
+//! `--report-only` rebuilds the report from them without running anything).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -7,7 +8,7 @@ use std::process::ExitCode;
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let Some(task) = args.first() else {
-        eprintln!("usage: cargo xtask reproduce [--quick] [--report-only] [--out DIR]");
+        eprintln!("usage: cargo xtask reproduce [--quick] [--resume] [--report-only] [--out DIR]");
         return ExitCode::from(2);
     };
     if task != "reproduce" {
@@ -20,6 +21,7 @@ fn main() -> ExitCode {
         match a.as_str() {
             "--quick" => opts.quick = true,
             "--report-only" => opts.report_only = true,
+            "--resume" => opts.resume = true,
             "--out" => match it.next() {
                 Some(d) => opts.out = Some(PathBuf::from(d)),
                 None => {
@@ -28,7 +30,9 @@ fn main() -> ExitCode {
                 }
             },
             other => {
-                eprintln!("cargo xtask reproduce: unknown flag '{other}' (--quick, --report-only, --out DIR)");
+                eprintln!(
+                    "cargo xtask reproduce: unknown flag '{other}' (--quick, --resume, --report-only, --out DIR)"
+                );
                 return ExitCode::from(2);
             }
         }

@@ -4,7 +4,9 @@
 fn quick_suite_writes_report_and_table() {
     let out = std::env::temp_dir().join(format!("xtask-quick-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let dir = xtask::reproduce(&xtask::Options { quick: true, out: Some(out.clone()), report_only: false }).unwrap();
+    let dir =
+        xtask::reproduce(&xtask::Options { quick: true, out: Some(out.clone()), report_only: false, resume: false })
+            .unwrap();
     let table = std::fs::read_to_string(dir.join("table1.csv")).unwrap();
     let rows: Vec<&str> = table.lines().collect();
     assert_eq!(rows.len(), 5, "{table}");
@@ -41,9 +43,17 @@ fn quick_suite_writes_report_and_table() {
     // Rebuilt from the saved runs, the table is the same to the digit and
     // the report keeps its sections.
     std::fs::remove_file(dir.join("table1.csv")).unwrap();
-    xtask::reproduce(&xtask::Options { quick: true, out: Some(out.clone()), report_only: true }).unwrap();
+    xtask::reproduce(&xtask::Options { quick: true, out: Some(out.clone()), report_only: true, resume: false })
+        .unwrap();
     assert_eq!(std::fs::read_to_string(dir.join("table1.csv")).unwrap(), table);
     let rebuilt = std::fs::read_to_string(dir.join("report.md")).unwrap();
     assert!(rebuilt.contains("report rebuilt from saved runs") && rebuilt.contains("Sensitivity"));
+    // Resuming a finished suite reads every case back and reruns none.
+    let t0 = std::time::Instant::now();
+    xtask::reproduce(&xtask::Options { quick: true, out: Some(out.clone()), report_only: false, resume: true })
+        .unwrap();
+    assert_eq!(std::fs::read_to_string(dir.join("table1.csv")).unwrap(), table);
+    assert!(!std::fs::read_to_string(dir.join("report.md")).unwrap().contains("Cases missing"));
+    eprintln!("resume of a finished quick suite: {:.1} s", t0.elapsed().as_secs_f64());
     std::fs::remove_dir_all(&out).ok();
 }

@@ -414,11 +414,18 @@ impl TensileTest {
         let loading = matches!(self.state.stage, Stage::Ramp | Stage::Pull);
         if loading && self.state.stage_step.is_multiple_of(p.sample_every) {
             let s = self.sample();
-            let ke_per_element = self.bundle.sim.ledger.kinetic() / self.bundle.sim.elements.len() as f64;
-            if ke_per_element > 1.0 {
+            let ledger = &self.bundle.sim.ledger;
+            let ke_per_element = ledger.kinetic() / self.bundle.sim.elements.len() as f64;
+            let balance = ledger.relative_balance_error();
+            // A brittle failure can turn eV per element of stored strain
+            // energy into motion; only a ledger that stops balancing, or a
+            // kinetic energy far above any stored energy, means the
+            // integration broke down.
+            if (ke_per_element > 1.0 && balance > 0.05) || ke_per_element > 50.0 {
                 return Err(RunError::Diverged(format!(
-                    "exploding energy at step {}: kinetic energy {ke_per_element:.3} eV per element",
-                    s.step
+                    "exploding energy at step {}: kinetic energy {ke_per_element:.3} eV per element, energy balance error {:.1} %",
+                    s.step,
+                    100.0 * balance
                 )));
             }
             self.state.samples.push(s);
