@@ -231,7 +231,7 @@ pub fn reproduce(opts: &Options) -> Result<PathBuf, String> {
     } else {
         t_suite.elapsed().as_secs_f64()
     };
-    report(&out, opts, &paper, &done, &failed, &pulls, &calib, suite_seconds)?;
+    report(&out, opts, &paper, Outcome { done: &done, failed: &failed, pulls: &pulls }, &calib, suite_seconds)?;
     Ok(out)
 }
 
@@ -299,16 +299,23 @@ fn find<'a>(done: &'a [Done], id: &str) -> Option<&'a Done> {
     done.iter().find(|d| d.case.id == id)
 }
 
+/// What the suite produced: finished cases, cases missing with the reason,
+/// and the pull-outs.
+struct Outcome<'a> {
+    done: &'a [Done],
+    failed: &'a [(String, String)],
+    pulls: &'a [Pullout],
+}
+
 fn report(
     out: &Path,
     opts: &Options,
     paper: &[[f64; 4]],
-    done: &[Done],
-    failed: &[(String, String)],
-    pulls: &[Pullout],
+    outcome: Outcome,
     calib: &cnt_calib::CalibReport,
     suite_seconds: f64,
 ) -> Result<(), String> {
+    let Outcome { done, failed, pulls } = outcome;
     // Table I over seeds.
     let mut csv = String::from("gamma,E_GPa_mean,E_GPa_sd,sigma_c_GPa_mean,sigma_c_GPa_sd,eps_c_percent_mean,eps_c_percent_sd,E_GPa_paper,sigma_c_GPa_paper,eps_c_percent_paper,E_rel_err,sigma_c_rel_err,eps_c_rel_err,E_secant_GPa_mean\n");
     let mut md_rows = String::new();
