@@ -181,7 +181,10 @@ pub fn reproduce(opts: &Options) -> Result<PathBuf, String> {
             continue;
         }
         if opts.report_only {
-            failed.push((case.id.clone(), "not run".into()));
+            failed.push((
+                case.id.clone(),
+                "not run yet: the suite was stopped before it; `cargo xtask reproduce --resume` runs it".into(),
+            ));
             continue;
         }
         let t0 = Instant::now();
