@@ -7,7 +7,7 @@ use bundle_test::{build, RunConfig};
 use cnt_calib::ModelParams;
 use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use dem_contacts::adapters::{CrosslinkLaw, ParallelBondLaw};
-use dem_contacts::vdw_aniso::LANES;
+use dem_contacts::vdw_aniso::{Isa, LANES};
 use dem_contacts::{crosslink, parallel_bond, vdw_iso, AnisoVdwLaw, CrosslinkParams, IsoVdwParams, ParallelBondParams};
 use dem_core::{neighbour::cell_list_pairs, BodyState, BondList};
 
@@ -51,18 +51,23 @@ fn laws(c: &mut Criterion) {
                 .sum::<f64>()
         })
     });
-    g.bench_function("vdw_aniso_pair_lanes", |bch| {
-        bch.iter(|| {
-            pairs
-                .chunks_exact(LANES)
-                .map(|w| {
-                    let (f, u) = law.eval_lanes(std::array::from_fn(|k| &w[k].0), std::array::from_fn(|k| &w[k].1));
-                    black_box(f);
-                    u.iter().sum::<f64>()
-                })
-                .sum::<f64>()
-        })
-    });
+    // The step loop's path, with the instruction set detected at run time,
+    // and the same on the build's baseline (SSE2) for comparison.
+    for (name, isa) in [("vdw_aniso_pair_lanes", law.isa()), ("vdw_aniso_pair_lanes_baseline", Isa::Baseline)] {
+        let law = law.with_isa(isa).expect("baseline and the detected set are available");
+        g.bench_function(name, |bch| {
+            bch.iter(|| {
+                pairs
+                    .chunks_exact(LANES)
+                    .map(|w| {
+                        let (f, u) = law.eval_lanes(std::array::from_fn(|k| &w[k].0), std::array::from_fn(|k| &w[k].1));
+                        black_box(f);
+                        u.iter().sum::<f64>()
+                    })
+                    .sum::<f64>()
+            })
+        });
+    }
     g.bench_function("vdw_iso_pair", |bch| {
         bch.iter(|| {
             pairs
@@ -114,7 +119,13 @@ fn laws(c: &mut Criterion) {
         })
     });
     g.finish();
-    eprintln!("paper bundle at γ = 0.2: {} pairs within {cut} Å, {} bonds, {} links", pairs.len(), bl.len(), ll.len());
+    eprintln!(
+        "paper bundle at γ = 0.2: {} pairs within {cut} Å, {} bonds, {} links; vdW kernel on {:?}",
+        pairs.len(),
+        bl.len(),
+        ll.len(),
+        law.isa()
+    );
 }
 
 /// Resident set size of this process, bytes (Linux /proc; 0 elsewhere).

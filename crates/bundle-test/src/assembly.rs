@@ -95,12 +95,19 @@ impl PairLaw for InterRowLaw {
         // the element arrays; a short last group repeats its final pair and
         // drops the copies. Energy is added in pair order, as eval would.
         let damped = self.viscous.c_ev_fs_per_a2 > 0.0 || self.viscous.c_rot_ev_fs > 0.0;
+        // The list is sorted by i, so i's axis is computed once per run of i.
+        let mut last_i = usize::MAX;
+        let mut axis_i = Vec3::zeros();
         for (group, outs) in pairs.chunks(LANES).zip(out.chunks_mut(LANES)) {
             let mut x = Lanes::<LANES>::default();
             for k in 0..LANES {
                 let (i, j) = group[k.min(group.len() - 1)];
                 let (i, j) = (i as usize, j as usize);
-                x.set(k, &(el.pos[j] - el.pos[i]), &body_x_axis(&el.orient[i]), &body_x_axis(&el.orient[j]));
+                if i != last_i {
+                    last_i = i;
+                    axis_i = body_x_axis(&el.orient[i]);
+                }
+                x.set(k, &(el.pos[j] - el.pos[i]), &axis_i, &body_x_axis(&el.orient[j]));
             }
             let f = p.eval_soa(&x);
             for (k, (&(i, j), o)) in group.iter().zip(outs.iter_mut()).enumerate() {
@@ -161,8 +168,17 @@ pub struct Layout {
 impl Layout {
     /// Element id of segment `p` of row `r`.
     pub fn id(&self, r: usize, p: usize) -> usize {
-        r * self.per_row + p
+        element_id(self.rows, r, p)
     }
+}
+
+/// Element id of segment `p` of row `r` in a bundle of `rows` rows.
+///
+/// Numbered slab by slab along the bundle axis (segment-major), so that a
+/// segment's vdW partners have nearby ids: the step loop's chunks then touch
+/// few elements each (memory, cache) instead of a stretch of every row.
+pub fn element_id(rows: usize, r: usize, p: usize) -> usize {
+    p * rows + r
 }
 
 /// Bond-set indices in the simulation.
@@ -232,7 +248,7 @@ fn fill_tube_bonds<L: BondLaw>(
     let mut n = 0;
     for r in 0..rows {
         for p in 0..per_row - 1 {
-            let (i, j) = (r * per_row + p, r * per_row + p + 1);
+            let (i, j) = (element_id(rows, r, p), element_id(rows, r, p + 1));
             if tube_of[i] == tube_of[j] {
                 let s = state(&sim.elements.state(i), &sim.elements.state(j));
                 if split(i, j) {
@@ -259,32 +275,37 @@ pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigErro
     let s = b.segments_per_tube as usize;
     let per_row = s * b.tubes_per_row as usize;
     let offsets = row_offsets(cfg, rows);
-    let mut el = Elements::new();
-    let mut tube_of = Vec::with_capacity(rows * per_row);
+    // Tube ids row by row (a row's first tube may be partial when offset);
+    // elements are then pushed in id order, slab by slab.
+    let mut tube_at = vec![0u32; rows * per_row];
     let mut tube_count = 0u32;
-    for (r, &(y, z, _)) in hex.iter().enumerate() {
-        let mut last_tube = u32::MAX;
+    for r in 0..rows {
+        let mut last_piece = usize::MAX;
         for p in 0..per_row {
             let piece = (p + s - offsets[r]) / s; // 0 = a partial first tube when offset > 0
-            let idx = (p + s - offsets[r]) % s;
-            let key = r as u32 * 100_000 + piece as u32;
-            if key != last_tube {
-                last_tube = key;
+            if piece != last_piece {
+                last_piece = piece;
                 tube_count += 1;
             }
+            tube_at[element_id(rows, r, p)] = tube_count - 1;
+        }
+    }
+    let mut el = Elements::new();
+    for p in 0..per_row {
+        for (r, &(y, z, _)) in hex.iter().enumerate() {
             el.push(ElementInit {
                 pos: Vec3::new(p as f64 * t, y, z),
                 orient: Quat::identity(),
                 mass: seg.mass,
                 inertia: seg.inertia(),
-                tube: tube_count - 1,
+                tube: tube_at[element_id(rows, r, p)],
                 row: r as u32,
-                index: idx as u32,
+                index: ((p + s - offsets[r]) % s) as u32,
             });
-            tube_of.push(tube_count - 1);
         }
     }
-    let layout_id = |r: usize, p: usize| r * per_row + p;
+    let tube_of = tube_at;
+    let layout_id = |r: usize, p: usize| element_id(rows, r, p);
 
     // Adjacent rows and face-to-face candidates.
     let mut adjacent = Vec::new();

@@ -231,6 +231,82 @@ pub struct AnisoVdwLaw {
     inv_switch: f64,
     inv_r: f64,
     cut2: f64,
+    isa: Isa,
+}
+
+/// Vector instruction set the multi-lane kernel is compiled for, chosen at
+/// run time so that the release build stays portable. Every choice gives
+/// the same bits: the kernel has no fused multiply-adds (Rust does not
+/// contract), and sqrt, division, min and max are exactly rounded.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Isa {
+    /// Whatever the build targets (SSE2 on a default x86-64 build).
+    Baseline,
+    /// AVX2 (4 lanes per register).
+    Avx2,
+    /// AVX-512F (8 lanes per register).
+    Avx512,
+}
+
+impl Isa {
+    /// The widest instruction set this CPU has.
+    pub fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return Isa::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                return Isa::Avx2;
+            }
+        }
+        Isa::Baseline
+    }
+
+    /// Whether this CPU can run code compiled for `self`.
+    pub fn available(self) -> bool {
+        match self {
+            Isa::Baseline => true,
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+}
+
+/// The kernel compiled with wider vector units. Calling a function with a
+/// `target_feature` needs `unsafe`; each call is behind a run-time check.
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code)]
+mod wide {
+    use super::{AnisoVdwLaw, Lanes, LanesOut, LANES};
+
+    #[target_feature(enable = "avx2")]
+    fn kernel_avx2(law: &AnisoVdwLaw, x: &Lanes<LANES>) -> LanesOut<LANES> {
+        law.kernel(x)
+    }
+
+    #[target_feature(enable = "avx512f")]
+    fn kernel_avx512(law: &AnisoVdwLaw, x: &Lanes<LANES>) -> LanesOut<LANES> {
+        law.kernel(x)
+    }
+
+    /// The kernel for `law.isa`, which [`super::Isa::available`] confirmed
+    /// when the law was built or its set was chosen.
+    #[inline]
+    pub(super) fn kernel(law: &AnisoVdwLaw, x: &Lanes<LANES>) -> LanesOut<LANES> {
+        match law.isa {
+            // SAFETY: `isa` is only set to a set this CPU has (checked in
+            // `AnisoVdwLaw::new` and `AnisoVdwLaw::with_isa`).
+            super::Isa::Avx512 => unsafe { kernel_avx512(law, x) },
+            // SAFETY: as above.
+            super::Isa::Avx2 => unsafe { kernel_avx2(law, x) },
+            super::Isa::Baseline => law.kernel(x),
+        }
+    }
 }
 
 /// Lanes of [`AnisoVdwLaw::eval_lanes`].
@@ -273,7 +349,19 @@ impl AnisoVdwLaw {
             inv_switch: 1.0 / p.w_switch,
             inv_r: 1.0 / p.radius_a,
             cut2: p.cutoff_a * p.cutoff_a,
+            isa: Isa::detect(),
         }
+    }
+
+    /// The same law with its multi-lane kernel compiled for `isa`, or None
+    /// when this CPU lacks it (for benchmarks and the equality test).
+    pub fn with_isa(self, isa: Isa) -> Option<Self> {
+        isa.available().then_some(Self { isa, ..self })
+    }
+
+    /// The instruction set of the multi-lane kernel.
+    pub fn isa(&self) -> Isa {
+        self.isa
     }
 
     /// V(D) and dV/dD with the precomputed exponents (same as [`radial`]).
@@ -335,7 +423,7 @@ impl AnisoVdwLaw {
         for k in 0..LANES {
             x.set(k, &(b[k].pos - a[k].pos), &a[k].axis(), &b[k].axis());
         }
-        let o = self.kernel(&x);
+        let o = self.eval_soa(&x);
         (std::array::from_fn(|k| o.forces(k)), o.energy_ev)
     }
 
@@ -343,6 +431,9 @@ impl AnisoVdwLaw {
     /// fast path of the step loop); same arithmetic as [`AnisoVdwLaw::eval`].
     #[inline]
     pub fn eval_soa(&self, x: &Lanes<LANES>) -> LanesOut<LANES> {
+        #[cfg(target_arch = "x86_64")]
+        return wide::kernel(self, x);
+        #[cfg(not(target_arch = "x86_64"))]
         self.kernel(x)
     }
 
@@ -556,13 +647,22 @@ mod tests {
                     Quat::from_scaled_axis(Vec3::new(rnd(), rnd(), rnd()) * 4.0),
                 );
             }
-            let (f, u) = law.eval_lanes(std::array::from_fn(|k| &a[k]), std::array::from_fn(|k| &b[k]));
-            for k in 0..LANES {
-                let (f1, u1) = law.eval(&a[k], &b[k]);
-                // Exact equality (beyond the cutoff the lanes give −0 where eval gives 0).
-                assert!(f[k] == f1 && u[k] == u1, "lane {k}: {u1} vs {}", u[k]);
+            // Every instruction set this CPU has gives the single evaluation's bits.
+            for isa in [Isa::Baseline, Isa::Avx2, Isa::Avx512] {
+                let Some(wide) = law.with_isa(isa) else { continue };
+                let (f, u) = wide.eval_lanes(std::array::from_fn(|k| &a[k]), std::array::from_fn(|k| &b[k]));
+                for k in 0..LANES {
+                    let (f1, u1) = law.eval(&a[k], &b[k]);
+                    // Exact equality (beyond the cutoff the lanes give −0 where eval gives 0).
+                    assert!(f[k] == f1 && u[k] == u1, "{isa:?} lane {k}: {u1} vs {}", u[k]);
+                }
             }
         }
+        println!(
+            "checked {:?} (this CPU: {:?})",
+            [Isa::Baseline, Isa::Avx2, Isa::Avx512].map(Isa::available),
+            Isa::detect()
+        );
     }
 
     #[test]
