@@ -85,7 +85,9 @@ pub struct ModelConfig {
 
 impl Default for ModelConfig {
     fn default() -> Self {
-        Self { vdw: "paper".into(), bond: "parallel".into(), viscous_c: 2.0, viscous_c_rot: 0.0, skin_a: 3.0 }
+        // c calibrated once on γ = 0 at the default grip speed (σ_c 0.485 / 0.565 GPa
+        // at c = 10 / 14, interpolated to the paper's 0.53; docs/bundle-test.md).
+        Self { vdw: "paper".into(), bond: "parallel".into(), viscous_c: 12.0, viscous_c_rot: 0.0, skin_a: 3.0 }
     }
 }
 

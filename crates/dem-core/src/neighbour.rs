@@ -93,37 +93,54 @@ pub fn cell_list_pairs(pos: &[Vec3], range: f64, filter: &(dyn Fn(usize, usize) 
         fill[c] += 1;
     }
     let r2 = range * range;
-    let per_element: Vec<Vec<u32>> = (0..n)
-        .into_par_iter()
-        .map(|i| {
-            let c = cell_of(&pos[i]);
-            let mut out = Vec::new();
-            for dz in -1i64..=1 {
-                for dy in -1i64..=1 {
-                    for dx in -1i64..=1 {
-                        let cc = [c[0] as i64 + dx, c[1] as i64 + dy, c[2] as i64 + dz];
-                        if (0..3).any(|a| cc[a] < 0 || cc[a] >= d[a] as i64) {
-                            continue;
-                        }
-                        let f = flat([cc[0] as usize, cc[1] as usize, cc[2] as usize]);
-                        for &j in &members[start[f] as usize..start[f + 1] as usize] {
-                            let j = j as usize;
-                            if j > i && (pos[j] - pos[i]).norm_squared() < r2 && filter(i, j) {
-                                out.push(j as u32);
-                            }
+    // Partners j > i of element i, in cell order.
+    let partners = |i: usize, out: &mut dyn FnMut(u32)| {
+        let c = cell_of(&pos[i]);
+        for dz in -1i64..=1 {
+            for dy in -1i64..=1 {
+                for dx in -1i64..=1 {
+                    let cc = [c[0] as i64 + dx, c[1] as i64 + dy, c[2] as i64 + dz];
+                    if (0..3).any(|a| cc[a] < 0 || cc[a] >= d[a] as i64) {
+                        continue;
+                    }
+                    let f = flat([cc[0] as usize, cc[1] as usize, cc[2] as usize]);
+                    for &j in &members[start[f] as usize..start[f + 1] as usize] {
+                        let ju = j as usize;
+                        if ju > i && (pos[ju] - pos[i]).norm_squared() < r2 && filter(i, ju) {
+                            out(j);
                         }
                     }
                 }
             }
-            out.sort_unstable();
-            out
+        }
+    };
+    // Two passes (count, then fill each element's own slice of the list),
+    // so the only allocation is the list itself: no per-element vectors
+    // that would stay in the resident set after the build.
+    let counts: Vec<usize> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let mut k = 0;
+            partners(i, &mut |_| k += 1);
+            k
         })
         .collect();
-    let total = per_element.iter().map(Vec::len).sum();
-    let mut pairs = Vec::with_capacity(total);
-    for (i, js) in per_element.into_iter().enumerate() {
-        pairs.extend(js.into_iter().map(|j| (i as u32, j)));
+    let mut pairs = vec![(0u32, 0u32); counts.iter().sum()];
+    let mut slices: Vec<&mut [(u32, u32)]> = Vec::with_capacity(n);
+    let mut rest: &mut [(u32, u32)] = &mut pairs;
+    for &k in &counts {
+        let (head, tail) = rest.split_at_mut(k);
+        slices.push(head);
+        rest = tail;
     }
+    slices.into_par_iter().enumerate().for_each(|(i, slot)| {
+        let mut m = 0;
+        partners(i, &mut |j| {
+            slot[m] = (i as u32, j);
+            m += 1;
+        });
+        slot.sort_unstable();
+    });
     pairs
 }
 

@@ -53,7 +53,8 @@ pub struct StepParams {
     pub skin_a: f64,
     /// Rotation scheme.
     pub rotation: RotationScheme,
-    /// Interactions per parallel work chunk (fixed, so results do not depend on threads).
+    /// Interactions per parallel work chunk (fixed, so results do not depend
+    /// on threads); used as 1..=[`MAX_CHUNK`].
     pub chunk: usize,
 }
 
@@ -152,7 +153,7 @@ impl Acc {
 #[derive(Clone, Debug, Default)]
 struct ReductionPlan {
     /// Per interaction (pair list, then each bond set): local indices of i and j in its chunk's block.
-    local: Vec<(u32, u32)>,
+    local: Vec<(u16, u16)>,
     /// Start of each chunk's block in the accumulator array (one past the last at the end).
     block_start: Vec<u32>,
     /// CSR over elements into `slots`.
@@ -173,6 +174,10 @@ struct Snapshot {
     bond_states: Vec<Vec<u8>>,
     user: Vec<u8>,
 }
+
+/// Largest chunk: a chunk touches at most 2 × chunk elements, whose
+/// block-local indices must fit in 16 bits.
+pub const MAX_CHUNK: usize = 32_768;
 
 /// Pairs handed to [`PairLaw::eval_many`] at once.
 const RUN: usize = 32;
@@ -305,7 +310,7 @@ impl Simulation {
     /// block of accumulators for the elements it touches, so the evaluation
     /// writes into cache-sized blocks instead of one record per interaction.
     fn rebuild_plan(&mut self) {
-        let chunk = self.params.chunk.max(1);
+        let chunk = self.params.chunk.clamp(1, MAX_CHUNK);
         let n = self.elements.len();
         let mut block_of = vec![u32::MAX; n];
         let mut local_of = vec![0u32; n];
@@ -321,7 +326,7 @@ impl Simulation {
                 let b = (plan.block_start.len() - 1) as u32;
                 let base = *plan.block_start.last().unwrap_or(&0);
                 let mut count = 0u32;
-                let mut local = |e: u32, owners: &mut Vec<u32>| -> u32 {
+                let mut local = |e: u32, owners: &mut Vec<u32>| -> u16 {
                     let e = e as usize;
                     if block_of[e] != b {
                         block_of[e] = b;
@@ -329,7 +334,7 @@ impl Simulation {
                         owners.push(e as u32);
                         count += 1;
                     }
-                    local_of[e]
+                    local_of[e] as u16 // < 2 × MAX_CHUNK = 65,536
                 };
                 for &(i, j) in pairs {
                     let li = local(i, &mut owners);
@@ -366,7 +371,7 @@ impl Simulation {
         if self.csr_dirty {
             self.rebuild_plan();
         }
-        let chunk = self.params.chunk.max(1);
+        let chunk = self.params.chunk.clamp(1, MAX_CHUNK);
         let el = &self.elements;
         let cut2 = self.params.cutoff_a * self.params.cutoff_a;
         let plan = &self.plan;
@@ -393,10 +398,10 @@ impl Simulation {
                     let mut e = [0.0; MAX_ENERGY_SLOTS];
                     // Pairs below the cutoff go to the law in runs of up to RUN.
                     let mut run = [(0u32, 0u32); RUN];
-                    let mut run_local = [(0u32, 0u32); RUN];
+                    let mut run_local = [(0u16, 0u16); RUN];
                     let mut outs = [PairOut::ZERO; RUN];
                     let mut len = 0;
-                    let mut flush = |len: usize, run: &[(u32, u32)], run_local: &[(u32, u32)], e: &mut Energies| {
+                    let mut flush = |len: usize, run: &[(u32, u32)], run_local: &[(u16, u16)], e: &mut Energies| {
                         let outs = &mut outs[..len];
                         law.eval_many(el, &run[..len], e, outs);
                         for (o, &(li, lj)) in outs.iter().zip(run_local) {
@@ -540,7 +545,7 @@ impl Simulation {
     fn kick(&mut self, h: f64, first: bool) {
         let dt = self.params.dt_fs;
         let split = self.params.rotation == RotationScheme::SplitRk4;
-        let chunk = self.params.chunk.max(1);
+        let chunk = self.params.chunk.clamp(1, MAX_CHUNK);
         let el = &mut self.elements;
         let flows: Vec<Flows> = (
             el.vel.par_chunks_mut(chunk),
@@ -599,7 +604,7 @@ impl Simulation {
 
     fn drift(&mut self, dt: f64) {
         let split = self.params.rotation == RotationScheme::SplitRk4;
-        let chunk = self.params.chunk.max(1);
+        let chunk = self.params.chunk.clamp(1, MAX_CHUNK);
         let el = &mut self.elements;
         el.pos.par_iter_mut().zip(el.vel.par_iter()).for_each(|(x, v)| *x += v * dt);
         let flows: Vec<Flows> = (el.orient.par_chunks_mut(chunk), el.omega.par_chunks_mut(chunk))
@@ -632,7 +637,7 @@ impl Simulation {
     }
 
     fn update_kinetic(&mut self) {
-        let chunk = self.params.chunk.max(1);
+        let chunk = self.params.chunk.clamp(1, MAX_CHUNK);
         let el = &self.elements;
         let parts: Vec<(f64, f64)> = (0..el.len())
             .collect::<Vec<_>>()
