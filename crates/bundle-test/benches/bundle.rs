@@ -154,8 +154,9 @@ fn step_group(c: &mut Criterion, group: &str, mut cfg: RunConfig, params: &Model
         let bytes = rss_bytes().saturating_sub(before);
         let n = b.sim.elements.len();
         eprintln!(
-            "{group}: {n} elements, {} pairs in the list, resident-set growth {:.0} B/element",
+            "{group}: {n} elements, {} pairs in the list, {:.2} accumulators per element, resident-set growth {:.0} B/element",
             b.sim.neighbours.pairs.len(),
+            b.sim.accumulators() as f64 / n as f64,
             bytes as f64 / n as f64
         );
         g.throughput(Throughput::Elements(n as u64));

@@ -1,17 +1,20 @@
 //! Runs steps of the assembled paper bundle (γ = 0.2) and prints the time
 //! per step; a target for `perf record` without the benchmark harness.
 //!
-//! `cargo run --release -p bundle-test --example profile_step -- [steps]`
+//! `cargo run --release -p bundle-test --example profile_step -- [steps] [tubes per row] [warm-up steps]`
+//! (defaults 500, 4 = the paper bundle, 200).
 
 use bundle_test::{build, RunConfig};
 use cnt_calib::ModelParams;
 
 fn main() {
-    let steps: u64 = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(500);
+    let arg = |k: usize, default: u64| std::env::args().nth(k).and_then(|s| s.parse().ok()).unwrap_or(default);
+    let steps = arg(1, 500);
     let mut cfg = RunConfig::paper();
     cfg.crosslinks.gamma = 0.2;
+    cfg.bundle.tubes_per_row = arg(2, 4) as u32;
     let mut b = build(&cfg, &ModelParams::paper_defaults()).expect("paper bundle");
-    b.sim.run(200).expect("warm-up");
+    b.sim.run(arg(3, 200)).expect("warm-up");
     let t = std::time::Instant::now();
     b.sim.run(steps).expect("steps");
     let ms = t.elapsed().as_secs_f64() * 1e3 / steps as f64;

@@ -366,7 +366,10 @@ pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigErro
         cutoff_a: vdw.cutoff_a(),
         skin_a: cfg.model.skin_a,
         rotation: RotationScheme::SplitRk4,
-        chunk: 1024,
+        // A chunk's pairs reach ~4 slabs past its own; at 2048 pairs that
+        // overlap costs ~4.5 accumulators per element instead of 6.7 at 1024,
+        // at the same speed (4096 measured 15 % slower).
+        chunk: 2048,
     };
     let mut sim = Simulation::new(el, step);
     let slots = ModeSlots {

@@ -111,9 +111,15 @@ fn rotation_rhs(
     t: &[Option<f64>; 3],
     constrained: bool,
 ) -> (Quaternion<f64>, Vec3, f64) {
+    let gyro = wb.cross(&inertia_b.component_mul(wb));
+    if !constrained && *torque_w == Vec3::zeros() {
+        // The split scheme's torque-free drift: no frame change is needed
+        // (a third of the integrator's time went into rotating a zero torque).
+        return (q * Quaternion::from_imag(*wb) * 0.5, (-gyro).component_div(inertia_b), 0.0);
+    }
     let qn = Quat::new_normalize(*q);
     let tb = qn.inverse_transform_vector(torque_w);
-    let mut wdot_b = (tb - wb.cross(&inertia_b.component_mul(wb))).component_div(inertia_b);
+    let mut wdot_b = (tb - gyro).component_div(inertia_b);
     let mut power = 0.0;
     if constrained {
         // Keep constrained world components of ω constant: dω_w/dt = R dω_b/dt.

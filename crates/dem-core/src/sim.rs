@@ -222,6 +222,12 @@ impl Simulation {
         self.bonds.len() - 1
     }
 
+    /// Chunk-local force accumulators of the reduction (96 B each; a
+    /// measure of its memory, about 4 per element in a bundle).
+    pub fn accumulators(&self) -> usize {
+        self.acc.len()
+    }
+
     /// Bond list `k`.
     pub fn bond_set(&self, k: usize) -> &dyn BondSet {
         self.bonds[k].as_ref()
@@ -320,6 +326,9 @@ impl Simulation {
         // spans a pair list and a bond list.
         let mut sets: Vec<&[(u32, u32)]> = vec![&self.neighbours.pairs];
         sets.extend(self.bonds.iter().map(|b| b.pairs()));
+        // Exact capacities: grown by doubling, these lists would hold up to
+        // twice their size for the whole run (a third of the memory per element).
+        plan.local.reserve_exact(sets.iter().map(|s| s.len()).sum());
         let mut owners: Vec<u32> = Vec::new();
         for set in sets {
             for pairs in set.chunks(chunk) {
@@ -360,8 +369,8 @@ impl Simulation {
         }
         plan.slot_start = start;
         plan.slots = slots;
-        self.acc.clear();
-        self.acc.resize(owners.len(), Acc::default());
+        plan.block_start.shrink_to_fit();
+        self.acc = vec![Acc::default(); owners.len()];
         self.plan = plan;
         self.csr_dirty = false;
     }
