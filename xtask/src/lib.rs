@@ -499,7 +499,7 @@ fn report(
     let r0 = done.first().map_or(17.1, |d| d.case.cfg.bundle.spacing_a);
     let sc = 0.75 * 3f64.sqrt() * r0 * r0; // area per tube in the hexagonal bundle, Å²
     let _ = writeln!(r, "## Ideal bundle\n\nE_CNT·S_t/S_c = {e_cnt} GPa × {st} / {sc:.1} = {:.0} GPa (paper 385 GPa); ideal strength 150 GPa × S_t/S_c = {:.0} GPa (paper 56 GPa).\n", e_cnt * st / sc, 150.0 * st / sc);
-    let _ = writeln!(r, "## Parameters and where they come from\n\n- segment, bonds, cross-link: the paper's values (`ModelParams::paper_defaults`; docs/calibration.md derives each);\n- vdW: the published anisotropic set, and the set fitted by cnt-calib to a 12-6 LJ reference;\n- protocol and damping: `RunConfig::{}` (docs/bundle-test.md gives the studies behind the defaults).\n\n```toml\n{}```\n", if opts.quick { "small" } else { "paper" }, toml_of(&done[0].case.cfg));
+    let _ = writeln!(r, "## Parameters and where they come from\n\n- segment, bonds, cross-link: the paper's values (`ModelParams::paper_defaults`; docs/calibration.md derives each);\n- vdW: the published anisotropic set, and the set fitted by cnt-calib to a 12-6 LJ reference;\n- protocol and damping: `RunConfig::{}` (docs/bundle-test.md gives the studies behind the defaults; the inter-tube viscosity c is the one parameter calibrated on a Table I value, σ_c at γ = 0).\n\n```toml\n{}```\n", if opts.quick { "small" } else { "paper" }, toml_of(&done[0].case.cfg));
     let total_steps: u64 = done.iter().map(|d| d.summary.steps).sum();
     let run_seconds: f64 = done.iter().map(|d| d.summary.wall_seconds).sum();
     let _ = writeln!(
@@ -595,7 +595,7 @@ fn sensitivity_section(r: &mut String, done: &[Done], paper: &[[f64; 4]]) {
                 "Damping at γ = {g}: ten times the inter-tube viscosity moves σ_c by {ds:+.0} % and E by {:+.1} %{}.",
                 pct(e(d), e(b)),
                 if ds.abs() > 20.0 {
-                    "; σ_c depends strongly on c, whose value the paper does not give (it cites a calibration to experiments)"
+                    "; σ_c depends strongly on c, which the paper does not give (it cites a calibration to experiments); c is calibrated here once, on σ_c of γ = 0 at the default grip speed (docs/bundle-test.md)"
                 } else {
                     ""
                 }
