@@ -411,8 +411,9 @@ fn report(
     let _ = writeln!(r, "## Table I (mean ± sample standard deviation over seeds {:?}, γ = 0 once because without cross-links the seed changes nothing; in brackets the secant modulus σ_c/ε_c)\n\n| γ | E (GPa) | paper | Δ | σ_c (GPa) | paper | Δ | ε_c (%) | paper | Δ |\n|---|---|---|---|---|---|---|---|---|---|\n{md_rows}", SEEDS);
     let _ = writeln!(r, "![Fig. 4a](fig4a.svg)\n![Fig. 4b](fig4b.svg)\n![Fig. 4c](fig4c.svg)\n");
     let line = |d: &Done| {
+        let bound = if peak_at_end(d) { "≥ " } else { "" };
         format!(
-            "| {} | {} | {:.3} | {:.2} | {}/{} | {:.1} | {:.1e} | {:.0} | {:.2} |",
+            "| {} | {} | {bound}{:.3} | {bound}{:.2} | {}/{} | {:.1} | {:.1e} | {:.0} | {:.2} |",
             d.case.id,
             d.summary.E_GPa.map_or("n/a".into(), |e| format!("{e:.1}")),
             d.summary.sigma_c_GPa,
@@ -428,6 +429,18 @@ fn report(
     let _ = writeln!(r, "## Every run\n\n| case | E (GPa) | σ_c (GPa) | ε_c (%) | links broken/placed | ΔT (K) | balance error | wall (s) | ms/step |\n|---|---|---|---|---|---|---|---|---|");
     for d in done {
         let _ = writeln!(r, "{}", line(d));
+    }
+    let at_end: Vec<String> = done
+        .iter()
+        .filter(|d| peak_at_end(d))
+        .map(|d| format!("{} ({:.2} % of {:.0} %)", d.case.id, d.summary.eps_c_percent, d.summary.final_strain_percent))
+        .collect();
+    if !at_end.is_empty() {
+        let _ = writeln!(
+            r,
+            "\n≥: the stress was still rising when the test stopped at its final strain, so σ_c and ε_c are lower bounds: {}.",
+            at_end.join(", ")
+        );
     }
     if !failed.is_empty() {
         let _ = writeln!(r, "\n## Cases missing from this report\n\n| case | why |\n|---|---|");
@@ -627,6 +640,11 @@ fn sensitivity_section(r: &mut String, done: &[Done], paper: &[[f64; 4]]) {
     if !notes.is_empty() {
         let _ = writeln!(r, "\n{}", notes.iter().map(|n| format!("- {n}")).collect::<Vec<_>>().join("\n"));
     }
+}
+
+/// True when the peak is at the end of the test (within 2 % of the final strain).
+fn peak_at_end(d: &Done) -> bool {
+    d.summary.eps_c_percent >= 0.98 * d.summary.final_strain_percent
 }
 
 fn toml_of(cfg: &RunConfig) -> String {
