@@ -114,7 +114,7 @@ fn rotation_rhs(
     let gyro = wb.cross(&inertia_b.component_mul(wb));
     if !constrained && *torque_w == Vec3::zeros() {
         // The split scheme's torque-free drift: no frame change is needed
-        // (a third of the integrator's time went into rotating a zero torque).
+        // (normalising q to rotate a zero torque cost 3 % of a bundle step).
         return (q * Quaternion::from_imag(*wb) * 0.5, (-gyro).component_div(inertia_b), 0.0);
     }
     let qn = Quat::new_normalize(*q);

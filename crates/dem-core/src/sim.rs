@@ -222,8 +222,13 @@ impl Simulation {
         self.bonds.len() - 1
     }
 
+    /// Interactions per work chunk, as used: `StepParams::chunk` in 1..=[`MAX_CHUNK`].
+    fn chunk(&self) -> usize {
+        self.params.chunk.clamp(1, MAX_CHUNK)
+    }
+
     /// Chunk-local force accumulators of the reduction (96 B each; a
-    /// measure of its memory, about 4 per element in a bundle).
+    /// measure of its memory: 4.7 per element in the paper bundle).
     pub fn accumulators(&self) -> usize {
         self.acc.len()
     }
@@ -316,7 +321,7 @@ impl Simulation {
     /// block of accumulators for the elements it touches, so the evaluation
     /// writes into cache-sized blocks instead of one record per interaction.
     fn rebuild_plan(&mut self) {
-        let chunk = self.params.chunk.clamp(1, MAX_CHUNK);
+        let chunk = self.chunk();
         let n = self.elements.len();
         let mut block_of = vec![u32::MAX; n];
         let mut local_of = vec![0u32; n];
@@ -326,8 +331,8 @@ impl Simulation {
         // spans a pair list and a bond list.
         let mut sets: Vec<&[(u32, u32)]> = vec![&self.neighbours.pairs];
         sets.extend(self.bonds.iter().map(|b| b.pairs()));
-        // Exact capacities: grown by doubling, these lists would hold up to
-        // twice their size for the whole run (a third of the memory per element).
+        // Exact capacity: grown by doubling, the list could hold up to twice
+        // its size for the whole run.
         plan.local.reserve_exact(sets.iter().map(|s| s.len()).sum());
         let mut owners: Vec<u32> = Vec::new();
         for set in sets {
@@ -380,7 +385,7 @@ impl Simulation {
         if self.csr_dirty {
             self.rebuild_plan();
         }
-        let chunk = self.params.chunk.clamp(1, MAX_CHUNK);
+        let chunk = self.chunk();
         let el = &self.elements;
         let cut2 = self.params.cutoff_a * self.params.cutoff_a;
         let plan = &self.plan;
@@ -554,7 +559,7 @@ impl Simulation {
     fn kick(&mut self, h: f64, first: bool) {
         let dt = self.params.dt_fs;
         let split = self.params.rotation == RotationScheme::SplitRk4;
-        let chunk = self.params.chunk.clamp(1, MAX_CHUNK);
+        let chunk = self.chunk();
         let el = &mut self.elements;
         let flows: Vec<Flows> = (
             el.vel.par_chunks_mut(chunk),
@@ -613,7 +618,7 @@ impl Simulation {
 
     fn drift(&mut self, dt: f64) {
         let split = self.params.rotation == RotationScheme::SplitRk4;
-        let chunk = self.params.chunk.clamp(1, MAX_CHUNK);
+        let chunk = self.chunk();
         let el = &mut self.elements;
         el.pos.par_iter_mut().zip(el.vel.par_iter()).for_each(|(x, v)| *x += v * dt);
         let flows: Vec<Flows> = (el.orient.par_chunks_mut(chunk), el.omega.par_chunks_mut(chunk))
@@ -646,7 +651,7 @@ impl Simulation {
     }
 
     fn update_kinetic(&mut self) {
-        let chunk = self.params.chunk.clamp(1, MAX_CHUNK);
+        let chunk = self.chunk();
         let el = &self.elements;
         let parts: Vec<(f64, f64)> = (0..el.len())
             .collect::<Vec<_>>()
