@@ -131,7 +131,6 @@ impl Default for ProtocolConfig {
             ramp_steps: 5000,
             // 2.5e-4 Å/fs = 25 m/s: halving it changes E by +0.6 % and σ_c by −4.1 % at the
             // default c (reproduction suite, sens-g0.2-halfspeed; docs/bundle-test.md).
-            // (docs/bundle-test.md, grip-speed study).
             grip_speed_a_per_fs: 2.5e-4,
             grip_layers: 2,
             final_strain_percent: 6.0,
