@@ -64,11 +64,28 @@ pub struct InterRowLaw {
     pub viscous: ViscousParams,
     /// Ledger slot of the vdW energy.
     pub slot: usize,
+    /// World axis of every element at the last [`PairLaw::prepare`] (unit);
+    /// one quaternion-to-axis conversion per element instead of one per pair.
+    axes: Vec<Vec3>,
+}
+
+impl InterRowLaw {
+    /// The law with an empty axis cache (filled by [`PairLaw::prepare`]).
+    pub fn new(vdw: VdwLaw, viscous: ViscousParams, slot: usize) -> Self {
+        Self { vdw, viscous, slot, axes: Vec::new() }
+    }
 }
 
 impl PairLaw for InterRowLaw {
     fn is_candidate(&self, el: &Elements, i: usize, j: usize) -> bool {
         el.row[i] != el.row[j]
+    }
+
+    fn prepare(&mut self, el: &Elements) {
+        if matches!(self.vdw, VdwLaw::Aniso(_)) {
+            self.axes.clear();
+            self.axes.extend(el.orient.iter().map(body_x_axis));
+        }
     }
     fn eval(&self, el: &Elements, i: usize, j: usize, e: &mut Energies, out: &mut PairOut) {
         let (a, b) = (el.state(i), el.state(j));
@@ -95,19 +112,16 @@ impl PairLaw for InterRowLaw {
         // the element arrays; a short last group repeats its final pair and
         // drops the copies. Energy is added in pair order, as eval would.
         let damped = self.viscous.c_ev_fs_per_a2 > 0.0 || self.viscous.c_rot_ev_fs > 0.0;
-        // The list is sorted by i, so i's axis is computed once per run of i.
-        let mut last_i = usize::MAX;
-        let mut axis_i = Vec3::zeros();
+        // Axes from the cache `prepare` filled; a caller that never prepared
+        // this element set gets the same numbers computed per pair.
+        let cached = self.axes.len() == el.len();
+        let axis = |k: usize| if cached { self.axes[k] } else { body_x_axis(&el.orient[k]) };
         for (group, outs) in pairs.chunks(LANES).zip(out.chunks_mut(LANES)) {
             let mut x = Lanes::<LANES>::default();
             for k in 0..LANES {
                 let (i, j) = group[k.min(group.len() - 1)];
                 let (i, j) = (i as usize, j as usize);
-                if i != last_i {
-                    last_i = i;
-                    axis_i = body_x_axis(&el.orient[i]);
-                }
-                x.set(k, &(el.pos[j] - el.pos[i]), &axis_i, &body_x_axis(&el.orient[j]));
+                x.set(k, &(el.pos[j] - el.pos[i]), &axis(i), &axis(j));
             }
             let f = p.eval_soa(&x);
             for (k, (&(i, j), o)) in group.iter().zip(outs.iter_mut()).enumerate() {
@@ -381,11 +395,11 @@ pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigErro
     let s_link = sim.add_energy_category(slot::CROSSLINK);
     let s_vdw = sim.add_energy_category(slot::VDW);
     let s_end = sim.add_energy_category(slot::END);
-    sim.set_pair_law(Box::new(InterRowLaw {
+    sim.set_pair_law(Box::new(InterRowLaw::new(
         vdw,
-        viscous: ViscousParams { c_ev_fs_per_a2: cfg.model.viscous_c, c_rot_ev_fs: cfg.model.viscous_c_rot },
-        slot: s_vdw,
-    }));
+        ViscousParams { c_ev_fs_per_a2: cfg.model.viscous_c, c_rot_ev_fs: cfg.model.viscous_c_rot },
+        s_vdw,
+    )));
 
     let mut linked = vec![false; sim.elements.len()];
     for &(i, j) in &chosen {

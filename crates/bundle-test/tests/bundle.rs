@@ -146,3 +146,52 @@ fn evm_bond_option_runs_and_is_slightly_stiffer() {
     assert!(evm.E_GPa.unwrap() > pb.E_GPa.unwrap());
     assert!((evm.sigma_c_GPa / pb.sigma_c_GPa - 1.0).abs() < 0.1);
 }
+
+/// The step loop's path (axes cached by `prepare`, pairs in runs through the
+/// multi-lane kernel) gives, bit for bit, what one `eval` per pair gives,
+/// with and without the cache, on a bundle whose segments have turned.
+#[test]
+fn inter_row_law_many_equals_one_by_one() {
+    use bundle_test::assembly::{InterRowLaw, VdwLaw};
+    use dem_contacts::{vdw_aniso::AnisoVdwLaw, viscous::ViscousParams};
+    use dem_core::{PairLaw, PairOut, MAX_ENERGY_SLOTS};
+
+    let mut b = build(&small(0.2), &ModelParams::paper_defaults()).expect("small bundle");
+    b.sim.run(300).expect("steps");
+    let el = &b.sim.elements;
+    let viscous = ViscousParams { c_ev_fs_per_a2: 12.0, c_rot_ev_fs: 3.0 };
+    let law =
+        || InterRowLaw::new(VdwLaw::Aniso(AnisoVdwLaw::new(&ModelParams::paper_defaults().vdw_paper)), viscous, 0);
+    let cut2 = 54.24f64.powi(2);
+    let pairs: Vec<(u32, u32)> = b
+        .sim
+        .neighbours
+        .pairs
+        .iter()
+        .copied()
+        .filter(|&(i, j)| (el.pos[j as usize] - el.pos[i as usize]).norm_squared() < cut2)
+        .take(203) // not a multiple of the lane count
+        .collect();
+    assert!(pairs.len() == 203, "{} pairs", pairs.len());
+    let one = law();
+    let mut e1 = [0.0; MAX_ENERGY_SLOTS];
+    let want: Vec<PairOut> = pairs
+        .iter()
+        .map(|&(i, j)| {
+            let mut o = PairOut::ZERO;
+            one.eval(el, i as usize, j as usize, &mut e1, &mut o);
+            o
+        })
+        .collect();
+    let mut prepared = law();
+    prepared.prepare(el);
+    for (name, l) in [("prepared", &prepared), ("unprepared", &law())] {
+        let mut e = [0.0; MAX_ENERGY_SLOTS];
+        let mut got = vec![PairOut::ZERO; pairs.len()];
+        l.eval_many(el, &pairs, &mut e, &mut got);
+        assert_eq!(e, e1, "{name}: energy");
+        for (k, (g, w)) in got.iter().zip(&want).enumerate() {
+            assert_eq!(format!("{g:?}"), format!("{w:?}"), "{name}: pair {k}");
+        }
+    }
+}

@@ -74,6 +74,13 @@ pub trait PairLaw: Send + Sync {
     /// neighbours, same-tube pairs, ...) are decided here, by the caller.
     fn is_candidate(&self, elements: &Elements, i: usize, j: usize) -> bool;
 
+    /// Called by the step loop once before each evaluation of the pair list,
+    /// with the state that evaluation will see. A law caches per-element
+    /// quantities here (world axes, ...) instead of recomputing them for
+    /// every pair; [`PairLaw::eval_many`] may rely on that cache, so callers
+    /// outside the step loop call this first. The default does nothing.
+    fn prepare(&mut self, _elements: &Elements) {}
+
     /// Evaluates a candidate pair whose centre distance is below the list
     /// cutoff: writes its forces into `out` (which arrives zeroed) and adds
     /// its potential energy (eV) into `energy` slots.

@@ -386,6 +386,9 @@ impl Simulation {
             self.rebuild_plan();
         }
         let chunk = self.chunk();
+        if let Some(law) = self.pair_law.as_deref_mut() {
+            law.prepare(&self.elements);
+        }
         let el = &self.elements;
         let cut2 = self.params.cutoff_a * self.params.cutoff_a;
         let plan = &self.plan;
@@ -418,9 +421,24 @@ impl Simulation {
                     let mut flush = |len: usize, run: &[(u32, u32)], run_local: &[(u16, u16)], e: &mut Energies| {
                         let outs = &mut outs[..len];
                         law.eval_many(el, &run[..len], e, outs);
+                        // The list is sorted by i: i's accumulator is held in
+                        // registers over its run (the same additions in the same
+                        // order as in memory, so the same bits; lj never equals li).
+                        let mut cur = usize::MAX;
+                        let mut acc_i = Acc::default();
                         for (o, &(li, lj)) in outs.iter().zip(run_local) {
-                            acc[li as usize].add_i(o);
+                            if li as usize != cur {
+                                if cur != usize::MAX {
+                                    acc[cur] = acc_i;
+                                }
+                                cur = li as usize;
+                                acc_i = acc[cur];
+                            }
+                            acc_i.add_i(o);
                             acc[lj as usize].add_j(o);
+                        }
+                        if cur != usize::MAX {
+                            acc[cur] = acc_i;
                         }
                     };
                     for (&(i, j), &lij) in pairs.iter().zip(local) {
