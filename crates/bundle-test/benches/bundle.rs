@@ -99,6 +99,19 @@ fn laws(c: &mut Criterion) {
                 .sum::<f64>()
         })
     });
+    // The step loop's path: the law's eval_many over the whole list, read
+    // from the element arrays, groups of 8 through the multi-lane kernel.
+    let (bpairs, bstates) = (dem_core::BondSet::pairs(bonds), bonds.states());
+    let mut benergy = vec![[0.0; dem_core::MAX_ENERGY_SLOTS]; bpairs.len()];
+    let mut bout = vec![(dem_core::PairOut::ZERO, false); bpairs.len()];
+    g.bench_function("parallel_bond_lanes", |bch| {
+        bch.iter(|| {
+            benergy.fill([0.0; dem_core::MAX_ENERGY_SLOTS]);
+            dem_core::BondLaw::eval_many(&bonds.law, el, bpairs, bstates, &mut benergy, &mut bout);
+            black_box(&bout);
+            benergy.iter().map(|e| e.iter().sum::<f64>()).sum::<f64>()
+        })
+    });
     let links = b.sim.bond_set(b.sets.links).as_any().downcast_ref::<BondList<CrosslinkLaw>>().unwrap();
     let xp: CrosslinkParams = links.law.params;
     let ll: Vec<_> = dem_core::BondSet::pairs(links)

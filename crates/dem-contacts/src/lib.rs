@@ -20,6 +20,7 @@ pub mod crosslink;
 pub mod end_contact;
 pub mod evm_bond;
 pub mod parallel_bond;
+pub mod simd;
 pub mod so3;
 pub mod vdw_aniso;
 pub mod vdw_iso;

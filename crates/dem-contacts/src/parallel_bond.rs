@@ -197,3 +197,195 @@ pub fn parallel_bond(p: &ParallelBondParams, s: &ParallelBondState, a: &BodyStat
     }
     out
 }
+
+/// Bonds per call of [`parallel_bond_lanes`].
+pub const BOND_LANES: usize = 8;
+
+/// Inputs of W bonds in structure-of-arrays form: lane k holds bond k's
+/// centres (Å), orientations as quaternion coordinates (i, j, k, w), its
+/// anchors (Å, body frames) and its inverse rest rotation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BondLanes<const W: usize> {
+    /// Centre of element i, Å.
+    pub pos_i: [[f64; W]; 3],
+    /// Centre of element j, Å.
+    pub pos_j: [[f64; W]; 3],
+    /// Orientation of i, (i, j, k, w).
+    pub q_i: [[f64; W]; 4],
+    /// Orientation of j, (i, j, k, w).
+    pub q_j: [[f64; W]; 4],
+    /// Inverse rest relative rotation, (i, j, k, w).
+    pub rest_inv: [[f64; W]; 4],
+    /// Interface point in i's body frame, Å.
+    pub anchor_i: [[f64; W]; 3],
+    /// Interface point in j's body frame, Å.
+    pub anchor_j: [[f64; W]; 3],
+}
+
+impl<const W: usize> Default for BondLanes<W> {
+    fn default() -> Self {
+        let z3 = [[0.0; W]; 3];
+        let id = [[0.0; W], [0.0; W], [0.0; W], [1.0; W]];
+        Self { pos_i: z3, pos_j: z3, q_i: id, q_j: id, rest_inv: id, anchor_i: z3, anchor_j: z3 }
+    }
+}
+
+impl<const W: usize> BondLanes<W> {
+    /// Fills lane k with bond state `s` between (x_i, q_i) and (x_j, q_j).
+    #[inline]
+    pub fn set(&mut self, k: usize, s: &ParallelBondState, pos_i: &Vec3, q_i: &Quat, pos_j: &Vec3, q_j: &Quat) {
+        for d in 0..3 {
+            self.pos_i[d][k] = pos_i[d];
+            self.pos_j[d][k] = pos_j[d];
+            self.anchor_i[d][k] = s.anchor_i[d];
+            self.anchor_j[d][k] = s.anchor_j[d];
+        }
+        for d in 0..4 {
+            self.q_i[d][k] = q_i.coords[d];
+            self.q_j[d][k] = q_j.coords[d];
+            self.rest_inv[d][k] = s.rest_inv.coords[d];
+        }
+    }
+}
+
+/// Rotation matrix of quaternion (i, j, k, w), row-major, in the operation
+/// order of nalgebra's `to_rotation_matrix` (same bits).
+#[inline(always)]
+fn rotation(i: f64, j: f64, k: f64, w: f64) -> [[f64; 3]; 3] {
+    let (ww, ii, jj, kk) = (w * w, i * i, j * j, k * k);
+    let (ij, wk, wj) = (i * j * 2.0, w * k * 2.0, w * j * 2.0);
+    let (ik, jk, wi) = (i * k * 2.0, j * k * 2.0, w * i * 2.0);
+    [
+        [ww + ii - jj - kk, ij - wk, wj + ik],
+        [wk + ij, ww - ii + jj - kk, jk - wi],
+        [ik - wj, wi + jk, ww - ii - jj + kk],
+    ]
+}
+
+#[inline(always)]
+fn mat_vec(m: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
+    std::array::from_fn(|r| m[r][0] * v[0] + m[r][1] * v[1] + m[r][2] * v[2])
+}
+
+#[inline(always)]
+fn mat_tr_vec(m: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
+    std::array::from_fn(|c| m[0][c] * v[0] + m[1][c] * v[1] + m[2][c] * v[2])
+}
+
+#[inline(always)]
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+/// Hamilton product of (i, j, k, w) quaternions in nalgebra's order.
+#[inline(always)]
+fn qmul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+    [
+        a[3] * b[0] + a[0] * b[3] + a[1] * b[2] - a[2] * b[1],
+        a[3] * b[1] - a[0] * b[2] + a[1] * b[3] + a[2] * b[0],
+        a[3] * b[2] + a[0] * b[1] - a[1] * b[0] + a[2] * b[3],
+        a[3] * b[3] - a[0] * b[0] - a[1] * b[1] - a[2] * b[2],
+    ]
+}
+
+/// Results of W bonds in structure-of-arrays form.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BondLanesOut<const W: usize> {
+    /// Force on j, eV/Å (the force on i is its negative).
+    pub force_j: [[f64; W]; 3],
+    /// Torque on i, eV.
+    pub torque_i: [[f64; W]; 3],
+    /// Torque on j, eV.
+    pub torque_j: [[f64; W]; 3],
+    /// Energy by mode: stretch, shear, bend, twist, eV.
+    pub energy: [[f64; W]; 4],
+    /// Whether the bond reaches its strength (never without one).
+    pub broken: [bool; W],
+}
+
+impl<const W: usize> BondLanesOut<W> {
+    /// Lane k as forces and torques on both elements.
+    #[inline]
+    pub fn forces(&self, k: usize) -> PairForces {
+        let v = |a: &[[f64; W]; 3]| Vec3::new(a[0][k], a[1][k], a[2][k]);
+        let g = v(&self.force_j);
+        PairForces { force_i: g, force_j: -g, torque_i: v(&self.torque_i), torque_j: v(&self.torque_j) }
+    }
+
+    /// Lane k's energy by mode.
+    #[inline]
+    pub fn energy(&self, k: usize) -> BondEnergy {
+        let e = &self.energy;
+        BondEnergy { stretch: e[0][k], shear: e[1][k], bend: e[2][k], twist: e[3][k] }
+    }
+}
+
+/// [`parallel_bond`] on W bonds at once, as straight-line code across the
+/// lanes that the compiler vectorises. It covers relative rotations below
+/// 0.02 rad (where [`so3::log`] and the Jacobian use their series): returns
+/// None when some lane lies outside, and the caller evaluates that group
+/// with [`parallel_bond`]. Otherwise lane k holds, bit for bit, the forces,
+/// energies and breaking flag `parallel_bond` gives for bond k.
+#[inline(always)]
+pub fn parallel_bond_lanes<const W: usize>(p: &ParallelBondParams, x: &BondLanes<W>) -> Option<BondLanesOut<W>> {
+    let (ka, ks, kb, kt) = (p.k_axial_ev_per_a2, p.k_shear_ev_per_a2, p.k_bend_ev_per_rad2, p.k_twist_ev_per_rad2);
+    let mut series = true;
+    let mut o = BondLanesOut {
+        force_j: [[0.0; W]; 3],
+        torque_i: [[0.0; W]; 3],
+        torque_j: [[0.0; W]; 3],
+        energy: [[0.0; W]; 4],
+        broken: [false; W],
+    };
+    let limits = p.strength.map(|st| (st.tensile_gpa * GPA_IN_EV_PER_A3, st.shear_gpa * GPA_IN_EV_PER_A3));
+    let sec = &p.section;
+    for k in 0..W {
+        let qi = [x.q_i[0][k], x.q_i[1][k], x.q_i[2][k], x.q_i[3][k]];
+        let qj = [x.q_j[0][k], x.q_j[1][k], x.q_j[2][k], x.q_j[3][k]];
+        let rest = [x.rest_inv[0][k], x.rest_inv[1][k], x.rest_inv[2][k], x.rest_inv[3][k]];
+        let rot_i = rotation(qi[0], qi[1], qi[2], qi[3]);
+        let rot_j = rotation(qj[0], qj[1], qj[2], qj[3]);
+        let ri = mat_vec(&rot_i, [x.anchor_i[0][k], x.anchor_i[1][k], x.anchor_i[2][k]]);
+        let rj = mat_vec(&rot_j, [x.anchor_j[0][k], x.anchor_j[1][k], x.anchor_j[2][k]]);
+        let gap: [f64; 3] = std::array::from_fn(|c| (x.pos_j[c][k] + rj[c]) - (x.pos_i[c][k] + ri[c]));
+        let d = mat_tr_vec(&rot_i, gap);
+        let gk = mat_vec(&rot_i, [ka * d[0], ks * d[1], ks * d[2]]);
+        // log of q_rel = q_i⁻¹ q_j C on the short arc (a sign select, not a branch).
+        let q = qmul(qmul([-qi[0], -qi[1], -qi[2], qi[3]], qj), rest);
+        let sgn = if q[3] < 0.0 { -1.0 } else { 1.0 };
+        let (w, v) = (q[3] * sgn, [q[0] * sgn, q[1] * sgn, q[2] * sgn]);
+        let s2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+        let log_series = s2 < 1e-4 * w * w;
+        let u2 = s2 / (w * w);
+        let f = 2.0 / w * (1.0 - u2 * (1.0 / 3.0 - u2 * (0.2 - u2 * (1.0 / 7.0 - u2 / 9.0))));
+        let t = [v[0] * f, v[1] * f, v[2] * f];
+        let kv = [kt * t[0], kb * t[1], kb * t[2]];
+        let tx = cross(t, kv);
+        let t2 = t[0] * t[0] + t[1] * t[1] + t[2] * t[2];
+        series &= log_series & (t2 < 4e-4);
+        let coef = 1.0 / 12.0 + t2 * (1.0 / 720.0 + t2 * (1.0 / 30240.0 + t2 / 1_209_600.0));
+        let ttx = cross(t, tx);
+        let y: [f64; 3] = std::array::from_fn(|c| kv[c] + tx[c] * 0.5 + ttx[c] * coef);
+        let m = mat_vec(&rot_i, y);
+        let arm = [gap[0] + ri[0], gap[1] + ri[1], gap[2] + ri[2]];
+        let (ci, cj) = (cross(arm, gk), cross(rj, gk));
+        for c in 0..3 {
+            o.force_j[c][k] = gk[c];
+            o.torque_i[c][k] = ci[c] + m[c];
+            o.torque_j[c][k] = -cj[c] - m[c];
+        }
+        o.energy[0][k] = 0.5 * ka * d[0] * d[0];
+        o.energy[1][k] = 0.5 * ks * (d[1] * d[1] + d[2] * d[2]);
+        o.energy[2][k] = 0.5 * kb * (t[1] * t[1] + t[2] * t[2]);
+        o.energy[3][k] = 0.5 * kt * t[0] * t[0];
+        if let Some((sig_c, tau_c)) = limits {
+            // ParallelBondOut::peak_stress_ev_per_a3, in its order.
+            let bend_moment = kb * (t[1] * t[1] + t[2] * t[2]).sqrt();
+            let sigma = ka * d[0] / sec.area_a2 + bend_moment * sec.outer_radius_a / sec.inertia_a4;
+            let tau = ks * (d[1] * d[1] + d[2] * d[2]).sqrt() / sec.area_a2
+                + (kt * t[0]).abs() * sec.outer_radius_a / sec.polar_a4;
+            o.broken[k] = sigma >= sig_c || tau >= tau_c;
+        }
+    }
+    series.then_some(o)
+}

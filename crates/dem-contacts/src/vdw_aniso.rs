@@ -234,80 +234,7 @@ pub struct AnisoVdwLaw {
     isa: Isa,
 }
 
-/// Vector instruction set the multi-lane kernel is compiled for, chosen at
-/// run time so that the release build stays portable. Every choice gives
-/// the same bits: the kernel has no fused multiply-adds (Rust does not
-/// contract), and sqrt, division, min and max are exactly rounded.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Isa {
-    /// Whatever the build targets (SSE2 on a default x86-64 build).
-    Baseline,
-    /// AVX2 (4 lanes per register).
-    Avx2,
-    /// AVX-512F (8 lanes per register).
-    Avx512,
-}
-
-impl Isa {
-    /// The widest instruction set this CPU has.
-    pub fn detect() -> Self {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                return Isa::Avx512;
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                return Isa::Avx2;
-            }
-        }
-        Isa::Baseline
-    }
-
-    /// Whether this CPU can run code compiled for `self`.
-    pub fn available(self) -> bool {
-        match self {
-            Isa::Baseline => true,
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
-            #[cfg(not(target_arch = "x86_64"))]
-            _ => false,
-        }
-    }
-}
-
-/// The kernel compiled with wider vector units. Calling a function with a
-/// `target_feature` needs `unsafe`; each call is behind a run-time check.
-#[cfg(target_arch = "x86_64")]
-#[allow(unsafe_code)]
-mod wide {
-    use super::{AnisoVdwLaw, Lanes, LanesOut, LANES};
-
-    #[target_feature(enable = "avx2")]
-    fn kernel_avx2(law: &AnisoVdwLaw, x: &Lanes<LANES>) -> LanesOut<LANES> {
-        law.kernel(x)
-    }
-
-    #[target_feature(enable = "avx512f")]
-    fn kernel_avx512(law: &AnisoVdwLaw, x: &Lanes<LANES>) -> LanesOut<LANES> {
-        law.kernel(x)
-    }
-
-    /// The kernel for `law.isa`, which [`super::Isa::available`] confirmed
-    /// when the law was built or its set was chosen.
-    #[inline]
-    pub(super) fn kernel(law: &AnisoVdwLaw, x: &Lanes<LANES>) -> LanesOut<LANES> {
-        match law.isa {
-            // SAFETY: `isa` is only set to a set this CPU has (checked in
-            // `AnisoVdwLaw::new` and `AnisoVdwLaw::with_isa`).
-            super::Isa::Avx512 => unsafe { kernel_avx512(law, x) },
-            // SAFETY: as above.
-            super::Isa::Avx2 => unsafe { kernel_avx2(law, x) },
-            super::Isa::Baseline => law.kernel(x),
-        }
-    }
-}
+pub use crate::simd::Isa;
 
 /// Lanes of [`AnisoVdwLaw::eval_lanes`].
 pub const LANES: usize = 8;
@@ -431,10 +358,11 @@ impl AnisoVdwLaw {
     /// fast path of the step loop); same arithmetic as [`AnisoVdwLaw::eval`].
     #[inline]
     pub fn eval_soa(&self, x: &Lanes<LANES>) -> LanesOut<LANES> {
-        #[cfg(target_arch = "x86_64")]
-        return wide::kernel(self, x);
-        #[cfg(not(target_arch = "x86_64"))]
-        self.kernel(x)
+        crate::simd::run(
+            self.isa,
+            #[inline(always)]
+            || self.kernel(x),
+        )
     }
 
     /// The law on W lanes, stage by stage across the lanes in

@@ -97,6 +97,61 @@ fn parallel_bond_is_exact_gradient() {
     }
 }
 
+/// The multi-lane bond kernel (the step loop's path) gives, lane by lane and
+/// bit for bit, what `parallel_bond` gives, with every instruction set this
+/// CPU has, and declines groups with a rotation beyond its series range.
+#[test]
+fn parallel_bond_lanes_equal_single_evaluations_bit_for_bit() {
+    use dem_contacts::parallel_bond::{parallel_bond_lanes, BondLanes, BOND_LANES};
+    use dem_contacts::simd::{self, Isa};
+    let p = ParallelBondParams {
+        strength: Some(BondStrength { tensile_gpa: 60.0, shear_gpa: 60.0 }),
+        ..ParallelBondParams::default()
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let (mut lane_groups, mut broken) = (0, 0);
+    for group in 0..400 {
+        // Rotations up to 0.009 rad per element (relative rotation below
+        // 0.018, inside the series); one group in four also gets a 0.5 rad one.
+        let bonds: Vec<_> = (0..BOND_LANES)
+            .map(|k| {
+                let rot = if group % 4 == 0 && k == 3 { 0.5 } else { 0.009 };
+                let (a0, b0, a, b) = bonded_pair(&mut rng, 1.0, rot);
+                (ParallelBondState::new(&a0, &b0), a, b)
+            })
+            .collect();
+        let mut x = BondLanes::<BOND_LANES>::default();
+        for (k, (s, a, b)) in bonds.iter().enumerate() {
+            x.set(k, s, &a.pos, &a.orient, &b.pos, &b.orient);
+        }
+        let want: Vec<_> = bonds.iter().map(|(s, a, b)| parallel_bond(&p, s, a, b)).collect();
+        let in_range = want.iter().all(|o| o.rotation_rad.norm_squared() < 4e-4);
+        for isa in [Isa::Baseline, Isa::Avx2, Isa::Avx512] {
+            if !isa.available() {
+                continue;
+            }
+            let got = simd::run(isa, || parallel_bond_lanes(&p, &x));
+            match got {
+                Some(l) => {
+                    assert!(in_range, "group {group}: lanes accepted a rotation beyond the series");
+                    for (k, w) in want.iter().enumerate() {
+                        let got = (l.forces(k), l.energy(k), l.broken[k]);
+                        let w = (w.forces, w.energy, w.broken);
+                        assert_eq!(format!("{got:?}"), format!("{w:?}"), "{isa:?} group {group} lane {k}");
+                    }
+                }
+                None => assert!(!in_range, "group {group}: declined a group inside the range"),
+            }
+        }
+        if in_range {
+            lane_groups += 1;
+            broken += want.iter().filter(|o| o.broken).count();
+        }
+    }
+    // Both outcomes of the strength test were compared.
+    assert!(lane_groups == 300 && broken > 0 && broken < lane_groups * BOND_LANES, "{lane_groups} {broken}");
+}
+
 #[test]
 fn parallel_bond_mode_stiffnesses() {
     let p = ParallelBondParams::default();

@@ -115,6 +115,23 @@ pub trait BondLaw: Send + Sync + 'static {
         state: &Self::State,
         energy: &mut Energies,
     ) -> (PairOut, bool);
+
+    /// Evaluates bonds `pairs[k]` with reference states `states[k]`:
+    /// `energy[k]` (arriving zeroed) receives bond k's energy and `out[k]`
+    /// what [`BondLaw::eval`] returns for it. Laws with a multi-lane kernel
+    /// override this; the default calls `eval` bond by bond.
+    fn eval_many(
+        &self,
+        elements: &Elements,
+        pairs: &[(u32, u32)],
+        states: &[Self::State],
+        energy: &mut [Energies],
+        out: &mut [(PairOut, bool)],
+    ) {
+        for ((&(i, j), s), (e, o)) in pairs.iter().zip(states).zip(energy.iter_mut().zip(out.iter_mut())) {
+            *o = self.eval(elements, i as usize, j as usize, s, e);
+        }
+    }
 }
 
 /// A bond that broke.
@@ -138,6 +155,8 @@ pub trait BondSet: Send + Sync {
     fn pairs(&self) -> &[(u32, u32)];
     /// Evaluates bond `k`.
     fn eval_one(&self, elements: &Elements, k: usize, energy: &mut Energies) -> (PairOut, bool);
+    /// Evaluates bonds `start..start + out.len()` as [`BondLaw::eval_many`] does.
+    fn eval_range(&self, elements: &Elements, start: usize, energy: &mut [Energies], out: &mut [(PairOut, bool)]);
     /// Removes bonds at the given ascending indices and logs them as broken.
     fn remove(&mut self, ks: &[usize], energies_ev: &[f64], step: u64);
     /// Bonds broken so far.
@@ -207,6 +226,10 @@ impl<L: BondLaw> BondSet for BondList<L> {
     fn eval_one(&self, elements: &Elements, k: usize, energy: &mut Energies) -> (PairOut, bool) {
         let (i, j) = self.pairs[k];
         self.law.eval(elements, i as usize, j as usize, &self.states[k], energy)
+    }
+    fn eval_range(&self, elements: &Elements, start: usize, energy: &mut [Energies], out: &mut [(PairOut, bool)]) {
+        let r = start..start + out.len();
+        self.law.eval_many(elements, &self.pairs[r.clone()], &self.states[r], energy, out);
     }
     fn remove(&mut self, ks: &[usize], energies_ev: &[f64], step: u64) {
         for (&k, &e) in ks.iter().zip(energies_ev) {

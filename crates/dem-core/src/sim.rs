@@ -179,7 +179,7 @@ struct Snapshot {
 /// block-local indices must fit in 16 bits.
 pub const MAX_CHUNK: usize = 32_768;
 
-/// Pairs handed to [`PairLaw::eval_many`] at once.
+/// Interactions handed to [`PairLaw::eval_many`] or [`crate::BondLaw::eval_many`] at once.
 const RUN: usize = 32;
 
 /// Per-chunk sums of booked energies: (external work, local, interaction).
@@ -480,16 +480,23 @@ impl Simulation {
                     acc.fill(Acc::default());
                     let mut e = [0.0; MAX_ENERGY_SLOTS];
                     let mut broken = Vec::new();
-                    for (m, &(li, lj)) in local.iter().enumerate() {
-                        let k = c * chunk + m;
-                        let mut eb = [0.0; MAX_ENERGY_SLOTS];
-                        let (out, is_broken) = set.eval_one(el, k, &mut eb);
-                        if is_broken {
-                            broken.push((k, eb.iter().sum()));
-                        } else {
-                            add_energies(&mut e, &eb);
-                            acc[li as usize].add_i(&out);
-                            acc[lj as usize].add_j(&out);
+                    // Runs of RUN bonds go to the law at once; each bond's
+                    // energy stays separate until it is known not to break.
+                    let mut eb = [[0.0; MAX_ENERGY_SLOTS]; RUN];
+                    let mut outs = [(PairOut::ZERO, false); RUN];
+                    for (r, run) in local.chunks(RUN).enumerate() {
+                        let k0 = c * chunk + r * RUN;
+                        let (eb, outs) = (&mut eb[..run.len()], &mut outs[..run.len()]);
+                        eb.fill([0.0; MAX_ENERGY_SLOTS]);
+                        set.eval_range(el, k0, eb, outs);
+                        for (m, (&(li, lj), (out, is_broken))) in run.iter().zip(outs.iter()).enumerate() {
+                            if *is_broken {
+                                broken.push((k0 + m, eb[m].iter().sum()));
+                            } else {
+                                add_energies(&mut e, &eb[m]);
+                                acc[li as usize].add_i(out);
+                                acc[lj as usize].add_j(out);
+                            }
                         }
                     }
                     (e, broken)
