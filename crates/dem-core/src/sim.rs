@@ -381,6 +381,11 @@ impl Simulation {
     }
 
     /// Evaluates all interactions and reduces them onto the elements.
+    ///
+    /// Every chunk of the pair list and of each bond list is one work item of
+    /// a single parallel pass (one synchronisation instead of one per list,
+    /// and small bond lists no longer run alone on one thread). Partial
+    /// energies are then added in item order: pairs, then each bond list.
     fn compute_forces(&mut self) {
         if self.csr_dirty {
             self.rebuild_plan();
@@ -392,127 +397,61 @@ impl Simulation {
         let el = &self.elements;
         let cut2 = self.params.cutoff_a * self.params.cutoff_a;
         let plan = &self.plan;
-        // One accumulator block per chunk, handed out in order.
-        let mut blocks: Vec<&mut [Acc]> = Vec::with_capacity(plan.block_start.len());
+        // Work items in block order; set None is the pair list.
+        let np = self.neighbours.pairs.len();
+        let (pair_local, mut bond_local) = plan.local.split_at(np);
+        let mut items: Vec<WorkItem> = Vec::with_capacity(plan.block_start.len());
+        items.extend(pair_local.chunks(chunk).enumerate().map(|(c, local)| WorkItem { set: None, c, local }));
+        for (s, set) in self.bonds.iter().enumerate() {
+            let (mine, tail) = bond_local.split_at(set.pairs().len());
+            bond_local = tail;
+            items.extend(mine.chunks(chunk).enumerate().map(|(c, local)| WorkItem { set: Some(s), c, local }));
+        }
+        // One accumulator block per item, handed out in order.
+        let mut blocks: Vec<&mut [Acc]> = Vec::with_capacity(items.len());
         let mut rest: &mut [Acc] = &mut self.acc;
         for w in plan.block_start.windows(2) {
             let (head, tail) = rest.split_at_mut((w[1] - w[0]) as usize);
             blocks.push(head);
             rest = tail;
         }
-        let mut blocks = blocks.into_iter();
-        let mut energy: Energies = [0.0; MAX_ENERGY_SLOTS];
-        let np = self.neighbours.pairs.len();
-        let (pair_local, mut bond_local) = plan.local.split_at(np);
-        let pair_blocks: Vec<&mut [Acc]> = blocks.by_ref().take(np.div_ceil(chunk)).collect();
-        if let Some(law) = self.pair_law.as_deref() {
-            let partial: Vec<Energies> = pair_blocks
-                .into_par_iter()
-                .zip(self.neighbours.pairs.par_chunks(chunk))
-                .zip(pair_local.par_chunks(chunk))
-                .map(|((acc, pairs), local)| {
-                    acc.fill(Acc::default());
-                    let mut e = [0.0; MAX_ENERGY_SLOTS];
-                    // Pairs below the cutoff go to the law in runs of up to RUN.
-                    let mut run = [(0u32, 0u32); RUN];
-                    let mut run_local = [(0u16, 0u16); RUN];
-                    let mut outs = [PairOut::ZERO; RUN];
-                    let mut len = 0;
-                    let mut flush = |len: usize, run: &[(u32, u32)], run_local: &[(u16, u16)], e: &mut Energies| {
-                        let outs = &mut outs[..len];
-                        law.eval_many(el, &run[..len], e, outs);
-                        // The list is sorted by i: i's accumulator is held in
-                        // registers over its run (the same additions in the same
-                        // order as in memory, so the same bits; lj never equals li).
-                        let mut cur = usize::MAX;
-                        let mut acc_i = Acc::default();
-                        for (o, &(li, lj)) in outs.iter().zip(run_local) {
-                            if li as usize != cur {
-                                if cur != usize::MAX {
-                                    acc[cur] = acc_i;
-                                }
-                                cur = li as usize;
-                                acc_i = acc[cur];
-                            }
-                            acc_i.add_i(o);
-                            acc[lj as usize].add_j(o);
-                        }
-                        if cur != usize::MAX {
-                            acc[cur] = acc_i;
-                        }
-                    };
-                    for (&(i, j), &lij) in pairs.iter().zip(local) {
-                        if (el.pos[j as usize] - el.pos[i as usize]).norm_squared() < cut2 {
-                            run[len] = (i, j);
-                            run_local[len] = lij;
-                            len += 1;
-                            if len == RUN {
-                                flush(len, &run, &run_local, &mut e);
-                                len = 0;
-                            }
-                        }
-                    }
-                    if len > 0 {
-                        flush(len, &run, &run_local, &mut e);
-                    }
-                    e
-                })
-                .collect();
-            for e in &partial {
-                add_energies(&mut energy, e);
-            }
-        } else {
-            for acc in pair_blocks {
+        let law = self.pair_law.as_deref();
+        let pairs = &self.neighbours.pairs;
+        let bonds = &self.bonds;
+        let partial: Vec<(Energies, Vec<(usize, f64)>)> = blocks
+            .into_par_iter()
+            .zip(items)
+            .map(|(acc, WorkItem { set, c, local })| {
                 acc.fill(Acc::default());
-            }
-        }
-        let mut broken_all: Vec<(usize, Vec<usize>, Vec<f64>)> = Vec::new();
-        for (s, set) in self.bonds.iter().enumerate() {
-            let len = set.pairs().len();
-            let (mine, tail) = bond_local.split_at(len);
-            bond_local = tail;
-            let set_blocks: Vec<&mut [Acc]> = blocks.by_ref().take(len.div_ceil(chunk)).collect();
-            let partial: Vec<(Energies, Vec<(usize, f64)>)> = set_blocks
-                .into_par_iter()
-                .zip(mine.par_chunks(chunk))
-                .enumerate()
-                .map(|(c, (acc, local))| {
-                    acc.fill(Acc::default());
-                    let mut e = [0.0; MAX_ENERGY_SLOTS];
-                    let mut broken = Vec::new();
-                    // Runs of RUN bonds go to the law at once; each bond's
-                    // energy stays separate until it is known not to break.
-                    let mut eb = [[0.0; MAX_ENERGY_SLOTS]; RUN];
-                    let mut outs = [(PairOut::ZERO, false); RUN];
-                    for (r, run) in local.chunks(RUN).enumerate() {
-                        let k0 = c * chunk + r * RUN;
-                        let (eb, outs) = (&mut eb[..run.len()], &mut outs[..run.len()]);
-                        eb.fill([0.0; MAX_ENERGY_SLOTS]);
-                        set.eval_range(el, k0, eb, outs);
-                        for (m, (&(li, lj), (out, is_broken))) in run.iter().zip(outs.iter()).enumerate() {
-                            if *is_broken {
-                                broken.push((k0 + m, eb[m].iter().sum()));
-                            } else {
-                                add_energies(&mut e, &eb[m]);
-                                acc[li as usize].add_i(out);
-                                acc[lj as usize].add_j(out);
-                            }
-                        }
-                    }
-                    (e, broken)
-                })
-                .collect();
-            let mut ks = Vec::new();
-            let mut es = Vec::new();
-            for (e, b) in partial {
-                add_energies(&mut energy, &e);
-                for (k, eb) in b {
-                    ks.push(k);
-                    es.push(eb);
+                match set {
+                    None => (
+                        law.map_or([0.0; MAX_ENERGY_SLOTS], |law| {
+                            eval_pair_chunk(law, el, &pairs[c * chunk..c * chunk + local.len()], local, cut2, acc)
+                        }),
+                        Vec::new(),
+                    ),
+                    Some(s) => eval_bond_chunk(bonds[s].as_ref(), el, c * chunk, local, acc),
                 }
+            })
+            .collect();
+        // Sum in item order; broken bonds grouped by set, ascending.
+        let mut energy: Energies = [0.0; MAX_ENERGY_SLOTS];
+        let mut broken_all: Vec<(usize, Vec<usize>, Vec<f64>)> = Vec::new();
+        let n_pair_items = np.div_ceil(chunk);
+        for (m, (e, b)) in partial.into_iter().enumerate() {
+            add_energies(&mut energy, &e);
+            if b.is_empty() {
+                continue;
             }
-            if !ks.is_empty() {
-                broken_all.push((s, ks, es));
+            let s = set_of_item(bonds, chunk, m - n_pair_items);
+            match broken_all.last_mut() {
+                Some((last, ks, es)) if *last == s => {
+                    for (k, eb) in b {
+                        ks.push(k);
+                        es.push(eb);
+                    }
+                }
+                _ => broken_all.push((s, b.iter().map(|x| x.0).collect(), b.iter().map(|x| x.1).collect())),
             }
         }
         self.ledger.potential = energy;
@@ -739,6 +678,113 @@ impl Simulation {
         self.csr_dirty = true;
         Ok(snap.user)
     }
+}
+
+/// One chunk of the pair list (`set` None) or of bond list `set`: its
+/// index `c` in that list and its interactions' block-local indices.
+struct WorkItem<'a> {
+    set: Option<usize>,
+    c: usize,
+    local: &'a [(u16, u16)],
+}
+
+/// The bond list that bond work item `m` (counted from the first bond item) belongs to.
+fn set_of_item(bonds: &[Box<dyn BondSet>], chunk: usize, mut m: usize) -> usize {
+    for (s, set) in bonds.iter().enumerate() {
+        let n = set.pairs().len().div_ceil(chunk);
+        if m < n {
+            return s;
+        }
+        m -= n;
+    }
+    unreachable!("bond work item beyond the bond lists")
+}
+
+/// One chunk of the pair list: pairs below the cutoff go to the law in runs
+/// of up to RUN; forces into the chunk's accumulator block. Returns its energy.
+fn eval_pair_chunk(
+    law: &dyn PairLaw,
+    el: &Elements,
+    pairs: &[(u32, u32)],
+    local: &[(u16, u16)],
+    cut2: f64,
+    acc: &mut [Acc],
+) -> Energies {
+    let mut e = [0.0; MAX_ENERGY_SLOTS];
+    let mut run = [(0u32, 0u32); RUN];
+    let mut run_local = [(0u16, 0u16); RUN];
+    let mut outs = [PairOut::ZERO; RUN];
+    let mut len = 0;
+    let mut flush = |len: usize, run: &[(u32, u32)], run_local: &[(u16, u16)], e: &mut Energies| {
+        let outs = &mut outs[..len];
+        law.eval_many(el, &run[..len], e, outs);
+        // The list is sorted by i: i's accumulator is held in registers over
+        // its run (the same additions in the same order as in memory, so the
+        // same bits; lj never equals li).
+        let mut cur = usize::MAX;
+        let mut acc_i = Acc::default();
+        for (o, &(li, lj)) in outs.iter().zip(run_local) {
+            if li as usize != cur {
+                if cur != usize::MAX {
+                    acc[cur] = acc_i;
+                }
+                cur = li as usize;
+                acc_i = acc[cur];
+            }
+            acc_i.add_i(o);
+            acc[lj as usize].add_j(o);
+        }
+        if cur != usize::MAX {
+            acc[cur] = acc_i;
+        }
+    };
+    for (&(i, j), &lij) in pairs.iter().zip(local) {
+        if (el.pos[j as usize] - el.pos[i as usize]).norm_squared() < cut2 {
+            run[len] = (i, j);
+            run_local[len] = lij;
+            len += 1;
+            if len == RUN {
+                flush(len, &run, &run_local, &mut e);
+                len = 0;
+            }
+        }
+    }
+    if len > 0 {
+        flush(len, &run, &run_local, &mut e);
+    }
+    e
+}
+
+/// One chunk of a bond list, bonds `k0..k0 + local.len()`: runs of RUN go to
+/// the law at once; each bond's energy stays separate until it is known not
+/// to break. Returns the chunk's energy and its breaking bonds with their energy.
+fn eval_bond_chunk(
+    set: &dyn BondSet,
+    el: &Elements,
+    k0: usize,
+    local: &[(u16, u16)],
+    acc: &mut [Acc],
+) -> (Energies, Vec<(usize, f64)>) {
+    let mut e = [0.0; MAX_ENERGY_SLOTS];
+    let mut broken = Vec::new();
+    let mut eb = [[0.0; MAX_ENERGY_SLOTS]; RUN];
+    let mut outs = [(PairOut::ZERO, false); RUN];
+    for (r, run) in local.chunks(RUN).enumerate() {
+        let k1 = k0 + r * RUN;
+        let (eb, outs) = (&mut eb[..run.len()], &mut outs[..run.len()]);
+        eb.fill([0.0; MAX_ENERGY_SLOTS]);
+        set.eval_range(el, k1, eb, outs);
+        for (m, (&(li, lj), (out, is_broken))) in run.iter().zip(outs.iter()).enumerate() {
+            if *is_broken {
+                broken.push((k1 + m, eb[m].iter().sum()));
+            } else {
+                add_energies(&mut e, &eb[m]);
+                acc[li as usize].add_i(out);
+                acc[lj as usize].add_j(out);
+            }
+        }
+    }
+    (e, broken)
 }
 
 #[inline]
