@@ -291,8 +291,8 @@ fn qmul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
 /// Results of W bonds in structure-of-arrays form.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BondLanesOut<const W: usize> {
-    /// Force on j, eV/Å (the force on i is its negative).
-    pub force_j: [[f64; W]; 3],
+    /// ∂U/∂x_j, the force on i (the force on j is its negative), eV/Å.
+    pub grad_j: [[f64; W]; 3],
     /// Torque on i, eV.
     pub torque_i: [[f64; W]; 3],
     /// Torque on j, eV.
@@ -307,9 +307,7 @@ impl<const W: usize> BondLanesOut<W> {
     /// Lane k as forces and torques on both elements.
     #[inline]
     pub fn forces(&self, k: usize) -> PairForces {
-        let v = |a: &[[f64; W]; 3]| Vec3::new(a[0][k], a[1][k], a[2][k]);
-        let g = v(&self.force_j);
-        PairForces { force_i: g, force_j: -g, torque_i: v(&self.torque_i), torque_j: v(&self.torque_j) }
+        crate::simd::lane_pair_forces(&self.grad_j, &self.torque_i, &self.torque_j, k)
     }
 
     /// Lane k's energy by mode.
@@ -331,7 +329,7 @@ pub fn parallel_bond_lanes<const W: usize>(p: &ParallelBondParams, x: &BondLanes
     let (ka, ks, kb, kt) = (p.k_axial_ev_per_a2, p.k_shear_ev_per_a2, p.k_bend_ev_per_rad2, p.k_twist_ev_per_rad2);
     let mut series = true;
     let mut o = BondLanesOut {
-        force_j: [[0.0; W]; 3],
+        grad_j: [[0.0; W]; 3],
         torque_i: [[0.0; W]; 3],
         torque_j: [[0.0; W]; 3],
         energy: [[0.0; W]; 4],
@@ -370,7 +368,7 @@ pub fn parallel_bond_lanes<const W: usize>(p: &ParallelBondParams, x: &BondLanes
         let arm = [gap[0] + ri[0], gap[1] + ri[1], gap[2] + ri[2]];
         let (ci, cj) = (cross(arm, gk), cross(rj, gk));
         for c in 0..3 {
-            o.force_j[c][k] = gk[c];
+            o.grad_j[c][k] = gk[c];
             o.torque_i[c][k] = ci[c] + m[c];
             o.torque_j[c][k] = -cj[c] - m[c];
         }

@@ -2,6 +2,9 @@
 //! (the anisotropic vdW contact, the parallel bond). The release build stays
 //! portable; a kernel written as plain loops over lanes is compiled again
 //! inside a function with wider vector units and picked when the CPU has them.
+//! Also the one conversion from a kernel's lane outputs to [`PairForces`].
+
+use dem_core::{PairForces, Vec3};
 
 /// Vector instruction set a multi-lane kernel runs with. Every choice gives
 /// the same bits: the kernels have no fused multiply-adds (Rust does not
@@ -56,6 +59,21 @@ pub fn run<R>(isa: Isa, f: impl FnOnce() -> R) -> R {
     }
     let _ = isa;
     f()
+}
+
+/// Lane k of a kernel's structure-of-arrays outputs as forces and torques on
+/// both elements: `grad_j` is ∂U/∂x_j, the force on i (eV/Å; the force on j
+/// is its negative), `torque_i`, `torque_j` the torques (eV).
+#[inline]
+pub fn lane_pair_forces<const W: usize>(
+    grad_j: &[[f64; W]; 3],
+    torque_i: &[[f64; W]; 3],
+    torque_j: &[[f64; W]; 3],
+    k: usize,
+) -> PairForces {
+    let v = |a: &[[f64; W]; 3]| Vec3::new(a[0][k], a[1][k], a[2][k]);
+    let g = v(grad_j);
+    PairForces { force_i: g, force_j: -g, torque_i: v(torque_i), torque_j: v(torque_j) }
 }
 
 /// Calling a function with a `target_feature` needs `unsafe`; each call is

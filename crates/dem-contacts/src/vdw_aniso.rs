@@ -507,9 +507,7 @@ impl<const W: usize> LanesOut<W> {
     /// Lane k as forces and torques on both elements.
     #[inline]
     pub fn forces(&self, k: usize) -> PairForces {
-        let v = |a: &[[f64; W]; 3]| Vec3::new(a[0][k], a[1][k], a[2][k]);
-        let g = v(&self.grad_j);
-        PairForces { force_i: g, force_j: -g, torque_i: v(&self.torque_i), torque_j: v(&self.torque_j) }
+        crate::simd::lane_pair_forces(&self.grad_j, &self.torque_i, &self.torque_j, k)
     }
 }
 

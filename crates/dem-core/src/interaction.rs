@@ -153,8 +153,6 @@ pub trait BondSet: Send + Sync {
     fn name(&self) -> &str;
     /// Bonds currently intact as (i, j).
     fn pairs(&self) -> &[(u32, u32)];
-    /// Evaluates bond `k`.
-    fn eval_one(&self, elements: &Elements, k: usize, energy: &mut Energies) -> (PairOut, bool);
     /// Evaluates bonds `start..start + out.len()` as [`BondLaw::eval_many`] does.
     fn eval_range(&self, elements: &Elements, start: usize, energy: &mut [Energies], out: &mut [(PairOut, bool)]);
     /// Removes bonds at the given ascending indices and logs them as broken.
@@ -222,10 +220,6 @@ impl<L: BondLaw> BondSet for BondList<L> {
     }
     fn pairs(&self) -> &[(u32, u32)] {
         &self.pairs
-    }
-    fn eval_one(&self, elements: &Elements, k: usize, energy: &mut Energies) -> (PairOut, bool) {
-        let (i, j) = self.pairs[k];
-        self.law.eval(elements, i as usize, j as usize, &self.states[k], energy)
     }
     fn eval_range(&self, elements: &Elements, start: usize, energy: &mut [Energies], out: &mut [(PairOut, bool)]) {
         let r = start..start + out.len();

@@ -418,12 +418,12 @@ impl Simulation {
         let law = self.pair_law.as_deref();
         let pairs = &self.neighbours.pairs;
         let bonds = &self.bonds;
-        let partial: Vec<(Energies, Vec<(usize, f64)>)> = blocks
+        let partial: Vec<_> = blocks
             .into_par_iter()
             .zip(items)
             .map(|(acc, WorkItem { set, c, local })| {
                 acc.fill(Acc::default());
-                match set {
+                let (e, broken) = match set {
                     None => (
                         law.map_or([0.0; MAX_ENERGY_SLOTS], |law| {
                             eval_pair_chunk(law, el, &pairs[c * chunk..c * chunk + local.len()], local, cut2, acc)
@@ -431,19 +431,16 @@ impl Simulation {
                         Vec::new(),
                     ),
                     Some(s) => eval_bond_chunk(bonds[s].as_ref(), el, c * chunk, local, acc),
-                }
+                };
+                (set, e, broken)
             })
             .collect();
         // Sum in item order; broken bonds grouped by set, ascending.
         let mut energy: Energies = [0.0; MAX_ENERGY_SLOTS];
         let mut broken_all: Vec<(usize, Vec<usize>, Vec<f64>)> = Vec::new();
-        let n_pair_items = np.div_ceil(chunk);
-        for (m, (e, b)) in partial.into_iter().enumerate() {
+        for (set, e, b) in partial {
             add_energies(&mut energy, &e);
-            if b.is_empty() {
-                continue;
-            }
-            let s = set_of_item(bonds, chunk, m - n_pair_items);
+            let Some(s) = set.filter(|_| !b.is_empty()) else { continue };
             match broken_all.last_mut() {
                 Some((last, ks, es)) if *last == s => {
                     for (k, eb) in b {
@@ -686,18 +683,6 @@ struct WorkItem<'a> {
     set: Option<usize>,
     c: usize,
     local: &'a [(u16, u16)],
-}
-
-/// The bond list that bond work item `m` (counted from the first bond item) belongs to.
-fn set_of_item(bonds: &[Box<dyn BondSet>], chunk: usize, mut m: usize) -> usize {
-    for (s, set) in bonds.iter().enumerate() {
-        let n = set.pairs().len().div_ceil(chunk);
-        if m < n {
-            return s;
-        }
-        m -= n;
-    }
-    unreachable!("bond work item beyond the bond lists")
 }
 
 /// One chunk of the pair list: pairs below the cutoff go to the law in runs
