@@ -8,6 +8,8 @@
 
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 use std::time::Instant;
 
 use bundle_test::output::{chains_projection, energy_plot, slip_map, write_results};
@@ -30,6 +32,8 @@ pub struct Options {
     /// Read back the cases already finished in the output folder (same
     /// configuration) and run only the others.
     pub resume: bool,
+    /// Cases run at a time on the shared thread pool (0: one per thread).
+    pub jobs: usize,
 }
 
 /// One case of the suite.
@@ -169,62 +173,53 @@ pub fn reproduce(opts: &Options) -> Result<PathBuf, String> {
     let base = if opts.quick { RunConfig::small() } else { RunConfig::paper() };
     let list = cases(&base);
     let pulls = pullouts(&out, &base, &params, opts)?;
+    // A case already finished in this folder (same configuration) is read
+    // back instead of run again, so an interrupted suite resumes.
+    let mut slots: Vec<Option<CaseResult>> = list
+        .iter()
+        .map(|case| {
+            let d = (opts.resume || opts.report_only).then(|| load_done(&out, case).ok()).flatten();
+            match d {
+                Some(d) => Some(Ok(d)),
+                None if opts.report_only => Some(Err(
+                    "not run yet: the suite was stopped before it; `cargo xtask reproduce --resume` runs it".into(),
+                )),
+                None => None,
+            }
+        })
+        .collect();
+    for (k, (case, slot)) in list.iter().zip(&slots).enumerate() {
+        if let Some(Ok(_)) = slot {
+            eprintln!(
+                "reproduce: [{}/{}] {:<26} read from {}",
+                k + 1,
+                list.len(),
+                case.id,
+                out.join("runs").join(&case.id).display()
+            );
+        }
+    }
+    let pending: Vec<usize> = (0..list.len()).filter(|&k| slots[k].is_none()).collect();
+    let pool = rayon::ThreadPoolBuilder::new().build().map_err(|e| format!("thread pool: {e}"))?;
+    let jobs = if opts.jobs == 0 { pool.current_num_threads() } else { opts.jobs }.clamp(1, pending.len().max(1));
+    eprintln!(
+        "reproduce: {} cases to run, {jobs} at a time on {} threads (RAYON_NUM_THREADS sets the threads, --jobs the cases)",
+        pending.len(),
+        pool.current_num_threads()
+    );
+    let ran = run_cases(&list, &pending, &out, &params, &pool, jobs)?;
+    let exec = (!pending.is_empty()).then_some((jobs, pool.current_num_threads()));
+    for (k, r) in ran {
+        slots[k] = Some(r);
+    }
     let mut done: Vec<Done> = Vec::new();
     let mut failed: Vec<(String, String)> = Vec::new();
-    for (k, case) in list.iter().enumerate() {
-        let dir = out.join("runs").join(&case.id);
-        // A case already finished in this folder (same configuration) is
-        // read back instead of run again, so an interrupted suite resumes.
-        if let Some(d) = (opts.resume || opts.report_only).then(|| load_done(&out, case).ok()).flatten() {
-            eprintln!("reproduce: [{}/{}] {:<26} read from {}", k + 1, list.len(), case.id, dir.display());
-            done.push(d);
-            continue;
+    for (case, slot) in list.iter().zip(slots) {
+        match slot {
+            Some(Ok(d)) => done.push(d),
+            Some(Err(e)) => failed.push((case.id.clone(), e)),
+            None => failed.push((case.id.clone(), "not run: the suite stopped on an earlier error".into())),
         }
-        if opts.report_only {
-            failed.push((
-                case.id.clone(),
-                "not run yet: the suite was stopped before it; `cargo xtask reproduce --resume` runs it".into(),
-            ));
-            continue;
-        }
-        let t0 = Instant::now();
-        let result = TensileTest::new(case.cfg.clone(), params.clone())
-            .and_then(|t| t.with_output(&dir))
-            .and_then(|mut t| t.run().map(|summary| (t, summary)));
-        let (t, summary) = match result {
-            Ok(x) => x,
-            Err(e) => {
-                // One failed case is reported, not allowed to sink the suite.
-                eprintln!("reproduce: [{}/{}] {:<26} FAILED: {e}", k + 1, list.len(), case.id);
-                failed.push((case.id.clone(), e.to_string()));
-                continue;
-            }
-        };
-        write_results(&t, &dir, &summary).map_err(|e| format!("{}: {e}", case.id))?;
-        let d = Done {
-            case: case.clone(),
-            curve: t.state.samples.iter().map(|s| (s.strain_percent, s.stress_gpa)).collect(),
-            energy_svg: energy_plot(&t),
-            slip_svg: slip_map(&t),
-            chains_svg: chains_projection(&t),
-            summary,
-        };
-        for (name, svg) in [("energy.svg", &d.energy_svg), ("slip.svg", &d.slip_svg), ("chains.svg", &d.chains_svg)] {
-            write(&dir, name, svg)?;
-        }
-        let _ = std::fs::remove_file(dir.join("checkpoint.bin"));
-        eprintln!(
-            "reproduce: [{}/{}] {:<26} E {:>7} GPa  σ_c {:6.3} GPa  ε_c {:5.2} %  ({:.0} s, {:.2} ms/step)",
-            k + 1,
-            list.len(),
-            case.id,
-            d.summary.E_GPa.map_or("n/a".into(), |e| format!("{e:.1}")),
-            d.summary.sigma_c_GPa,
-            d.summary.eps_c_percent,
-            t0.elapsed().as_secs_f64(),
-            d.summary.ms_per_step
-        );
-        done.push(d);
     }
     if done.is_empty() {
         return Err("no case finished".into());
@@ -234,8 +229,98 @@ pub fn reproduce(opts: &Options) -> Result<PathBuf, String> {
     } else {
         t_suite.elapsed().as_secs_f64()
     };
-    report(&out, opts, &paper, Outcome { done: &done, failed: &failed, pulls: &pulls }, &calib, suite_seconds)?;
+    report(&out, opts, &paper, Outcome { done: &done, failed: &failed, pulls: &pulls }, &calib, suite_seconds, exec)?;
     Ok(out)
+}
+
+/// A finished case, or why it failed.
+type CaseResult = Result<Done, String>;
+
+/// Runs the cases `pending` (indices into `list`), `jobs` at a time, all
+/// on the one `pool`: a case's parallel loops and its neighbour's share the
+/// threads, so a core idle at one case's synchronisation works on the other
+/// case, and the last case left gets every thread. Results do not depend on
+/// the threads (fixed chunks, fixed reduction order). Returns each case's
+/// result by index; Err only for an output that could not be written.
+fn run_cases(
+    list: &[Case],
+    pending: &[usize],
+    out: &Path,
+    params: &ModelParams,
+    pool: &rayon::ThreadPool,
+    jobs: usize,
+) -> Result<Vec<(usize, CaseResult)>, String> {
+    let next = AtomicUsize::new(0);
+    let finished = AtomicUsize::new(0);
+    let results: Mutex<Vec<(usize, CaseResult)>> = Mutex::new(Vec::new());
+    let fatal: Mutex<Option<String>> = Mutex::new(None);
+    std::thread::scope(|s| {
+        for _ in 0..jobs {
+            s.spawn(|| loop {
+                if fatal.lock().unwrap_or_else(|e| e.into_inner()).is_some() {
+                    break;
+                }
+                let Some(&k) = pending.get(next.fetch_add(1, Ordering::Relaxed)) else { break };
+                let case = &list[k];
+                let t0 = Instant::now();
+                let r = pool.install(|| run_case(case, out, params));
+                let n = finished.fetch_add(1, Ordering::Relaxed) + 1;
+                match r {
+                    Ok(Ok(d)) => {
+                        eprintln!(
+                            "reproduce: [{n}/{}] {:<26} E {:>7} GPa  σ_c {:6.3} GPa  ε_c {:5.2} %  ({:.0} s, {:.2} ms/step)",
+                            pending.len(),
+                            case.id,
+                            d.summary.E_GPa.map_or("n/a".into(), |e| format!("{e:.1}")),
+                            d.summary.sigma_c_GPa,
+                            d.summary.eps_c_percent,
+                            t0.elapsed().as_secs_f64(),
+                            d.summary.ms_per_step
+                        );
+                        results.lock().unwrap_or_else(|e| e.into_inner()).push((k, Ok(d)));
+                    }
+                    Ok(Err(e)) => {
+                        // One failed case is reported, not allowed to sink the suite.
+                        eprintln!("reproduce: [{n}/{}] {:<26} FAILED: {e}", pending.len(), case.id);
+                        results.lock().unwrap_or_else(|e| e.into_inner()).push((k, Err(e)));
+                    }
+                    Err(e) => *fatal.lock().unwrap_or_else(|e| e.into_inner()) = Some(e),
+                }
+            });
+        }
+    });
+    if let Some(e) = fatal.into_inner().unwrap_or_else(|e| e.into_inner()) {
+        return Err(e);
+    }
+    Ok(results.into_inner().unwrap_or_else(|e| e.into_inner()))
+}
+
+/// Runs one case into `out/runs/<id>` and writes its results and figures.
+/// Ok(Err) is a failed run (reported in the suite); Err is an output that
+/// could not be written (stops the suite).
+fn run_case(case: &Case, out: &Path, params: &ModelParams) -> Result<Result<Done, String>, String> {
+    let dir = out.join("runs").join(&case.id);
+    let result = TensileTest::new(case.cfg.clone(), params.clone())
+        .and_then(|t| t.with_output(&dir))
+        .and_then(|mut t| t.run().map(|summary| (t, summary)));
+    let (t, summary) = match result {
+        Ok(x) => x,
+        Err(e) => return Ok(Err(e.to_string())),
+    };
+    write_results(&t, &dir, &summary).map_err(|e| format!("{}: {e}", case.id))?;
+    let d = Done {
+        case: case.clone(),
+        curve: t.state.samples.iter().map(|s| (s.strain_percent, s.stress_gpa)).collect(),
+        energy_svg: energy_plot(&t),
+        slip_svg: slip_map(&t),
+        chains_svg: chains_projection(&t),
+        summary,
+    };
+    for (name, svg) in [("energy.svg", &d.energy_svg), ("slip.svg", &d.slip_svg), ("chains.svg", &d.chains_svg)] {
+        write(&dir, name, svg)?;
+    }
+    let _ = std::fs::remove_file(dir.join("checkpoint.bin"));
+    Ok(Ok(d))
 }
 
 /// The two pull-outs (anisotropic and isotropic law), read from
@@ -317,6 +402,7 @@ fn report(
     outcome: Outcome,
     calib: &cnt_calib::CalibReport,
     suite_seconds: f64,
+    exec: Option<(usize, usize)>,
 ) -> Result<(), String> {
     let Outcome { done, failed, pulls } = outcome;
     // Table I over seeds.
@@ -515,18 +601,28 @@ fn report(
     let _ = writeln!(r, "## Parameters and where they come from\n\n- segment, bonds, cross-link: the paper's values (`ModelParams::paper_defaults`; docs/calibration.md derives each);\n- vdW: the published anisotropic set, and the set fitted by cnt-calib to a 12-6 LJ reference;\n- protocol and damping: `RunConfig::{}` (docs/bundle-test.md gives the studies behind the defaults; the inter-tube viscosity c is the one parameter calibrated on a Table I value, σ_c at γ = 0).\n\n```toml\n{}```\n", if opts.quick { "small" } else { "paper" }, toml_of(&done[0].case.cfg));
     let total_steps: u64 = done.iter().map(|d| d.summary.steps).sum();
     let run_seconds: f64 = done.iter().map(|d| d.summary.wall_seconds).sum();
-    let _ = writeln!(
+    let steps = total_steps.max(1) as f64;
+    let _ = write!(
         r,
-        "## Cost\n\n{} runs, {} steps in all, {:.0} s of tensile runs ({:.2} ms per step on average); {} {:.0} s ({:.1} min) on {} threads. Per-run wall time and ms/step are in the table \"Every run\"; docs/performance.md has the benchmarks.",
+        "## Cost\n\n{} runs, {} steps in all. The runs' own wall times add up to {:.0} s ({:.2} ms per step of a run). ",
         done.len(),
         total_steps,
         run_seconds,
-        1e3 * run_seconds / total_steps.max(1) as f64,
-        if opts.report_only { "sum of the run wall times (report rebuilt from saved runs):" } else { "suite wall time, calibration and pull-outs included:" },
-        suite_seconds,
-        suite_seconds / 60.0,
-        std::thread::available_parallelism().map_or(1, |n| n.get())
+        1e3 * run_seconds / steps,
     );
+    let _ = match exec {
+        Some((jobs, threads)) => writeln!(
+            r,
+            "Suite wall time, calibration and pull-outs included: {suite_seconds:.0} s ({:.1} min), {jobs} run(s) at a time on one pool of {threads} threads, so {:.2} ms of suite time per step. With several runs at a time they share the threads, and a run's own ms/step (table \"Every run\") is longer than alone. docs/performance.md has the benchmarks.",
+            suite_seconds / 60.0,
+            1e3 * suite_seconds / steps,
+        ),
+        None => writeln!(
+            r,
+            "The suite wall time was not measured (report rebuilt from saved runs); the runs' thread pools had {} threads. docs/performance.md has the benchmarks.",
+            done.iter().map(|d| d.summary.threads).max().unwrap_or(0)
+        ),
+    };
     write(out, "report.md", &r)
 }
 

@@ -1,6 +1,8 @@
-//! `cargo xtask reproduce [--quick] [--resume] [--report-only] [--out DIR]`: the paper-reproduction suite
+//! `cargo xtask reproduce [--quick] [--resume] [--report-only] [--jobs N] [--out DIR]`: the paper-reproduction suite
 //! (`--resume` reuses the cases already finished in the output folder;
-//! `--report-only` rebuilds the report from them without running anything).
+//! `--report-only` rebuilds the report from them without running anything;
+//! `--jobs N` runs N cases at a time on one shared thread pool, default one
+//! per thread).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -8,7 +10,7 @@ use std::process::ExitCode;
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let Some(task) = args.first() else {
-        eprintln!("usage: cargo xtask reproduce [--quick] [--resume] [--report-only] [--out DIR]");
+        eprintln!("usage: cargo xtask reproduce [--quick] [--resume] [--report-only] [--jobs N] [--out DIR]");
         return ExitCode::from(2);
     };
     if task != "reproduce" {
@@ -22,6 +24,13 @@ fn main() -> ExitCode {
             "--quick" => opts.quick = true,
             "--report-only" => opts.report_only = true,
             "--resume" => opts.resume = true,
+            "--jobs" => match it.next().map(|v| v.parse::<usize>()) {
+                Some(Ok(n)) if (1..=64).contains(&n) => opts.jobs = n,
+                _ => {
+                    eprintln!("cargo xtask reproduce: --jobs needs a whole number of cases to run at a time, 1 to 64");
+                    return ExitCode::from(2);
+                }
+            },
             "--out" => match it.next() {
                 Some(d) => opts.out = Some(PathBuf::from(d)),
                 None => {
@@ -31,7 +40,7 @@ fn main() -> ExitCode {
             },
             other => {
                 eprintln!(
-                    "cargo xtask reproduce: unknown flag '{other}' (--quick, --resume, --report-only, --out DIR)"
+                    "cargo xtask reproduce: unknown flag '{other}' (--quick, --resume, --report-only, --jobs N, --out DIR)"
                 );
                 return ExitCode::from(2);
             }

@@ -4,9 +4,14 @@
 fn quick_suite_writes_report_and_table() {
     let out = std::env::temp_dir().join(format!("xtask-quick-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let dir =
-        xtask::reproduce(&xtask::Options { quick: true, out: Some(out.clone()), report_only: false, resume: false })
-            .unwrap();
+    let dir = xtask::reproduce(&xtask::Options {
+        quick: true,
+        out: Some(out.clone()),
+        report_only: false,
+        resume: false,
+        jobs: 0,
+    })
+    .unwrap();
     let table = std::fs::read_to_string(dir.join("table1.csv")).unwrap();
     let rows: Vec<&str> = table.lines().collect();
     assert_eq!(rows.len(), 5, "{table}");
@@ -43,17 +48,54 @@ fn quick_suite_writes_report_and_table() {
     // Rebuilt from the saved runs, the table is the same to the digit and
     // the report keeps its sections.
     std::fs::remove_file(dir.join("table1.csv")).unwrap();
-    xtask::reproduce(&xtask::Options { quick: true, out: Some(out.clone()), report_only: true, resume: false })
-        .unwrap();
+    xtask::reproduce(&xtask::Options {
+        quick: true,
+        out: Some(out.clone()),
+        report_only: true,
+        resume: false,
+        jobs: 0,
+    })
+    .unwrap();
     assert_eq!(std::fs::read_to_string(dir.join("table1.csv")).unwrap(), table);
     let rebuilt = std::fs::read_to_string(dir.join("report.md")).unwrap();
     assert!(rebuilt.contains("report rebuilt from saved runs") && rebuilt.contains("Sensitivity"));
     // Resuming a finished suite reads every case back and reruns none.
     let t0 = std::time::Instant::now();
-    xtask::reproduce(&xtask::Options { quick: true, out: Some(out.clone()), report_only: false, resume: true })
-        .unwrap();
+    xtask::reproduce(&xtask::Options {
+        quick: true,
+        out: Some(out.clone()),
+        report_only: false,
+        resume: true,
+        jobs: 0,
+    })
+    .unwrap();
     assert_eq!(std::fs::read_to_string(dir.join("table1.csv")).unwrap(), table);
     assert!(!std::fs::read_to_string(dir.join("report.md")).unwrap().contains("Cases missing"));
     eprintln!("resume of a finished quick suite: {:.1} s", t0.elapsed().as_secs_f64());
+    // One case at a time gives the same bytes as several at a time on the
+    // shared pool (the default here is one per thread).
+    let serial = std::env::temp_dir().join(format!("xtask-quick-serial-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&serial);
+    xtask::reproduce(&xtask::Options {
+        quick: true,
+        out: Some(serial.clone()),
+        report_only: false,
+        resume: false,
+        jobs: 1,
+    })
+    .unwrap();
+    assert_eq!(std::fs::read_to_string(serial.join("table1.csv")).unwrap(), table);
+    let mut compared = 0;
+    for run in std::fs::read_dir(out.join("runs")).unwrap() {
+        let run = run.unwrap().path();
+        for f in ["stress_strain.csv", "energy.csv"] {
+            let a = std::fs::read(run.join(f)).unwrap();
+            let b = std::fs::read(serial.join("runs").join(run.file_name().unwrap()).join(f)).unwrap();
+            assert!(a == b, "{} {f} differs between --jobs 1 and the default", run.display());
+            compared += 1;
+        }
+    }
+    assert_eq!(compared, 48);
     std::fs::remove_dir_all(&out).ok();
+    std::fs::remove_dir_all(&serial).ok();
 }

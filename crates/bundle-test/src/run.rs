@@ -144,6 +144,11 @@ pub struct Summary {
     pub wall_seconds: f64,
     /// Wall time per step, ms.
     pub ms_per_step: f64,
+    /// Threads of the pool the run's steps ran on (shared with other runs
+    /// when `cargo xtask reproduce` runs several at a time; 0 in summaries
+    /// written before this field existed).
+    #[serde(default)]
+    pub threads: usize,
     /// γ.
     pub gamma: f64,
     /// Link seed.
@@ -533,6 +538,7 @@ impl TensileTest {
             steps,
             wall_seconds: self.state.wall_seconds,
             ms_per_step: 1e3 * self.state.wall_seconds / steps.max(1) as f64,
+            threads: rayon::current_num_threads(),
             gamma: self.cfg.crosslinks.gamma,
             seed: self.cfg.crosslinks.seed,
             elements: self.bundle.sim.elements.len(),
