@@ -1,8 +1,9 @@
 //! Runs steps of the assembled paper bundle (γ = 0.2) and prints the time
 //! per step; a target for `perf record` without the benchmark harness.
 //!
-//! `cargo run --release -p bundle-test --example profile_step -- [steps] [tubes per row] [warm-up steps]`
-//! (defaults 500, 4 = the paper bundle, 200).
+//! `cargo run --release -p bundle-test --example profile_step -- [steps] [tubes per row] [warm-up steps] [vdw set]`
+//! (defaults 500, 4 = the paper bundle, 200, `paper`; `fitted` calibrates
+//! first and uses the fitted vdW set).
 
 use bundle_test::{build, RunConfig};
 use cnt_calib::ModelParams;
@@ -13,7 +14,12 @@ fn main() {
     let mut cfg = RunConfig::paper();
     cfg.crosslinks.gamma = 0.2;
     cfg.bundle.tubes_per_row = arg(2, 4) as u32;
-    let mut b = build(&cfg, &ModelParams::paper_defaults()).expect("paper bundle");
+    let mut params = ModelParams::paper_defaults();
+    if std::env::args().nth(4).as_deref() == Some("fitted") {
+        cfg.model.vdw = "fitted".into();
+        params.vdw_fitted = cnt_calib::run(&cnt_calib::CalibInputs::default()).expect("calibration").model.vdw_fitted;
+    }
+    let mut b = build(&cfg, &params).expect("paper bundle");
     b.sim.run(arg(3, 200)).expect("warm-up");
     let t = std::time::Instant::now();
     b.sim.run(steps).expect("steps");

@@ -101,6 +101,7 @@ fn fingerprint(s: &bundle_test::Summary) -> String {
     let mut s = s.clone();
     s.wall_seconds = 0.0;
     s.ms_per_step = 0.0;
+    s.threads = 0;
     serde_json::to_string(&s).unwrap()
 }
 

@@ -158,9 +158,89 @@ impl NegPow {
                 }
                 r
             }
-            NegPow::Real(p) => std::array::from_fn(|k| inv[k].powf(p)),
+            NegPow::Real(p) => pow_lanes(inv, p),
         }
     }
+}
+
+/// x^p on every lane for positive normal x and |p ln x| < 700, as
+/// exp(p ln x) from polynomials instead of libm's `powf` (which is a call
+/// per lane and stops the vector kernel). Relative error below 1e-14 for
+/// |p ln x| ≤ 40, the vdW exponents' range (most of it is the rounding of
+/// p ln x itself); every step is a multiply, add, divide, select or bit
+/// operation, so each instruction set gives the same bits.
+#[inline(always)]
+pub fn pow_lanes<const W: usize>(x: &[f64; W], p: f64) -> [f64; W] {
+    const SQRT2: f64 = std::f64::consts::SQRT_2;
+    // ln 2 split so that k · LN2_HI is exact for |k| < 2^11.
+    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
+    const TWO52: f64 = 4_503_599_627_370_496.0;
+    // 1/3, 1/5, …, 1/21 (series of atanh) and 1/1!, …, 1/13! (Taylor of exp).
+    const ATANH: [f64; 10] = [
+        0.3333333333333333,
+        0.2,
+        0.14285714285714285,
+        0.1111111111111111,
+        0.09090909090909091,
+        0.07692307692307693,
+        0.06666666666666667,
+        0.058823529411764705,
+        0.05263157894736842,
+        0.047619047619047616,
+    ];
+    const INV_FACT: [f64; 13] = [
+        1.0,
+        0.5,
+        0.16666666666666666,
+        0.041666666666666664,
+        0.008333333333333333,
+        0.001388888888888889,
+        0.0001984126984126984,
+        2.48015873015873e-05,
+        2.7557319223985893e-06,
+        2.755731922398589e-07,
+        2.505210838544172e-08,
+        2.08767569878681e-09,
+        1.6059043836821613e-10,
+    ];
+    // ln x = k ln 2 + ln m, m in [1/√2, √2): exponent and mantissa from the bits.
+    let mut y = [0.0; W];
+    for j in 0..W {
+        let bits = x[j].to_bits();
+        let biased = f64::from_bits(0x4330_0000_0000_0000 | (bits >> 52)) - TWO52;
+        let m1 = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+        let big = m1 > SQRT2;
+        let m = if big { 0.5 * m1 } else { m1 };
+        let k = biased - 1023.0 + if big { 1.0 } else { 0.0 };
+        // ln m = 2 atanh(s), s = (m − 1)/(m + 1), |s| ≤ 0.1716: series to s^21.
+        let s = (m - 1.0) / (m + 1.0);
+        let z = s * s;
+        let mut q = ATANH[9];
+        for c in ATANH[..9].iter().rev() {
+            q = c + z * q;
+        }
+        let ln_m = 2.0 * s + 2.0 * s * z * q;
+        y[j] = p * (k * LN2_HI + (ln_m + k * LN2_LO));
+    }
+    // e^y = 2^n e^r, n = round(y / ln 2) by the 1.5·2^52 trick (round to
+    // nearest without an SSE4.1 instruction), |r| ≤ ln 2 / 2: Taylor to r^13.
+    let mut out = [0.0; W];
+    for j in 0..W {
+        let yc = y[j].clamp(-700.0, 700.0);
+        let shifted = yc * std::f64::consts::LOG2_E + 1.5 * TWO52;
+        let n = shifted - 1.5 * TWO52;
+        let r = (yc - n * LN2_HI) - n * LN2_LO;
+        let mut e = INV_FACT[12];
+        for c in INV_FACT[..12].iter().rev() {
+            e = c + r * e;
+        }
+        let e = 1.0 + r * e;
+        // 2^n from n's bits in the shifted sum (n is its low mantissa bits).
+        let n_int = shifted.to_bits().wrapping_sub((1.5 * TWO52).to_bits());
+        out[j] = e * f64::from_bits(n_int.wrapping_add(1023) << 52);
+    }
+    out
 }
 
 /// V(D) and dV/dD of the radial part (eV), with the linear close-range continuation.
@@ -552,8 +632,15 @@ mod tests {
 
     #[test]
     fn lanes_equal_single_evaluations_bit_for_bit() {
+        // The paper set (half-integer powers) and the fitted set (pow_lanes).
+        let fitted = AnisoVdwParams { alpha: 9.588, beta: 3.859, ..AnisoVdwParams::default() };
+        for p in [AnisoVdwParams::default(), fitted] {
+            lanes_equal_single(&AnisoVdwLaw::new(&p));
+        }
+    }
+
+    fn lanes_equal_single(law: &AnisoVdwLaw) {
         use dem_core::Quat;
-        let law = AnisoVdwLaw::new(&AnisoVdwParams::default());
         let mut seed = 12345u64;
         let mut rnd = || {
             seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
@@ -589,6 +676,27 @@ mod tests {
             [Isa::Baseline, Isa::Avx2, Isa::Avx512].map(Isa::available),
             Isa::detect()
         );
+    }
+
+    #[test]
+    fn pow_lanes_matches_powf() {
+        let mut worst: f64 = 0.0;
+        for p in [3.859, 9.588, 0.5001, 12.7, -2.3, 1.0] {
+            for k in 0..4000 {
+                // x from 0.01 to 3 (1/D over the law's range and below the core).
+                let x: [f64; 8] = std::array::from_fn(|j| 0.01 * 300f64.powf((8 * k + j) as f64 / 32_000.0));
+                let got = pow_lanes(&x, p);
+                for j in 0..8 {
+                    let want = x[j].powf(p);
+                    let rel = ((got[j] - want) / want).abs();
+                    assert!(rel < 1e-14, "x = {} p = {p}: {} vs {want} ({rel:e})", x[j], got[j]);
+                    worst = worst.max(rel);
+                    assert_eq!(got[j].to_bits(), pow_lanes(&[x[j]], p)[0].to_bits(), "one lane vs eight");
+                }
+            }
+        }
+        println!("pow_lanes: largest relative error against powf {worst:e}");
+        assert!(pow_lanes(&[2.0], 10.0)[0] == 1024.0 && pow_lanes(&[1.0], 9.588)[0] == 1.0);
     }
 
     #[test]
