@@ -174,9 +174,154 @@ pub fn rk4_rotation(
     (qn, ww, (p1 + 2.0 * p2 + 2.0 * p3 + p4) * (h / 6.0))
 }
 
+/// Elements given to the multi-lane rotation kernels at once.
+pub const ROT_LANES: usize = 8;
+
+/// W elements' orientations (i, j, k, w), world angular velocities (rad/fs),
+/// body inertias (eV·fs²) and, for the kick, world torques (eV), in
+/// structure-of-arrays form.
+#[derive(Clone, Copy, Debug)]
+pub struct RotLanes<const W: usize> {
+    /// Unit quaternions, components (i, j, k, w).
+    pub q: [[f64; W]; 4],
+    /// World angular velocity, rad/fs.
+    pub omega_w: [[f64; W]; 3],
+    /// Principal moments of inertia, eV·fs².
+    pub inertia_b: [[f64; W]; 3],
+    /// World torque, eV (read by the kick only).
+    pub torque_w: [[f64; W]; 3],
+}
+
+impl<const W: usize> Default for RotLanes<W> {
+    fn default() -> Self {
+        // Identity orientations and unit inertias keep unused lanes finite.
+        let mut q = [[0.0; W]; 4];
+        q[3] = [1.0; W];
+        Self { q, omega_w: [[0.0; W]; 3], inertia_b: [[1.0; W]; 3], torque_w: [[0.0; W]; 3] }
+    }
+}
+
+impl<const W: usize> RotLanes<W> {
+    /// Puts one element in lane k.
+    #[inline]
+    pub fn set(&mut self, k: usize, q: &Quat, omega_w: &Vec3, inertia_b: &Vec3, torque_w: &Vec3) {
+        let c = q.coords;
+        for a in 0..4 {
+            self.q[a][k] = c[a];
+        }
+        for a in 0..3 {
+            self.omega_w[a][k] = omega_w[a];
+            self.inertia_b[a][k] = inertia_b[a];
+            self.torque_w[a][k] = torque_w[a];
+        }
+    }
+}
+
+// The lane kernels below repeat nalgebra's arithmetic operation by
+// operation (its cross product, its unit-quaternion rotation
+// t = 2 u × v, v' = (t w + u × t) + v, its Hamilton product and its
+// Vector4 norm (q0² + q2²) + (q1² + q3²)), so each lane gives the bits of
+// `kick_rotation` and `rk4_rotation` for a free element.
+
+#[inline(always)]
+fn cross1(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+/// v rotated by the unit quaternion (u, w), nalgebra's formula.
+#[inline(always)]
+fn rotate1(u: [f64; 3], w: f64, v: [f64; 3]) -> [f64; 3] {
+    let c = cross1(u, v);
+    let t = [c[0] * 2.0, c[1] * 2.0, c[2] * 2.0];
+    let ut = cross1(u, t);
+    [t[0] * w + ut[0] + v[0], t[1] * w + ut[1] + v[1], t[2] * w + ut[2] + v[2]]
+}
+
+/// Hamilton product a · b of (i, j, k, w) quaternions in nalgebra's order.
+#[inline(always)]
+fn qmul1(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+    [
+        a[3] * b[0] + a[0] * b[3] + a[1] * b[2] - a[2] * b[1],
+        a[3] * b[1] - a[0] * b[2] + a[1] * b[3] + a[2] * b[0],
+        a[3] * b[2] + a[0] * b[1] - a[1] * b[0] + a[2] * b[3],
+        a[3] * b[3] - a[0] * b[0] - a[1] * b[1] - a[2] * b[2],
+    ]
+}
+
+/// `rotation_rhs` without torque or constraint: (q̇, ω̇_body).
+#[inline(always)]
+fn free_rhs1(q: [f64; 4], wb: [f64; 3], inertia: [f64; 3]) -> ([f64; 4], [f64; 3]) {
+    let iw = [inertia[0] * wb[0], inertia[1] * wb[1], inertia[2] * wb[2]];
+    let gyro = cross1(wb, iw);
+    let p = qmul1(q, [wb[0], wb[1], wb[2], 0.0]);
+    (
+        [p[0] * 0.5, p[1] * 0.5, p[2] * 0.5, p[3] * 0.5],
+        [-gyro[0] / inertia[0], -gyro[1] / inertia[1], -gyro[2] / inertia[2]],
+    )
+}
+
+#[inline(always)]
+fn axpy4(x: [f64; 4], k: [f64; 4], s: f64) -> [f64; 4] {
+    [x[0] + k[0] * s, x[1] + k[1] * s, x[2] + k[2] * s, x[3] + k[3] * s]
+}
+
+#[inline(always)]
+fn axpy3(x: [f64; 3], k: [f64; 3], s: f64) -> [f64; 3] {
+    [x[0] + k[0] * s, x[1] + k[1] * s, x[2] + k[2] * s]
+}
+
+/// [`rk4_rotation`] with zero torque for W free elements: each lane's new
+/// orientation and world ω, bit for bit (the constraint work is 0).
+#[inline(always)]
+pub fn rk4_free_rotation_lanes<const W: usize>(x: &RotLanes<W>, dt_fs: f64) -> ([[f64; W]; 4], [[f64; W]; 3]) {
+    let mut q_out = [[0.0; W]; 4];
+    let mut w_out = [[0.0; W]; 3];
+    let h = dt_fs;
+    for k in 0..W {
+        let q0 = [x.q[0][k], x.q[1][k], x.q[2][k], x.q[3][k]];
+        let ww = [x.omega_w[0][k], x.omega_w[1][k], x.omega_w[2][k]];
+        let inertia = [x.inertia_b[0][k], x.inertia_b[1][k], x.inertia_b[2][k]];
+        let w0 = rotate1([-q0[0], -q0[1], -q0[2]], q0[3], ww);
+        let (k1q, k1w) = free_rhs1(q0, w0, inertia);
+        let (k2q, k2w) = free_rhs1(axpy4(q0, k1q, 0.5 * h), axpy3(w0, k1w, 0.5 * h), inertia);
+        let (k3q, k3w) = free_rhs1(axpy4(q0, k2q, 0.5 * h), axpy3(w0, k2w, 0.5 * h), inertia);
+        let (k4q, k4w) = free_rhs1(axpy4(q0, k3q, h), axpy3(w0, k3w, h), inertia);
+        let s = h / 6.0;
+        let q1: [f64; 4] = std::array::from_fn(|a| q0[a] + (k1q[a] + k2q[a] * 2.0 + k3q[a] * 2.0 + k4q[a]) * s);
+        let w1: [f64; 3] = std::array::from_fn(|a| w0[a] + (k1w[a] + k2w[a] * 2.0 + k3w[a] * 2.0 + k4w[a]) * s);
+        let n = ((q1[0] * q1[0] + q1[2] * q1[2]) + (q1[1] * q1[1] + q1[3] * q1[3])).sqrt();
+        let qn = [q1[0] / n, q1[1] / n, q1[2] / n, q1[3] / n];
+        let wn = rotate1([qn[0], qn[1], qn[2]], qn[3], w1);
+        for a in 0..4 {
+            q_out[a][k] = qn[a];
+        }
+        for a in 0..3 {
+            w_out[a][k] = wn[a];
+        }
+    }
+    (q_out, w_out)
+}
+
+/// [`kick_rotation`] of duration `h_fs` for W free elements: each lane's
+/// new world ω, bit for bit (the constraint impulse is 0).
+#[inline(always)]
+pub fn kick_free_rotation_lanes<const W: usize>(x: &RotLanes<W>, h_fs: f64) -> [[f64; W]; 3] {
+    let mut out = [[0.0; W]; 3];
+    for k in 0..W {
+        let (u, w) = ([x.q[0][k], x.q[1][k], x.q[2][k]], x.q[3][k]);
+        let tb = rotate1([-u[0], -u[1], -u[2]], w, [x.torque_w[0][k], x.torque_w[1][k], x.torque_w[2][k]]);
+        let a = rotate1(u, w, [tb[0] / x.inertia_b[0][k], tb[1] / x.inertia_b[1][k], tb[2] / x.inertia_b[2][k]]);
+        for (c, out_c) in out.iter_mut().enumerate() {
+            out_c[k] = x.omega_w[c][k] + a[c] * h_fs;
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::simd::Isa;
 
     #[test]
     fn multiplier_enforces_targets() {
@@ -207,5 +352,56 @@ mod tests {
         assert_eq!(w, Vec3::zeros());
         let (q1, w1, work) = rk4_rotation(&q, &w, &i, &Vec3::new(1.0, 2.0, 3.0), &dofs, 1.0);
         assert!(q1.angle_to(&q) < 1e-14 && w1 == Vec3::zeros() && work.abs() < 1e-14);
+    }
+
+    #[test]
+    fn free_rotation_lanes_equal_single_calls_bit_for_bit() {
+        let mut seed = 99u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let free = [Dof::Free; 3];
+        let mut checked = 0;
+        for round in 0..300 {
+            let mut x = RotLanes::<ROT_LANES>::default();
+            let mut e = Vec::new();
+            for k in 0..ROT_LANES {
+                // Identity and axis-aligned cases first (zeros, signed zeros), then generic ones.
+                let q = if round == 0 {
+                    Quat::identity()
+                } else {
+                    Quat::from_scaled_axis(Vec3::new(rnd(), rnd(), rnd()) * 6.0)
+                };
+                let scale = if round < 2 { 0.0 } else { 0.05 };
+                let w = Vec3::new(rnd(), rnd(), rnd()) * scale;
+                let i = Vec3::new(1.0 + rnd().abs(), 1.0 + rnd().abs(), 0.2 + rnd().abs()) * 300.0;
+                let t = Vec3::new(rnd(), rnd(), rnd()) * if round == 1 { 0.0 } else { 2.0 };
+                x.set(k, &q, &w, &i, &t);
+                e.push((q, w, i, t));
+            }
+            for isa in [Isa::Baseline, Isa::Avx2, Isa::Avx512] {
+                if !isa.available() {
+                    continue;
+                }
+                let (q1, w1) = crate::simd::run(isa, || rk4_free_rotation_lanes(&x, 2.0));
+                let wk = crate::simd::run(isa, || kick_free_rotation_lanes(&x, 1.0));
+                for (k, (q, w, i, t)) in e.iter().enumerate() {
+                    let (qs, ws, work) = rk4_rotation(q, w, i, &Vec3::zeros(), &free, 2.0);
+                    assert_eq!(work, 0.0);
+                    for (a, q1a) in q1.iter().enumerate() {
+                        assert_eq!(q1a[k].to_bits(), qs.coords[a].to_bits(), "{isa:?} round {round} lane {k} q[{a}]");
+                    }
+                    let (wks, l) = kick_rotation(*w, *t, q, i, 1.0, &free);
+                    assert_eq!(l, Vec3::zeros());
+                    for a in 0..3 {
+                        assert_eq!(w1[a][k].to_bits(), ws[a].to_bits(), "{isa:?} round {round} lane {k} ω[{a}]");
+                        assert_eq!(wk[a][k].to_bits(), wks[a].to_bits(), "{isa:?} round {round} lane {k} kick ω[{a}]");
+                    }
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked >= 300 * ROT_LANES);
     }
 }

@@ -18,6 +18,7 @@ pub mod io;
 pub mod ledger;
 pub mod neighbour;
 pub mod sim;
+pub mod simd;
 pub mod units;
 
 pub use elements::{body_x_axis, BodyState, Dof, ElementInit, Elements};

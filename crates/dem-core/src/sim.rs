@@ -22,9 +22,13 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::integrate::{kick_rotation, kick_translation, rk4_rotation};
+use crate::integrate::{
+    all_free, kick_free_rotation_lanes, kick_rotation, kick_translation, rk4_free_rotation_lanes, rk4_rotation,
+    RotLanes, ROT_LANES,
+};
 use crate::interaction::{BondSet, Energies, PairLaw, PairOut};
-use crate::{checkpoint, io, Elements, Ledger, Vec3, VerletList, MAX_ENERGY_SLOTS};
+use crate::simd::{self, Isa};
+use crate::{checkpoint, io, Dof, Elements, Ledger, Quat, Vec3, VerletList, MAX_ENERGY_SLOTS};
 
 /// How rotation is advanced.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -119,6 +123,8 @@ pub struct Simulation {
     csr_dirty: bool,
     plan: ReductionPlan,
     acc: Vec<Acc>,
+    /// Instruction set of the multi-lane rotation kernels (detected once).
+    isa: Isa,
 }
 
 /// Sums of one chunk's interactions on one element: conservative force
@@ -206,6 +212,7 @@ impl Simulation {
             csr_dirty: true,
             plan: ReductionPlan::default(),
             acc: Vec::new(),
+            isa: Isa::detect(),
         }
     }
 
@@ -521,6 +528,7 @@ impl Simulation {
         let dt = self.params.dt_fs;
         let split = self.params.rotation == RotationScheme::SplitRk4;
         let chunk = self.chunk();
+        let isa = self.isa;
         let el = &mut self.elements;
         let flows: Vec<Flows> = (
             el.vel.par_chunks_mut(chunk),
@@ -532,8 +540,19 @@ impl Simulation {
             .enumerate()
             .map(|(c, (vs, ws, rfs, rts))| {
                 let mut fl: Flows = (0.0, 0.0, 0.0);
+                // New ω of the current block of ROT_LANES elements when all are free.
+                let mut block: Option<[[f64; ROT_LANES]; 3]> = None;
                 for m in 0..vs.len() {
                     let i = c * chunk + m;
+                    if split && m % ROT_LANES == 0 {
+                        block = free_block(&el.rot_dof, c * chunk + m, vs.len() - m).map(|ids| {
+                            let mut x = RotLanes::<ROT_LANES>::default();
+                            for (k, e) in ids.enumerate() {
+                                x.set(k, &el.orient[e], &ws[m + k], &el.inertia[e], &el.torque[e]);
+                            }
+                            simd::run(isa, || kick_free_rotation_lanes(&x, h))
+                        });
+                    }
                     let v0 = vs[m];
                     let (v1, j) = kick_translation(v0, el.force[i], el.mass[i], h, &el.trans_dof[i]);
                     let vbar = 0.5 * (v0 + v1);
@@ -546,7 +565,14 @@ impl Simulation {
                     let mut jr = Vec3::zeros();
                     if split {
                         let w0 = ws[m];
-                        let (w1, l) = kick_rotation(w0, el.torque[i], &el.orient[i], &el.inertia[i], h, &el.rot_dof[i]);
+                        let (w1, l) = match &block {
+                            // A free element's constraint impulse is 0.
+                            Some(b) => {
+                                let k = m % ROT_LANES;
+                                (Vec3::new(b[0][k], b[1][k], b[2][k]), Vec3::zeros())
+                            }
+                            None => kick_rotation(w0, el.torque[i], &el.orient[i], &el.inertia[i], h, &el.rot_dof[i]),
+                        };
                         let wbar = 0.5 * (w0 + w1);
                         ws[m] = w1;
                         b = add_flows(
@@ -580,6 +606,7 @@ impl Simulation {
     fn drift(&mut self, dt: f64) {
         let split = self.params.rotation == RotationScheme::SplitRk4;
         let chunk = self.chunk();
+        let isa = self.isa;
         let el = &mut self.elements;
         el.pos.par_iter_mut().zip(el.vel.par_iter()).for_each(|(x, v)| *x += v * dt);
         let flows: Vec<Flows> = (el.orient.par_chunks_mut(chunk), el.omega.par_chunks_mut(chunk))
@@ -587,7 +614,24 @@ impl Simulation {
             .enumerate()
             .map(|(c, (qs, ws))| {
                 let mut fl: Flows = (0.0, 0.0, 0.0);
-                for m in 0..qs.len() {
+                let mut m = 0;
+                while m < qs.len() {
+                    // Torque-free drift of ROT_LANES free elements at once
+                    // (their constraint work is 0, so nothing is booked).
+                    if let Some(ids) = split.then(|| free_block(&el.rot_dof, c * chunk + m, qs.len() - m)).flatten() {
+                        let mut x = RotLanes::<ROT_LANES>::default();
+                        for (k, e) in ids.enumerate() {
+                            x.set(k, &qs[m + k], &ws[m + k], &el.inertia[e], &Vec3::zeros());
+                        }
+                        let (q1, w1) = simd::run(isa, || rk4_free_rotation_lanes(&x, dt));
+                        for k in 0..ROT_LANES {
+                            let q = nalgebra::Quaternion::new(q1[3][k], q1[0][k], q1[1][k], q1[2][k]);
+                            qs[m + k] = Quat::new_unchecked(q);
+                            ws[m + k] = Vec3::new(w1[0][k], w1[1][k], w1[2][k]);
+                        }
+                        m += ROT_LANES;
+                        continue;
+                    }
                     let i = c * chunk + m;
                     let tau = if split { Vec3::zeros() } else { el.torque[i] };
                     let w0 = ws[m];
@@ -601,6 +645,7 @@ impl Simulation {
                         fl.1 -= el.torque_local[i].dot(&wbar) * dt;
                         fl.2 -= el.torque_diss[i].dot(&wbar) * dt;
                     }
+                    m += 1;
                 }
                 fl
             })
@@ -770,6 +815,14 @@ fn eval_bond_chunk(
         }
     }
     (e, broken)
+}
+
+/// Elements `start..start + ROT_LANES` when that many remain (`left`) and
+/// every one has free rotation: the multi-lane rotation kernels take them.
+#[inline]
+fn free_block(rot_dof: &[[Dof; 3]], start: usize, left: usize) -> Option<std::ops::Range<usize>> {
+    let ids = start..start + ROT_LANES;
+    (left >= ROT_LANES && ids.clone().all(|e| all_free(&rot_dof[e]))).then_some(ids)
 }
 
 #[inline]

@@ -1,0 +1,89 @@
+//! Run-time choice of the vector instruction set for multi-lane kernels
+//! (the rotation integrator here; the anisotropic vdW contact and the
+//! parallel bond in dem-contacts). The release build stays portable; a
+//! kernel written as plain loops over lanes is compiled again inside a
+//! function with wider vector units and picked when the CPU has them.
+
+/// Vector instruction set a multi-lane kernel runs with. Every choice gives
+/// the same bits: the kernels have no fused multiply-adds (Rust does not
+/// contract), and sqrt, division, min and max are exactly rounded.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Isa {
+    /// Whatever the build targets (SSE2 on a default x86-64 build).
+    Baseline,
+    /// AVX2 (4 lanes per register).
+    Avx2,
+    /// AVX-512F (8 lanes per register).
+    Avx512,
+}
+
+impl Isa {
+    /// The widest instruction set this CPU has (std caches the CPU query).
+    pub fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return Isa::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                return Isa::Avx2;
+            }
+        }
+        Isa::Baseline
+    }
+
+    /// Whether this CPU can run code compiled for `self`.
+    pub fn available(self) -> bool {
+        match self {
+            Isa::Baseline => true,
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+}
+
+/// Runs `f` compiled for `isa`. `f` must be a closure around `#[inline(always)]`
+/// kernels so that they are inlined into, and vectorised for, the wide
+/// function. An `isa` the CPU lacks runs the baseline build instead.
+#[inline]
+pub fn run<R>(isa: Isa, f: impl FnOnce() -> R) -> R {
+    #[cfg(target_arch = "x86_64")]
+    if isa != Isa::Baseline && isa.available() {
+        return wide::run(isa, f);
+    }
+    let _ = isa;
+    f()
+}
+
+/// Calling a function with a `target_feature` needs `unsafe`; each call is
+/// behind the run-time check in [`run`].
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code)]
+mod wide {
+    use super::Isa;
+
+    #[target_feature(enable = "avx2")]
+    fn avx2<R>(f: impl FnOnce() -> R) -> R {
+        f()
+    }
+
+    #[target_feature(enable = "avx512f")]
+    fn avx512<R>(f: impl FnOnce() -> R) -> R {
+        f()
+    }
+
+    #[inline]
+    pub(super) fn run<R>(isa: Isa, f: impl FnOnce() -> R) -> R {
+        match isa {
+            // SAFETY: the caller checked `isa.available()`.
+            Isa::Avx512 => unsafe { avx512(f) },
+            // SAFETY: as above.
+            Isa::Avx2 => unsafe { avx2(f) },
+            Isa::Baseline => f(),
+        }
+    }
+}
