@@ -32,7 +32,7 @@ pub struct Options {
     /// Read back the cases already finished in the output folder (same
     /// configuration) and run only the others.
     pub resume: bool,
-    /// Cases run at a time on the shared thread pool (0: one per thread).
+    /// Cases run at a time, each on its own share of the threads (0 or 1: one at a time, with every thread).
     pub jobs: usize,
 }
 
@@ -200,15 +200,18 @@ pub fn reproduce(opts: &Options) -> Result<PathBuf, String> {
         }
     }
     let pending: Vec<usize> = (0..list.len()).filter(|&k| slots[k].is_none()).collect();
-    let pool = rayon::ThreadPoolBuilder::new().build().map_err(|e| format!("thread pool: {e}"))?;
-    let jobs = if opts.jobs == 0 { pool.current_num_threads() } else { opts.jobs }.clamp(1, pending.len().max(1));
+    // RAYON_NUM_THREADS or the core count: the threads the cases share out.
+    let threads = rayon::current_num_threads();
+    // One case at a time by default: on the paper bundle two threads in one
+    // case already give twice one thread's speed (docs/performance.md, item 19).
+    let jobs = opts.jobs.clamp(1, pending.len().max(1));
+    let per_job = (threads / jobs).max(1);
     eprintln!(
-        "reproduce: {} cases to run, {jobs} at a time on {} threads (RAYON_NUM_THREADS sets the threads, --jobs the cases)",
+        "reproduce: {} cases to run, {jobs} at a time with {per_job} thread(s) each (--jobs sets the cases, RAYON_NUM_THREADS the threads)",
         pending.len(),
-        pool.current_num_threads()
     );
-    let ran = run_cases(&list, &pending, &out, &params, &pool, jobs)?;
-    let exec = (!pending.is_empty()).then_some((jobs, pool.current_num_threads()));
+    let ran = run_cases(&list, &pending, &out, &params, jobs, per_job)?;
+    let exec = (!pending.is_empty()).then_some((jobs, per_job));
     for (k, r) in ran {
         slots[k] = Some(r);
     }
@@ -236,19 +239,20 @@ pub fn reproduce(opts: &Options) -> Result<PathBuf, String> {
 /// A finished case, or why it failed.
 type CaseResult = Result<Done, String>;
 
-/// Runs the cases `pending` (indices into `list`), `jobs` at a time, all
-/// on the one `pool`: a case's parallel loops and its neighbour's share the
-/// threads, so a core idle at one case's synchronisation works on the other
-/// case, and the last case left gets every thread. Results do not depend on
-/// the threads (fixed chunks, fixed reduction order). Returns each case's
+/// Runs the cases `pending` (indices into `list`), `jobs` at a time, each
+/// worker on its own pool of `per_job` threads, so a case keeps its own
+/// data in its core's cache. (One pool shared by all cases was tried: an
+/// idle thread then picks up a whole other case inside a wait, and the
+/// case it left stalls until that one ends.) Results do not depend on the
+/// threads (fixed chunks, fixed reduction order). Returns each case's
 /// result by index; Err only for an output that could not be written.
 fn run_cases(
     list: &[Case],
     pending: &[usize],
     out: &Path,
     params: &ModelParams,
-    pool: &rayon::ThreadPool,
     jobs: usize,
+    per_job: usize,
 ) -> Result<Vec<(usize, CaseResult)>, String> {
     let next = AtomicUsize::new(0);
     let finished = AtomicUsize::new(0);
@@ -256,7 +260,15 @@ fn run_cases(
     let fatal: Mutex<Option<String>> = Mutex::new(None);
     std::thread::scope(|s| {
         for _ in 0..jobs {
-            s.spawn(|| loop {
+            s.spawn(|| {
+                let pool = match rayon::ThreadPoolBuilder::new().num_threads(per_job).build() {
+                    Ok(p) => p,
+                    Err(e) => {
+                        *fatal.lock().unwrap_or_else(|e| e.into_inner()) = Some(format!("thread pool: {e}"));
+                        return;
+                    }
+                };
+                loop {
                 if fatal.lock().unwrap_or_else(|e| e.into_inner()).is_some() {
                     break;
                 }
@@ -285,6 +297,7 @@ fn run_cases(
                         results.lock().unwrap_or_else(|e| e.into_inner()).push((k, Err(e)));
                     }
                     Err(e) => *fatal.lock().unwrap_or_else(|e| e.into_inner()) = Some(e),
+                }
                 }
             });
         }
@@ -613,7 +626,7 @@ fn report(
     let _ = match exec {
         Some((jobs, threads)) => writeln!(
             r,
-            "Suite wall time, calibration and pull-outs included: {suite_seconds:.0} s ({:.1} min), {jobs} run(s) at a time on one pool of {threads} threads, so {:.2} ms of suite time per step. With several runs at a time they share the threads, and a run's own ms/step (table \"Every run\") is longer than alone. docs/performance.md has the benchmarks.",
+            "Suite wall time, calibration and pull-outs included: {suite_seconds:.0} s ({:.1} min), {jobs} run(s) at a time with {threads} thread(s) each, so {:.2} ms of suite time per step. A run's own ms/step (table \"Every run\") is for its {threads} thread(s), next to the other runs. docs/performance.md has the benchmarks.",
             suite_seconds / 60.0,
             1e3 * suite_seconds / steps,
         ),

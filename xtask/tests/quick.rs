@@ -72,30 +72,30 @@ fn quick_suite_writes_report_and_table() {
     assert_eq!(std::fs::read_to_string(dir.join("table1.csv")).unwrap(), table);
     assert!(!std::fs::read_to_string(dir.join("report.md")).unwrap().contains("Cases missing"));
     eprintln!("resume of a finished quick suite: {:.1} s", t0.elapsed().as_secs_f64());
-    // One case at a time gives the same bytes as several at a time on the
-    // shared pool (the default here is one per thread).
-    let serial = std::env::temp_dir().join(format!("xtask-quick-serial-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&serial);
+    // Two cases at a time, each on its own thread pool, give the same bytes
+    // as one at a time (the default).
+    let jobs2 = std::env::temp_dir().join(format!("xtask-quick-jobs2-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&jobs2);
     xtask::reproduce(&xtask::Options {
         quick: true,
-        out: Some(serial.clone()),
+        out: Some(jobs2.clone()),
         report_only: false,
         resume: false,
-        jobs: 1,
+        jobs: 2,
     })
     .unwrap();
-    assert_eq!(std::fs::read_to_string(serial.join("table1.csv")).unwrap(), table);
+    assert_eq!(std::fs::read_to_string(jobs2.join("table1.csv")).unwrap(), table);
     let mut compared = 0;
     for run in std::fs::read_dir(out.join("runs")).unwrap() {
         let run = run.unwrap().path();
         for f in ["stress_strain.csv", "energy.csv"] {
             let a = std::fs::read(run.join(f)).unwrap();
-            let b = std::fs::read(serial.join("runs").join(run.file_name().unwrap()).join(f)).unwrap();
-            assert!(a == b, "{} {f} differs between --jobs 1 and the default", run.display());
+            let b = std::fs::read(jobs2.join("runs").join(run.file_name().unwrap()).join(f)).unwrap();
+            assert!(a == b, "{} {f} differs between --jobs 2 and the default", run.display());
             compared += 1;
         }
     }
     assert_eq!(compared, 48);
     std::fs::remove_dir_all(&out).ok();
-    std::fs::remove_dir_all(&serial).ok();
+    std::fs::remove_dir_all(&jobs2).ok();
 }
