@@ -254,64 +254,82 @@ fn run_cases(
     jobs: usize,
     per_job: usize,
 ) -> Result<Vec<(usize, CaseResult)>, String> {
-    let next = AtomicUsize::new(0);
-    let finished = AtomicUsize::new(0);
-    let results: Mutex<Vec<(usize, CaseResult)>> = Mutex::new(Vec::new());
-    let fatal: Mutex<Option<String>> = Mutex::new(None);
+    let queue = Queue {
+        list,
+        pending,
+        next: AtomicUsize::new(0),
+        finished: AtomicUsize::new(0),
+        results: Mutex::new(Vec::new()),
+        fatal: Mutex::new(None),
+    };
     std::thread::scope(|s| {
         for _ in 0..jobs {
-            s.spawn(|| {
-                let pool = match rayon::ThreadPoolBuilder::new().num_threads(per_job).build() {
-                    Ok(p) => p,
-                    Err(e) => {
-                        *fatal.lock().unwrap_or_else(|e| e.into_inner()) = Some(format!("thread pool: {e}"));
-                        return;
-                    }
-                };
-                loop {
-                if fatal.lock().unwrap_or_else(|e| e.into_inner()).is_some() {
-                    break;
-                }
-                let Some(&k) = pending.get(next.fetch_add(1, Ordering::Relaxed)) else { break };
-                let case = &list[k];
-                let t0 = Instant::now();
-                let r = pool.install(|| run_case(case, out, params));
-                let n = finished.fetch_add(1, Ordering::Relaxed) + 1;
-                match r {
-                    Ok(Ok(d)) => {
-                        eprintln!(
-                            "reproduce: [{n}/{}] {:<26} E {:>7} GPa  σ_c {:6.3} GPa  ε_c {:5.2} %  ({:.0} s, {:.2} ms/step)",
-                            pending.len(),
-                            case.id,
-                            d.summary.E_GPa.map_or("n/a".into(), |e| format!("{e:.1}")),
-                            d.summary.sigma_c_GPa,
-                            d.summary.eps_c_percent,
-                            t0.elapsed().as_secs_f64(),
-                            d.summary.ms_per_step
-                        );
-                        results.lock().unwrap_or_else(|e| e.into_inner()).push((k, Ok(d)));
-                    }
-                    Ok(Err(e)) => {
-                        // One failed case is reported, not allowed to sink the suite.
-                        eprintln!("reproduce: [{n}/{}] {:<26} FAILED: {e}", pending.len(), case.id);
-                        results.lock().unwrap_or_else(|e| e.into_inner()).push((k, Err(e)));
-                    }
-                    Err(e) => *fatal.lock().unwrap_or_else(|e| e.into_inner()) = Some(e),
-                }
-                }
-            });
+            s.spawn(|| queue.work(out, params, per_job));
         }
     });
-    if let Some(e) = fatal.into_inner().unwrap_or_else(|e| e.into_inner()) {
+    if let Some(e) = queue.fatal.into_inner().unwrap_or_else(|e| e.into_inner()) {
         return Err(e);
     }
-    Ok(results.into_inner().unwrap_or_else(|e| e.into_inner()))
+    Ok(queue.results.into_inner().unwrap_or_else(|e| e.into_inner()))
+}
+
+/// The cases still to run, shared by the workers of [`run_cases`].
+struct Queue<'a> {
+    list: &'a [Case],
+    pending: &'a [usize],
+    /// Next position in `pending` to hand out.
+    next: AtomicUsize,
+    /// Cases finished, for the progress count.
+    finished: AtomicUsize,
+    results: Mutex<Vec<(usize, CaseResult)>>,
+    /// An output that could not be written: the workers stop.
+    fatal: Mutex<Option<String>>,
+}
+
+impl Queue<'_> {
+    fn stop(&self, e: String) {
+        *self.fatal.lock().unwrap_or_else(|e| e.into_inner()) = Some(e);
+    }
+
+    /// One worker: its own pool of `per_job` threads, then cases until none is left.
+    fn work(&self, out: &Path, params: &ModelParams, per_job: usize) {
+        let pool = match rayon::ThreadPoolBuilder::new().num_threads(per_job).build() {
+            Ok(p) => p,
+            Err(e) => return self.stop(format!("thread pool: {e}")),
+        };
+        while self.fatal.lock().unwrap_or_else(|e| e.into_inner()).is_none() {
+            let Some(&k) = self.pending.get(self.next.fetch_add(1, Ordering::Relaxed)) else { break };
+            let case = &self.list[k];
+            let t0 = Instant::now();
+            let r = pool.install(|| run_case(case, out, params));
+            let n = self.finished.fetch_add(1, Ordering::Relaxed) + 1;
+            let of = self.pending.len();
+            let r = match r {
+                Ok(r) => r,
+                Err(e) => return self.stop(e),
+            };
+            match &r {
+                Ok(d) => eprintln!(
+                    "reproduce: [{n}/{of}] {:<26} E {:>7} GPa  σ_c {:6.3} GPa  ε_c {:5.2} %  ({:.0} s, {:.2} ms/step)",
+                    case.id,
+                    d.summary.E_GPa.map_or("n/a".into(), |e| format!("{e:.1}")),
+                    d.summary.sigma_c_GPa,
+                    d.summary.eps_c_percent,
+                    t0.elapsed().as_secs_f64(),
+                    d.summary.ms_per_step
+                ),
+                // One failed case is reported, not allowed to sink the suite.
+                Err(e) => eprintln!("reproduce: [{n}/{of}] {:<26} FAILED: {e}", case.id),
+            }
+            self.results.lock().unwrap_or_else(|e| e.into_inner()).push((k, r));
+        }
+    }
 }
 
 /// Runs one case into `out/runs/<id>` and writes its results and figures.
 /// Ok(Err) is a failed run (reported in the suite); Err is an output that
 /// could not be written (stops the suite).
-fn run_case(case: &Case, out: &Path, params: &ModelParams) -> Result<Result<Done, String>, String> {
+fn run_case(case: &Case, out: &Path, params: &ModelParams) -> Result<CaseResult, String> {
     let dir = out.join("runs").join(&case.id);
     let result = TensileTest::new(case.cfg.clone(), params.clone())
         .and_then(|t| t.with_output(&dir))
@@ -626,7 +644,7 @@ fn report(
     let _ = match exec {
         Some((jobs, threads)) => writeln!(
             r,
-            "Suite wall time, calibration and pull-outs included: {suite_seconds:.0} s ({:.1} min), {jobs} run(s) at a time with {threads} thread(s) each, so {:.2} ms of suite time per step. A run's own ms/step (table \"Every run\") is for its {threads} thread(s), next to the other runs. docs/performance.md has the benchmarks.",
+            "Suite wall time, calibration and pull-outs included: {suite_seconds:.0} s ({:.1} min), {jobs} run(s) at a time with {threads} thread(s) each, so {:.2} ms of suite time per step. A run's own ms/step (table \"Every run\") is measured with {threads} thread(s) per run. docs/performance.md has the benchmarks.",
             suite_seconds / 60.0,
             1e3 * suite_seconds / steps,
         ),
