@@ -4,14 +4,7 @@
 fn quick_suite_writes_report_and_table() {
     let out = std::env::temp_dir().join(format!("xtask-quick-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let dir = xtask::reproduce(&xtask::Options {
-        quick: true,
-        out: Some(out.clone()),
-        report_only: false,
-        resume: false,
-        jobs: 0,
-    })
-    .unwrap();
+    let dir = xtask::reproduce(&xtask::Options { quick: true, out: Some(out.clone()), ..Default::default() }).unwrap();
     let table = std::fs::read_to_string(dir.join("table1.csv")).unwrap();
     let rows: Vec<&str> = table.lines().collect();
     assert_eq!(rows.len(), 5, "{table}");
@@ -48,27 +41,15 @@ fn quick_suite_writes_report_and_table() {
     // Rebuilt from the saved runs, the table is the same to the digit and
     // the report keeps its sections.
     std::fs::remove_file(dir.join("table1.csv")).unwrap();
-    xtask::reproduce(&xtask::Options {
-        quick: true,
-        out: Some(out.clone()),
-        report_only: true,
-        resume: false,
-        jobs: 0,
-    })
-    .unwrap();
+    xtask::reproduce(&xtask::Options { quick: true, out: Some(out.clone()), report_only: true, ..Default::default() })
+        .unwrap();
     assert_eq!(std::fs::read_to_string(dir.join("table1.csv")).unwrap(), table);
     let rebuilt = std::fs::read_to_string(dir.join("report.md")).unwrap();
     assert!(rebuilt.contains("report rebuilt from saved runs") && rebuilt.contains("Sensitivity"));
     // Resuming a finished suite reads every case back and reruns none.
     let t0 = std::time::Instant::now();
-    xtask::reproduce(&xtask::Options {
-        quick: true,
-        out: Some(out.clone()),
-        report_only: false,
-        resume: true,
-        jobs: 0,
-    })
-    .unwrap();
+    xtask::reproduce(&xtask::Options { quick: true, out: Some(out.clone()), resume: true, ..Default::default() })
+        .unwrap();
     assert_eq!(std::fs::read_to_string(dir.join("table1.csv")).unwrap(), table);
     assert!(!std::fs::read_to_string(dir.join("report.md")).unwrap().contains("Cases missing"));
     eprintln!("resume of a finished quick suite: {:.1} s", t0.elapsed().as_secs_f64());
@@ -76,14 +57,7 @@ fn quick_suite_writes_report_and_table() {
     // as one at a time (the default).
     let jobs2 = std::env::temp_dir().join(format!("xtask-quick-jobs2-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&jobs2);
-    xtask::reproduce(&xtask::Options {
-        quick: true,
-        out: Some(jobs2.clone()),
-        report_only: false,
-        resume: false,
-        jobs: 2,
-    })
-    .unwrap();
+    xtask::reproduce(&xtask::Options { quick: true, out: Some(jobs2.clone()), jobs: 2, ..Default::default() }).unwrap();
     assert_eq!(std::fs::read_to_string(jobs2.join("table1.csv")).unwrap(), table);
     let mut compared = 0;
     for run in std::fs::read_dir(out.join("runs")).unwrap() {

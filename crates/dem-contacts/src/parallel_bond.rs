@@ -16,6 +16,7 @@
 //! are its exact gradient; both measures are invariant under a rigid motion
 //! of the pair, so the law is objective for any rotation.
 
+use dem_core::simd::{cross, qmul};
 use dem_core::{BodyState, PairForces, Quat, Vec3};
 use serde::{Deserialize, Serialize};
 
@@ -270,22 +271,6 @@ fn mat_vec(m: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
 #[inline(always)]
 fn mat_tr_vec(m: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
     std::array::from_fn(|c| m[0][c] * v[0] + m[1][c] * v[1] + m[2][c] * v[2])
-}
-
-#[inline(always)]
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-
-/// Hamilton product of (i, j, k, w) quaternions in nalgebra's order.
-#[inline(always)]
-fn qmul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
-    [
-        a[3] * b[0] + a[0] * b[3] + a[1] * b[2] - a[2] * b[1],
-        a[3] * b[1] - a[0] * b[2] + a[1] * b[3] + a[2] * b[0],
-        a[3] * b[2] + a[0] * b[1] - a[1] * b[0] + a[2] * b[3],
-        a[3] * b[3] - a[0] * b[0] - a[1] * b[1] - a[2] * b[2],
-    ]
 }
 
 /// Results of W bonds in structure-of-arrays form.

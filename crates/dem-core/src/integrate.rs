@@ -9,6 +9,7 @@
 
 use nalgebra::Quaternion;
 
+use crate::simd::{cross, qmul};
 use crate::{Dof, Mat3, Quat, Vec3};
 
 /// Targets of the three DOFs: `Some(v)` for a constrained axis.
@@ -223,37 +224,21 @@ impl<const W: usize> RotLanes<W> {
 // Vector4 norm (q0² + q2²) + (q1² + q3²)), so each lane gives the bits of
 // `kick_rotation` and `rk4_rotation` for a free element.
 
-#[inline(always)]
-fn cross1(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-
 /// v rotated by the unit quaternion (u, w), nalgebra's formula.
 #[inline(always)]
 fn rotate1(u: [f64; 3], w: f64, v: [f64; 3]) -> [f64; 3] {
-    let c = cross1(u, v);
+    let c = cross(u, v);
     let t = [c[0] * 2.0, c[1] * 2.0, c[2] * 2.0];
-    let ut = cross1(u, t);
+    let ut = cross(u, t);
     [t[0] * w + ut[0] + v[0], t[1] * w + ut[1] + v[1], t[2] * w + ut[2] + v[2]]
-}
-
-/// Hamilton product a · b of (i, j, k, w) quaternions in nalgebra's order.
-#[inline(always)]
-fn qmul1(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
-    [
-        a[3] * b[0] + a[0] * b[3] + a[1] * b[2] - a[2] * b[1],
-        a[3] * b[1] - a[0] * b[2] + a[1] * b[3] + a[2] * b[0],
-        a[3] * b[2] + a[0] * b[1] - a[1] * b[0] + a[2] * b[3],
-        a[3] * b[3] - a[0] * b[0] - a[1] * b[1] - a[2] * b[2],
-    ]
 }
 
 /// `rotation_rhs` without torque or constraint: (q̇, ω̇_body).
 #[inline(always)]
 fn free_rhs1(q: [f64; 4], wb: [f64; 3], inertia: [f64; 3]) -> ([f64; 4], [f64; 3]) {
     let iw = [inertia[0] * wb[0], inertia[1] * wb[1], inertia[2] * wb[2]];
-    let gyro = cross1(wb, iw);
-    let p = qmul1(q, [wb[0], wb[1], wb[2], 0.0]);
+    let gyro = cross(wb, iw);
+    let p = qmul(q, [wb[0], wb[1], wb[2], 0.0]);
     (
         [p[0] * 0.5, p[1] * 0.5, p[2] * 0.5, p[3] * 0.5],
         [-gyro[0] / inertia[0], -gyro[1] / inertia[1], -gyro[2] / inertia[2]],

@@ -59,6 +59,24 @@ pub fn run<R>(isa: Isa, f: impl FnOnce() -> R) -> R {
     f()
 }
 
+/// a × b in nalgebra's operation order, on arrays (for lane kernels that
+/// must give nalgebra's bits).
+#[inline(always)]
+pub fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+/// Hamilton product a · b of (i, j, k, w) quaternions in nalgebra's order.
+#[inline(always)]
+pub fn qmul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+    [
+        a[3] * b[0] + a[0] * b[3] + a[1] * b[2] - a[2] * b[1],
+        a[3] * b[1] - a[0] * b[2] + a[1] * b[3] + a[2] * b[0],
+        a[3] * b[2] + a[0] * b[1] - a[1] * b[0] + a[2] * b[3],
+        a[3] * b[3] - a[0] * b[0] - a[1] * b[1] - a[2] * b[2],
+    ]
+}
+
 /// Calling a function with a `target_feature` needs `unsafe`; each call is
 /// behind the run-time check in [`run`].
 #[cfg(target_arch = "x86_64")]
