@@ -316,8 +316,12 @@ pub struct AnisoVdwLaw {
 
 pub use crate::simd::Isa;
 
-/// Lanes of [`AnisoVdwLaw::eval_lanes`].
-pub const LANES: usize = 8;
+/// Lanes of [`AnisoVdwLaw::eval_lanes`]: two AVX-512 registers per
+/// quantity. The kernel is one long dependency chain (two square roots and
+/// three divisions in series), so a second independent group in the same
+/// instructions keeps the vector unit busy while the first waits; 16 lanes
+/// ran the paper step 10–20 % faster than 8 on one thread, 32 no faster.
+pub const LANES: usize = 16;
 
 impl AnisoVdwLaw {
     /// Precomputes the law for `p`.
@@ -476,8 +480,8 @@ impl AnisoVdwLaw {
             (bx[k], by[k], bz[k]) = (bx0[k] * sgn, by0[k] * sgn, bz0[k] * sgn);
             g[k] = (g0 * sgn).min(1.0);
             let (sx, sy, sz) = (ax[k] + bx[k], ay[k] + by[k], az[k] + bz[k]);
-            let m = (sx * sx + sy * sy + sz * sz).sqrt(); // ≥ √2 because g ≥ 0
-                                                          // One division for both 1/L and 1/|b1 + b2|.
+            // |b1 + b2| ≥ √2 because g ≥ 0; one division for both 1/L and 1/|b1 + b2|.
+            let m = (sx * sx + sy * sy + sz * sz).sqrt();
             let q = 1.0 / (l[k] * m);
             inv_l[k] = m * q;
             inv_m[k] = l[k] * q;
