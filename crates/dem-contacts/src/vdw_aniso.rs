@@ -317,8 +317,8 @@ pub struct AnisoVdwLaw {
 pub use crate::simd::Isa;
 
 /// Lanes of [`AnisoVdwLaw::eval_lanes`]: two AVX-512 registers per
-/// quantity. The kernel is one long dependency chain (two square roots and
-/// three divisions in series), so a second independent group in the same
+/// quantity. The kernel is one long dependency chain (square roots and
+/// divisions in series), so a second independent group in the same
 /// instructions keeps the vector unit busy while the first waits; 16 lanes
 /// ran the paper step 10–20 % faster than 8 on one thread, 32 no faster.
 pub const LANES: usize = 16;
