@@ -32,7 +32,8 @@ pub struct Options {
     /// Read back the cases already finished in the output folder (same
     /// configuration) and run only the others.
     pub resume: bool,
-    /// Cases run at a time, each on its own share of the threads (0 or 1: one at a time, with every thread).
+    /// Cases run at a time, each on its own share of the threads; 0 (the
+    /// default): one case per thread.
     pub jobs: usize,
 }
 
@@ -202,9 +203,10 @@ pub fn reproduce(opts: &Options) -> Result<PathBuf, String> {
     let pending: Vec<usize> = (0..list.len()).filter(|&k| slots[k].is_none()).collect();
     // RAYON_NUM_THREADS or the core count: the threads the cases share out.
     let threads = rayon::current_num_threads();
-    // One case at a time by default: on the paper bundle two threads in one
-    // case already give twice one thread's speed (docs/performance.md, item 19).
-    let jobs = opts.jobs.clamp(1, pending.len().max(1));
+    // By default one case per thread: two one-thread cases at once did 14–24 %
+    // more steps per second than one two-thread case (docs/performance.md, item 21).
+    let jobs = if opts.jobs == 0 { threads } else { opts.jobs };
+    let jobs = jobs.clamp(1, pending.len().max(1));
     let per_job = (threads / jobs).max(1);
     eprintln!(
         "reproduce: {} cases to run, {jobs} at a time with {per_job} thread(s) each (--jobs sets the cases, RAYON_NUM_THREADS the threads)",

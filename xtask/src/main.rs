@@ -1,8 +1,8 @@
 //! `cargo xtask reproduce [--quick] [--resume] [--report-only] [--jobs N] [--out DIR]`: the paper-reproduction suite
 //! (`--resume` reuses the cases already finished in the output folder;
 //! `--report-only` rebuilds the report from them without running anything;
-//! `--jobs N` runs N cases at a time, each with its share of the threads,
-//! default 1).
+//! `--jobs N` runs N cases at a time, each with its share of the threads;
+//! default: one case per thread).
 
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -4,7 +4,8 @@
 fn quick_suite_writes_report_and_table() {
     let out = std::env::temp_dir().join(format!("xtask-quick-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let dir = xtask::reproduce(&xtask::Options { quick: true, out: Some(out.clone()), ..Default::default() }).unwrap();
+    let dir = xtask::reproduce(&xtask::Options { quick: true, out: Some(out.clone()), jobs: 1, ..Default::default() })
+        .unwrap();
     let table = std::fs::read_to_string(dir.join("table1.csv")).unwrap();
     let rows: Vec<&str> = table.lines().collect();
     assert_eq!(rows.len(), 5, "{table}");
@@ -54,7 +55,7 @@ fn quick_suite_writes_report_and_table() {
     assert!(!std::fs::read_to_string(dir.join("report.md")).unwrap().contains("Cases missing"));
     eprintln!("resume of a finished quick suite: {:.1} s", t0.elapsed().as_secs_f64());
     // Two cases at a time, each on its own thread pool, give the same bytes
-    // as one at a time (the default).
+    // as one at a time on every thread.
     let jobs2 = std::env::temp_dir().join(format!("xtask-quick-jobs2-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&jobs2);
     xtask::reproduce(&xtask::Options { quick: true, out: Some(jobs2.clone()), jobs: 2, ..Default::default() }).unwrap();
@@ -65,7 +66,7 @@ fn quick_suite_writes_report_and_table() {
         for f in ["stress_strain.csv", "energy.csv"] {
             let a = std::fs::read(run.join(f)).unwrap();
             let b = std::fs::read(jobs2.join("runs").join(run.file_name().unwrap()).join(f)).unwrap();
-            assert!(a == b, "{} {f} differs between --jobs 2 and the default", run.display());
+            assert!(a == b, "{} {f} differs between --jobs 2 and --jobs 1", run.display());
             compared += 1;
         }
     }
