@@ -1,5 +1,6 @@
 //! Benchmarks on the assembled paper bundle (issue 7): each law over the
 //! bundle's real pair and bond lists, one full step with 1 and 2 threads,
+//! two bundles stepping at once on one thread each (the suite's default),
 //! and the neighbour rebuild for the paper bundle and one 100 times larger.
 #![allow(missing_docs)] // criterion macros generate undocumented items
 
@@ -180,6 +181,41 @@ fn step_group(c: &mut Criterion, group: &str, mut cfg: RunConfig, params: &Model
     g.finish();
 }
 
+/// Two paper bundles stepping at the same time, each on its own one-thread
+/// pool, as `cargo xtask reproduce` runs its cases by default: one
+/// iteration is one step of each, so the time per step of machine time is
+/// half the time per iteration (throughput counts both bundles' elements,
+/// comparable with `bundle_step_default/threads/2`).
+fn two_cases(c: &mut Criterion) {
+    let params = ModelParams::paper_defaults();
+    let mut cfg = RunConfig::paper();
+    cfg.crosslinks.gamma = 0.2;
+    let mut cases: Vec<_> = (0..2)
+        .map(|_| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+            let mut b = build(&cfg, &params).unwrap();
+            pool.install(|| b.sim.run(200).unwrap());
+            (pool, b)
+        })
+        .collect();
+    let n = cases[0].1.sim.elements.len();
+    let mut g = c.benchmark_group("bundle_step_cases");
+    g.sample_size(10);
+    g.throughput(Throughput::Elements(2 * n as u64));
+    g.bench_function("two_at_once_one_thread_each", |bch| {
+        bch.iter_custom(|iters| {
+            let t = std::time::Instant::now();
+            std::thread::scope(|s| {
+                for (pool, b) in cases.iter_mut() {
+                    s.spawn(move || pool.install(|| b.sim.run(iters).unwrap()));
+                }
+            });
+            t.elapsed()
+        })
+    });
+    g.finish();
+}
+
 fn steps(c: &mut Criterion) {
     // The established code's setting: every pair within 54.24 Å.
     let mut wide = ModelParams::paper_defaults();
@@ -214,5 +250,5 @@ fn rebuild(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, laws, steps, rebuild);
+criterion_group!(benches, laws, steps, two_cases, rebuild);
 criterion_main!(benches);
