@@ -203,8 +203,8 @@ pub fn reproduce(opts: &Options) -> Result<PathBuf, String> {
     let pending: Vec<usize> = (0..list.len()).filter(|&k| slots[k].is_none()).collect();
     // RAYON_NUM_THREADS or the core count: the threads the cases share out.
     let threads = rayon::current_num_threads();
-    // By default one case per thread: two one-thread cases at once did 14–24 %
-    // more steps per second than one two-thread case (docs/performance.md, item 21).
+    // By default one case per thread: two one-thread cases at once took 6–31 %
+    // less machine time per step than one two-thread case (docs/performance.md, item 21).
     let jobs = if opts.jobs == 0 { threads } else { opts.jobs };
     let jobs = jobs.clamp(1, pending.len().max(1));
     let per_job = (threads / jobs).max(1);
