@@ -187,14 +187,10 @@ fn step_group(c: &mut Criterion, group: &str, mut cfg: RunConfig, params: &Model
 /// half the time per iteration (throughput counts both bundles' elements,
 /// comparable with `bundle_step_default/threads/2`).
 fn two_cases(c: &mut Criterion) {
-    let params = ModelParams::paper_defaults();
-    let mut cfg = RunConfig::paper();
-    cfg.crosslinks.gamma = 0.2;
     let mut cases: Vec<_> = (0..2)
         .map(|_| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-            let mut b = build(&cfg, &params).unwrap();
-            pool.install(|| b.sim.run(200).unwrap());
+            let b = pool.install(|| paper(0.2));
             (pool, b)
         })
         .collect();
