@@ -24,9 +24,19 @@ fn main() {
     let t = std::time::Instant::now();
     b.sim.run(steps).expect("steps");
     let ms = t.elapsed().as_secs_f64() * 1e3 / steps as f64;
+    // FNV-1a over the bits of every position and velocity: equal prints
+    // mean bit-identical trajectories (for checking that a change to the
+    // step loop keeps the results).
+    let el = &b.sim.elements;
+    let fingerprint = el
+        .pos
+        .iter()
+        .chain(&el.vel)
+        .flat_map(|v| v.iter())
+        .fold(0xcbf2_9ce4_8422_2325u64, |h, x| (h ^ x.to_bits()).wrapping_mul(0x0100_0000_01b3));
     println!(
-        "{steps} steps of {} elements, {} listed pairs, {} list rebuilds: {ms:.2} ms/step",
-        b.sim.elements.len(),
+        "{steps} steps of {} elements, {} listed pairs, {} list rebuilds: {ms:.2} ms/step, state fingerprint {fingerprint:016x}",
+        el.len(),
         b.sim.neighbours.pairs.len(),
         b.sim.neighbours.builds
     );
