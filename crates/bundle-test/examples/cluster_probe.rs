@@ -1,0 +1,305 @@
+//! Design probe for the step loop (docs/performance.md, item 23): how fast
+//! would the vdW pair forces be if pairs were evaluated in cluster pairs,
+//! 4 consecutive element ids against 4, through the same 16-lane kernel?
+//! Each cluster's inputs are read once for its 4 × 4 lanes and its forces
+//! summed in registers, at the price of evaluating the lanes of a cluster
+//! pair that lie beyond the cutoff (as zeros).
+//!
+//! On the paper bundle (γ = 0.2, after a warm-up) it compares, on one
+//! thread, the cluster path with the present per-pair path (runs of 32
+//! through `PairLaw::eval_many`, each pair's forces added straight into
+//! per-element sums), checks that both give the same forces to rounding,
+//! and times them, the kernel calls each makes, and one full force
+//! evaluation of the simulation.
+//!
+//! `cargo run --release -p bundle-test --example cluster_probe -- [repeats] [warm-up steps]`
+
+use std::time::Instant;
+
+use bundle_test::assembly::{InterRowLaw, VdwLaw};
+use bundle_test::{build, RunConfig};
+use cnt_calib::ModelParams;
+use dem_contacts::vdw_aniso::{Lanes, LANES};
+use dem_contacts::{AnisoVdwLaw, ViscousParams};
+use dem_core::{body_x_axis, Elements, PairLaw, PairOut, Vec3, MAX_ENERGY_SLOTS};
+
+/// Elements per cluster: 4 × 4 lanes fill one call of the 16-lane kernel.
+const C: usize = 4;
+const _: () = assert!(C * C == LANES);
+
+/// Per element: force, torque, dissipative force, dissipative torque (eV/Å, eV).
+type Sums = [f64; 12];
+
+/// A cluster pair and which of its C × C element pairs (bit a·C + b for
+/// elements C·ci + a and C·cj + b) are in the neighbour list.
+struct ClusterPair {
+    ci: u32,
+    cj: u32,
+    mask: u16,
+}
+
+fn cluster_pairs(pairs: &[(u32, u32)]) -> Vec<ClusterPair> {
+    let mut keys: Vec<(u32, u32, u16)> = pairs
+        .iter()
+        .map(|&(i, j)| (i / C as u32, j / C as u32, 1u16 << ((i % C as u32) * C as u32 + j % C as u32)))
+        .collect();
+    keys.sort_unstable_by_key(|k| (k.0, k.1));
+    let mut out: Vec<ClusterPair> = Vec::new();
+    for (ci, cj, bit) in keys {
+        match out.last_mut() {
+            Some(p) if p.ci == ci && p.cj == cj => p.mask |= bit,
+            _ => out.push(ClusterPair { ci, cj, mask: bit }),
+        }
+    }
+    out
+}
+
+fn add(s: &mut Sums, o: usize, v: Vec3) {
+    s[o] += v.x;
+    s[o + 1] += v.y;
+    s[o + 2] += v.z;
+}
+
+/// The present path: pairs within the cutoff in runs of 32 through the law,
+/// each pair's forces added to both elements. Returns the vdW energy, eV.
+fn per_pair(law: &InterRowLaw, el: &Elements, pairs: &[(u32, u32)], cut2: f64, sums: &mut [Sums]) -> f64 {
+    let mut e = [0.0; MAX_ENERGY_SLOTS];
+    let mut run = Vec::with_capacity(32);
+    let mut outs = [PairOut::ZERO; 32];
+    let mut flush = |run: &mut Vec<(u32, u32)>, e: &mut [f64; MAX_ENERGY_SLOTS], sums: &mut [Sums]| {
+        law.eval_many(el, run, e, &mut outs[..run.len()]);
+        for (&(i, j), o) in run.iter().zip(&outs) {
+            let (si, sj) = (&mut sums[i as usize], o);
+            add(si, 0, sj.cons.force_i);
+            add(si, 3, sj.cons.torque_i);
+            add(si, 6, sj.diss.force_i);
+            add(si, 9, sj.diss.torque_i);
+            let sj_ = &mut sums[j as usize];
+            add(sj_, 0, o.cons.force_j);
+            add(sj_, 3, o.cons.torque_j);
+            add(sj_, 6, o.diss.force_j);
+            add(sj_, 9, o.diss.torque_j);
+        }
+        run.clear();
+    };
+    for &(i, j) in pairs {
+        if (el.pos[j as usize] - el.pos[i as usize]).norm_squared() < cut2 {
+            run.push((i, j));
+            if run.len() == 32 {
+                flush(&mut run, &mut e, sums);
+            }
+        }
+    }
+    if !run.is_empty() {
+        flush(&mut run, &mut e, sums);
+    }
+    e[0]
+}
+
+/// Component d of element e's vector in `v`, for the C elements of a cluster.
+#[inline(always)]
+fn gather(v: &[Vec3], e: &[usize; C]) -> [[f64; C]; 3] {
+    std::array::from_fn(|d| std::array::from_fn(|a| v[e[a]][d]))
+}
+
+/// The cluster path, written by component so that the compiler can keep
+/// the lanes in vector registers. Lanes outside the list or beyond the
+/// cutoff get an offset far beyond it, where the kernel gives exact zeros,
+/// and no dashpot; a cluster pair with no lane in range is skipped.
+fn clustered(
+    law: &AnisoVdwLaw,
+    visc: &ViscousParams,
+    el: &Elements,
+    axes: &[Vec3],
+    cps: &[ClusterPair],
+    cut2: f64,
+    sums: &mut [Sums],
+) -> f64 {
+    dem_core::simd::run(
+        law.isa(),
+        #[inline(always)]
+        || {
+            let mut energy = 0.0;
+            let ids = |c: u32| -> [usize; C] { std::array::from_fn(|a| (c as usize * C + a).min(el.len() - 1)) };
+            for cp in cps {
+                let (ei, ej) = (ids(cp.ci), ids(cp.cj));
+                let (pi, pj) = (gather(&el.pos, &ei), gather(&el.pos, &ej));
+                // Lane k = a·C + b is element a of cluster i against element b of cluster j.
+                let mut r = [[0.0; LANES]; 3];
+                for d in 0..3 {
+                    for a in 0..C {
+                        for b in 0..C {
+                            r[d][a * C + b] = pj[d][b] - pi[d][a];
+                        }
+                    }
+                }
+                let mut on = [false; LANES];
+                let mut any = false;
+                for k in 0..LANES {
+                    on[k] = cp.mask >> k & 1 == 1 && r[0][k] * r[0][k] + r[1][k] * r[1][k] + r[2][k] * r[2][k] < cut2;
+                    any |= on[k];
+                }
+                if !any {
+                    continue;
+                }
+                let (ai, aj) = (gather(axes, &ei), gather(axes, &ej));
+                let (vi, vj) = (gather(&el.vel, &ei), gather(&el.vel, &ej));
+                let mut x = Lanes::<LANES>::default();
+                let mut fd = [[0.0; LANES]; 3];
+                for d in 0..3 {
+                    for a in 0..C {
+                        for b in 0..C {
+                            let k = a * C + b;
+                            x.r_a[d][k] = if on[k] {
+                                r[d][k]
+                            } else if d == 0 {
+                                1.0e4
+                            } else {
+                                0.0
+                            };
+                            x.axis_i[d][k] = ai[d][a];
+                            x.axis_j[d][k] = aj[d][b];
+                            fd[d][k] = if on[k] { -(vi[d][a] - vj[d][b]) * visc.c_ev_fs_per_a2 } else { 0.0 };
+                        }
+                    }
+                }
+                let f = law.eval_soa(&x);
+                energy += f.energy_ev.iter().sum::<f64>();
+                // Sums over b for i (row sums) and over a for j (column sums).
+                let (mut gi, mut ti, mut di) = ([[0.0; C]; 3], [[0.0; C]; 3], [[0.0; C]; 3]);
+                let (mut gj, mut tj, mut dj) = ([[0.0; C]; 3], [[0.0; C]; 3], [[0.0; C]; 3]);
+                for d in 0..3 {
+                    for a in 0..C {
+                        for b in 0..C {
+                            let k = a * C + b;
+                            gi[d][a] += f.grad_j[d][k];
+                            ti[d][a] += f.torque_i[d][k];
+                            di[d][a] += fd[d][k];
+                            gj[d][b] += f.grad_j[d][k];
+                            tj[d][b] += f.torque_j[d][k];
+                            dj[d][b] += fd[d][k];
+                        }
+                    }
+                }
+                for a in 0..C {
+                    let s = &mut sums[ei[a]];
+                    for d in 0..3 {
+                        s[d] += gi[d][a];
+                        s[3 + d] += ti[d][a];
+                        s[6 + d] += di[d][a];
+                    }
+                }
+                for b in 0..C {
+                    let s = &mut sums[ej[b]];
+                    for d in 0..3 {
+                        s[d] -= gj[d][b];
+                        s[3 + d] += tj[d][b];
+                        s[6 + d] -= dj[d][b];
+                    }
+                }
+            }
+            energy
+        },
+    )
+}
+
+fn main() {
+    let arg = |k: usize, default: u64| std::env::args().nth(k).and_then(|s| s.parse().ok()).unwrap_or(default);
+    let repeats = arg(1, 30) as usize;
+    let mut cfg = RunConfig::paper();
+    cfg.crosslinks.gamma = 0.2;
+    let params = ModelParams::paper_defaults();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("pool");
+    pool.install(|| {
+        let mut b = build(&cfg, &params).expect("paper bundle");
+        b.sim.run(arg(2, 200)).expect("warm-up");
+        let cut2 = b.sim.params.cutoff_a * b.sim.params.cutoff_a;
+        let visc = ViscousParams { c_ev_fs_per_a2: cfg.model.viscous_c, c_rot_ev_fs: 0.0 };
+        assert_eq!(cfg.model.viscous_c_rot, 0.0, "the probe's cluster path leaves out the rotational dashpot");
+        let aniso = AnisoVdwLaw::new(&params.vdw_paper);
+        let mut law = InterRowLaw::new(VdwLaw::Aniso(aniso), visc, 0);
+        let el = &b.sim.elements;
+        law.prepare(el);
+        let axes: Vec<Vec3> = el.orient.iter().map(body_x_axis).collect();
+        let pairs = b.sim.neighbours.pairs.clone();
+        let cps = cluster_pairs(&pairs);
+        let live = cps
+            .iter()
+            .filter(|cp| {
+                (0..LANES).any(|k| {
+                    let (i, j) = (cp.ci as usize * C + k / C, cp.cj as usize * C + k % C);
+                    cp.mask >> k & 1 == 1 && (el.pos[j] - el.pos[i]).norm_squared() < cut2
+                })
+            })
+            .count();
+        let within = pairs
+            .iter()
+            .filter(|&&(i, j)| (el.pos[j as usize] - el.pos[i as usize]).norm_squared() < cut2)
+            .count();
+        println!(
+            "{} elements, {} listed pairs, {within} within {:.2} Å; {} cluster pairs of {C} × {C} = {} lanes \
+             ({:.1} % in range), {live} with a pair in range = {} lanes ({:.1} % in range)",
+            el.len(),
+            pairs.len(),
+            b.sim.params.cutoff_a,
+            cps.len(),
+            cps.len() * LANES,
+            100.0 * within as f64 / (cps.len() * LANES) as f64,
+            live * LANES,
+            100.0 * within as f64 / (live * LANES) as f64
+        );
+        let n = el.len();
+        let mut want = vec![[0.0; 12]; n];
+        let mut got = vec![[0.0; 12]; n];
+        let e_want = per_pair(&law, el, &pairs, cut2, &mut want);
+        let e_got = clustered(&aniso, &visc, el, &axes, &cps, cut2, &mut got);
+        let scale = want.iter().flat_map(|s| s.iter()).fold(0.0f64, |m, v| m.max(v.abs()));
+        let diff = want.iter().zip(&got).flat_map(|(w, g)| w.iter().zip(g)).fold(0.0f64, |m, (w, g)| m.max((w - g).abs()));
+        println!(
+            "largest force/torque difference {diff:.3e} of largest value {scale:.3e} ({:.1e}); energy {e_want:.9} / {e_got:.9} eV",
+            diff / scale
+        );
+        let time = |f: &mut dyn FnMut()| {
+            let mut best = f64::INFINITY;
+            for _ in 0..repeats {
+                let t = Instant::now();
+                f();
+                best = best.min(t.elapsed().as_secs_f64() * 1e3);
+            }
+            best
+        };
+        let t_pair = time(&mut || {
+            want.iter_mut().for_each(|s| *s = [0.0; 12]);
+            std::hint::black_box(per_pair(&law, el, &pairs, cut2, &mut want));
+        });
+        let t_cluster = time(&mut || {
+            got.iter_mut().for_each(|s| *s = [0.0; 12]);
+            std::hint::black_box(clustered(&aniso, &visc, el, &axes, &cps, cut2, &mut got));
+        });
+        // The kernel alone, as many calls as the cluster path makes, on one
+        // configuration (a lower bound of the cluster path).
+        let mut one = Lanes::<LANES>::default();
+        for k in 0..LANES {
+            let (i, j) = pairs[k * 7];
+            let (i, j) = (i as usize, j as usize);
+            one.set(k, &(el.pos[j] - el.pos[i]), &axes[i], &axes[j]);
+        }
+        let kernel = |calls: usize| {
+            move || {
+                for _ in 0..calls {
+                    std::hint::black_box(aniso.eval_soa(std::hint::black_box(&one)));
+                }
+            }
+        };
+        let t_kernel = time(&mut kernel(live));
+        let t_kernel_pairs = time(&mut kernel(within.div_ceil(LANES)));
+        let t_sim = time(&mut || b.sim.refresh());
+        println!(
+            "one thread, best of {repeats}: per-pair path {t_pair:.2} ms, cluster path {t_cluster:.2} ms ({:.2}×), \
+             its {live} kernel calls alone {t_kernel:.2} ms (the per-pair path's {} calls {t_kernel_pairs:.2} ms), \
+             the simulation's whole force evaluation (all laws, reduction, damping) {t_sim:.2} ms",
+            t_pair / t_cluster,
+            within.div_ceil(LANES)
+        );
+    });
+}
