@@ -10,7 +10,8 @@
 //! through `PairLaw::eval_many`, each pair's forces added straight into
 //! per-element sums), checks that both give the same forces to rounding,
 //! and times them, the kernel calls each makes, and one full force
-//! evaluation of the simulation.
+//! evaluation of the simulation. It also prints how many lanes other
+//! groupings of the same pairs would need (groups of 2, 4 and 8).
 //!
 //! `cargo run --release -p bundle-test --example cluster_probe -- [repeats] [warm-up steps]`
 
@@ -54,6 +55,26 @@ fn cluster_pairs(pairs: &[(u32, u32)]) -> Vec<ClusterPair> {
     out
 }
 
+/// Lanes a grouping of the elements would evaluate for `pairs` (all in
+/// range): `group[e]` is element e's group; every pair of groups holding a
+/// pair costs the product of their sizes.
+fn group_lanes(pairs: &[(u32, u32)], group: &[u32]) -> usize {
+    let mut size = vec![0usize; group.iter().max().map_or(0, |&g| g as usize + 1)];
+    for &g in group {
+        size[g as usize] += 1;
+    }
+    let mut keys: Vec<(u32, u32)> = pairs
+        .iter()
+        .map(|&(i, j)| {
+            let (a, b) = (group[i as usize], group[j as usize]);
+            (a.min(b), a.max(b))
+        })
+        .collect();
+    keys.sort_unstable();
+    keys.dedup();
+    keys.iter().map(|&(a, b)| size[a as usize] * size[b as usize]).sum()
+}
+
 fn add(s: &mut Sums, o: usize, v: Vec3) {
     s[o] += v.x;
     s[o + 1] += v.y;
@@ -69,16 +90,16 @@ fn per_pair(law: &InterRowLaw, el: &Elements, pairs: &[(u32, u32)], cut2: f64, s
     let mut flush = |run: &mut Vec<(u32, u32)>, e: &mut [f64; MAX_ENERGY_SLOTS], sums: &mut [Sums]| {
         law.eval_many(el, run, e, &mut outs[..run.len()]);
         for (&(i, j), o) in run.iter().zip(&outs) {
-            let (si, sj) = (&mut sums[i as usize], o);
-            add(si, 0, sj.cons.force_i);
-            add(si, 3, sj.cons.torque_i);
-            add(si, 6, sj.diss.force_i);
-            add(si, 9, sj.diss.torque_i);
-            let sj_ = &mut sums[j as usize];
-            add(sj_, 0, o.cons.force_j);
-            add(sj_, 3, o.cons.torque_j);
-            add(sj_, 6, o.diss.force_j);
-            add(sj_, 9, o.diss.torque_j);
+            let si = &mut sums[i as usize];
+            add(si, 0, o.cons.force_i);
+            add(si, 3, o.cons.torque_i);
+            add(si, 6, o.diss.force_i);
+            add(si, 9, o.diss.torque_i);
+            let sj = &mut sums[j as usize];
+            add(sj, 0, o.cons.force_j);
+            add(sj, 3, o.cons.torque_j);
+            add(sj, 6, o.diss.force_j);
+            add(sj, 9, o.diss.torque_j);
         }
         run.clear();
     };
@@ -248,6 +269,44 @@ fn main() {
             live * LANES,
             100.0 * within as f64 / (live * LANES) as f64
         );
+        // Other groupings of the same pairs in range (element e is segment
+        // e / rows of row e % rows): consecutive segments of a row, and the
+        // segments at one axial index in neighbouring rows (rows ordered by
+        // ring, then angle about the bundle axis).
+        let in_range: Vec<(u32, u32)> = pairs
+            .iter()
+            .copied()
+            .filter(|&(i, j)| (el.pos[j as usize] - el.pos[i as usize]).norm_squared() < cut2)
+            .collect();
+        let rows = b.layout.rows;
+        let mut ring_order: Vec<usize> = (0..rows).collect();
+        let yz = &b.layout.row_yz;
+        ring_order.sort_by(|&r, &s| {
+            let key = |r: usize| ((yz[r].0.hypot(yz[r].1) / cfg.bundle.spacing_a).round(), yz[r].1.atan2(yz[r].0));
+            key(r).partial_cmp(&key(s)).expect("finite row positions")
+        });
+        let mut rank = vec![0usize; rows];
+        for (k, &r) in ring_order.iter().enumerate() {
+            rank[r] = k;
+        }
+        let per_row = b.layout.per_row;
+        for size in [2usize, 4, 8] {
+            let ids: Vec<u32> = (0..el.len()).map(|e| (e / size) as u32).collect();
+            let along: Vec<u32> =
+                (0..el.len()).map(|e| ((e % rows) * per_row.div_ceil(size) + (e / rows) / size) as u32).collect();
+            let across: Vec<u32> =
+                (0..el.len()).map(|e| ((e / rows) * rows.div_ceil(size) + rank[e % rows] / size) as u32).collect();
+            let pct = |lanes: usize| 100.0 * within as f64 / lanes as f64;
+            let (l_ids, l_along, l_across) =
+                (group_lanes(&in_range, &ids), group_lanes(&in_range, &along), group_lanes(&in_range, &across));
+            println!(
+                "groups of {size}: consecutive ids {l_ids} lanes ({:.1} % in range), consecutive segments of a row \
+                 {l_along} ({:.1} %), neighbouring rows at one axial index {l_across} ({:.1} %)",
+                pct(l_ids),
+                pct(l_along),
+                pct(l_across)
+            );
+        }
         let n = el.len();
         let mut want = vec![[0.0; 12]; n];
         let mut got = vec![[0.0; 12]; n];
