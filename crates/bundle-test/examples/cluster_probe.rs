@@ -6,12 +6,15 @@
 //! pair that lie beyond the cutoff (as zeros).
 //!
 //! On the paper bundle (γ = 0.2, after a warm-up) it compares, on one
-//! thread, the cluster path with the present per-pair path (runs of 32
-//! through `PairLaw::eval_many`, each pair's forces added straight into
-//! per-element sums), checks that both give the same forces to rounding,
-//! and times them, the kernel calls each makes, and one full force
-//! evaluation of the simulation. It also prints how many lanes other
-//! groupings of the same pairs would need (groups of 2, 4 and 8).
+//! thread, the cluster path with the step loop's path
+//! (`PairLaw::eval_listed`: distance test, lane fill, kernel and additions
+//! in one pass; docs/performance.md item 24) and with the generic path it
+//! replaced (runs of 32 through `PairLaw::eval_many`, one record per pair),
+//! checks that they give the same forces (the two per-pair paths to the
+//! bit), and times them, the stages of the one-pass path, the kernel calls
+//! each path makes, and one full force evaluation of the simulation. It
+//! also prints how many lanes other groupings of the same pairs would need
+//! (groups of 2, 4 and 8).
 //!
 //! `cargo run --release -p bundle-test --example cluster_probe -- [repeats] [warm-up steps]`
 
@@ -22,7 +25,8 @@ use bundle_test::{build, RunConfig};
 use cnt_calib::ModelParams;
 use dem_contacts::vdw_aniso::{Lanes, LANES};
 use dem_contacts::{AnisoVdwLaw, ViscousParams};
-use dem_core::{body_x_axis, Elements, PairLaw, PairOut, Vec3, MAX_ENERGY_SLOTS};
+use dem_core::interaction::eval_listed_in_runs;
+use dem_core::{body_x_axis, Elements, ForceSums, PairLaw, PairSink, Vec3, MAX_ENERGY_SLOTS};
 
 /// Elements per cluster: 4 × 4 lanes fill one call of the 16-lane kernel.
 const C: usize = 4;
@@ -75,46 +79,67 @@ fn group_lanes(pairs: &[(u32, u32)], group: &[u32]) -> usize {
     keys.iter().map(|&(a, b)| size[a as usize] * size[b as usize]).sum()
 }
 
-fn add(s: &mut Sums, o: usize, v: Vec3) {
-    s[o] += v.x;
-    s[o + 1] += v.y;
-    s[o + 2] += v.z;
+/// A [`ForceSums`] in the cluster path's layout.
+fn flat(s: &ForceSums) -> Sums {
+    let mut out = [0.0; 12];
+    for (k, v) in [s.force, s.torque, s.force_diss, s.torque_diss].iter().enumerate() {
+        out[3 * k..3 * k + 3].copy_from_slice(v.as_slice());
+    }
+    out
 }
 
-/// The present path: pairs within the cutoff in runs of 32 through the law,
-/// each pair's forces added to both elements. Returns the vdW energy, eV.
-fn per_pair(law: &InterRowLaw, el: &Elements, pairs: &[(u32, u32)], cut2: f64, sums: &mut [Sums]) -> f64 {
+/// The listed pairs through the step loop's one-pass path, or with `fused`
+/// false through the generic path (runs of 32 through `eval_many`), into
+/// one sum per element. Returns the vdW energy, eV.
+/// `local` holds the element ids themselves (the sums cover every element).
+fn listed(
+    law: &InterRowLaw,
+    el: &Elements,
+    pairs: &[(u32, u32)],
+    local: &[(u16, u16)],
+    cut2: f64,
+    fused: bool,
+    sums: &mut [ForceSums],
+) -> f64 {
     let mut e = [0.0; MAX_ENERGY_SLOTS];
-    let mut run = Vec::with_capacity(32);
-    let mut outs = [PairOut::ZERO; 32];
-    let mut flush = |run: &mut Vec<(u32, u32)>, e: &mut [f64; MAX_ENERGY_SLOTS], sums: &mut [Sums]| {
-        law.eval_many(el, run, e, &mut outs[..run.len()]);
-        for (&(i, j), o) in run.iter().zip(&outs) {
-            let si = &mut sums[i as usize];
-            add(si, 0, o.cons.force_i);
-            add(si, 3, o.cons.torque_i);
-            add(si, 6, o.diss.force_i);
-            add(si, 9, o.diss.torque_i);
-            let sj = &mut sums[j as usize];
-            add(sj, 0, o.cons.force_j);
-            add(sj, 3, o.cons.torque_j);
-            add(sj, 6, o.diss.force_j);
-            add(sj, 9, o.diss.torque_j);
-        }
-        run.clear();
-    };
+    let mut sink = PairSink::new(sums);
+    if fused {
+        law.eval_listed(el, pairs, local, cut2, &mut e, &mut sink);
+    } else {
+        eval_listed_in_runs(law, el, pairs, local, cut2, &mut e, &mut sink);
+    }
+    e[0]
+}
+
+/// The stages of the one-pass path, cut off after the distance test
+/// (`stage` 1), the lane fill (2) or the kernel (3); returns a number that
+/// depends on the work done, so the compiler cannot drop it.
+fn stages(stage: u8, law: &AnisoVdwLaw, el: &Elements, axes: &[Vec3], pairs: &[(u32, u32)], cut2: f64) -> f64 {
+    let mut out = 0.0;
+    let mut x = Lanes::<LANES>::default();
+    let mut len = 0;
     for &(i, j) in pairs {
-        if (el.pos[j as usize] - el.pos[i as usize]).norm_squared() < cut2 {
-            run.push((i, j));
-            if run.len() == 32 {
-                flush(&mut run, &mut e, sums);
+        let (i, j) = (i as usize, j as usize);
+        let r = el.pos[j] - el.pos[i];
+        if r.norm_squared() < cut2 {
+            if stage == 1 {
+                out += 1.0;
+                continue;
+            }
+            x.set(len, &r, &axes[i], &axes[j]);
+            len += 1;
+            if len == LANES {
+                len = 0;
+                if stage == 2 {
+                    out += std::hint::black_box(&x).r_a[0][3];
+                } else {
+                    let f = law.eval_soa(&x);
+                    out += f.energy_ev.iter().sum::<f64>() + f.grad_j[0][3] + f.torque_i[1][5] + f.torque_j[2][7];
+                }
             }
         }
     }
-    if !run.is_empty() {
-        flush(&mut run, &mut e, sums);
-    }
-    e[0]
+    out
 }
 
 /// Component d of element e's vector in `v`, for the C elements of a cluster.
@@ -253,10 +278,8 @@ fn main() {
                 })
             })
             .count();
-        let within = pairs
-            .iter()
-            .filter(|&&(i, j)| (el.pos[j as usize] - el.pos[i as usize]).norm_squared() < cut2)
-            .count();
+        let within =
+            pairs.iter().filter(|&&(i, j)| (el.pos[j as usize] - el.pos[i as usize]).norm_squared() < cut2).count();
         println!(
             "{} elements, {} listed pairs, {within} within {:.2} Å; {} cluster pairs of {C} × {C} = {} lanes \
              ({:.1} % in range), {live} with a pair in range = {} lanes ({:.1} % in range)",
@@ -308,14 +331,24 @@ fn main() {
             );
         }
         let n = el.len();
-        let mut want = vec![[0.0; 12]; n];
+        let local: Vec<(u16, u16)> = pairs.iter().map(|&(i, j)| (i as u16, j as u16)).collect();
+        let mut present = vec![ForceSums::default(); n];
+        let mut generic = vec![ForceSums::default(); n];
         let mut got = vec![[0.0; 12]; n];
-        let e_want = per_pair(&law, el, &pairs, cut2, &mut want);
+        let e_want = listed(&law, el, &pairs, &local, cut2, true, &mut present);
+        let e_generic = listed(&law, el, &pairs, &local, cut2, false, &mut generic);
+        println!(
+            "one-pass and generic path give the same bits: {}",
+            present == generic && e_want.to_bits() == e_generic.to_bits()
+        );
+        let want: Vec<Sums> = present.iter().map(flat).collect();
         let e_got = clustered(&aniso, &visc, el, &axes, &cps, cut2, &mut got);
         let scale = want.iter().flat_map(|s| s.iter()).fold(0.0f64, |m, v| m.max(v.abs()));
-        let diff = want.iter().zip(&got).flat_map(|(w, g)| w.iter().zip(g)).fold(0.0f64, |m, (w, g)| m.max((w - g).abs()));
+        let diff =
+            want.iter().zip(&got).flat_map(|(w, g)| w.iter().zip(g)).fold(0.0f64, |m, (w, g)| m.max((w - g).abs()));
         println!(
-            "largest force/torque difference {diff:.3e} of largest value {scale:.3e} ({:.1e}); energy {e_want:.9} / {e_got:.9} eV",
+            "cluster path: largest force/torque difference {diff:.3e} of largest value {scale:.3e} ({:.1e}); \
+             energy {e_want:.9} / {e_got:.9} eV",
             diff / scale
         );
         let time = |f: &mut dyn FnMut()| {
@@ -328,9 +361,21 @@ fn main() {
             best
         };
         let t_pair = time(&mut || {
-            want.iter_mut().for_each(|s| *s = [0.0; 12]);
-            std::hint::black_box(per_pair(&law, el, &pairs, cut2, &mut want));
+            present.fill(ForceSums::default());
+            std::hint::black_box(listed(&law, el, &pairs, &local, cut2, true, &mut present));
         });
+        let t_generic = time(&mut || {
+            generic.fill(ForceSums::default());
+            std::hint::black_box(listed(&law, el, &pairs, &local, cut2, false, &mut generic));
+        });
+        let t_stage: Vec<f64> = (1..=3)
+            .map(|st| time(&mut || _ = std::hint::black_box(stages(st, &aniso, el, &axes, &pairs, cut2))))
+            .collect();
+        println!(
+            "one thread, best of {repeats}: one-pass path {t_pair:.2} ms, generic path {t_generic:.2} ms; \
+             one-pass stages: distance test {:.2} ms, + lane fill {:.2} ms, + kernel {:.2} ms",
+            t_stage[0], t_stage[1], t_stage[2]
+        );
         let t_cluster = time(&mut || {
             got.iter_mut().for_each(|s| *s = [0.0; 12]);
             std::hint::black_box(clustered(&aniso, &visc, el, &axes, &cps, cut2, &mut got));
@@ -354,8 +399,8 @@ fn main() {
         let t_kernel_pairs = time(&mut kernel(within.div_ceil(LANES)));
         let t_sim = time(&mut || b.sim.refresh());
         println!(
-            "one thread, best of {repeats}: per-pair path {t_pair:.2} ms, cluster path {t_cluster:.2} ms ({:.2}×), \
-             its {live} kernel calls alone {t_kernel:.2} ms (the per-pair path's {} calls {t_kernel_pairs:.2} ms), \
+            "cluster path {t_cluster:.2} ms ({:.2}× the speed of the one-pass path), \
+             its {live} kernel calls alone {t_kernel:.2} ms (the per-pair paths' {} calls {t_kernel_pairs:.2} ms), \
              the simulation's whole force evaluation (all laws, reduction, damping) {t_sim:.2} ms",
             t_pair / t_cluster,
             within.div_ceil(LANES)

@@ -8,9 +8,10 @@ use dem_contacts::{
     vdw_iso, viscous, viscous_relative, AnisoVdwLaw, CrosslinkParams, CrosslinkState, EndContactParams, EvmState,
     IsoVdwParams, ParallelBondParams, ParallelBondState, ViscousParams,
 };
+use dem_core::interaction::eval_listed_in_runs;
 use dem_core::{
-    body_x_axis, BodyState, BondLaw, BondList, ElementInit, Elements, Energies, PairForces, PairLaw, PairOut, Quat,
-    RotationScheme, Simulation, StepParams, Vec3,
+    body_x_axis, BodyState, BondLaw, BondList, ElementInit, Elements, Energies, PairForces, PairLaw, PairOut, PairSink,
+    Quat, RotationScheme, Simulation, StepParams, Vec3,
 };
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
@@ -134,6 +135,66 @@ impl PairLaw for InterRowLaw {
                     PairForces::ZERO
                 };
             }
+        }
+    }
+
+    fn eval_listed(
+        &self,
+        el: &Elements,
+        pairs: &[(u32, u32)],
+        local: &[(u16, u16)],
+        cut2_a2: f64,
+        e: &mut Energies,
+        sink: &mut PairSink,
+    ) {
+        let VdwLaw::Aniso(p) = &self.vdw else {
+            return eval_listed_in_runs(self, el, pairs, local, cut2_a2, e, sink);
+        };
+        // One pass: each pair within the cutoff goes straight into the next
+        // lane (its offset computed once, for the test and the kernel), and
+        // each lane's forces straight into the sink, with no per-pair record
+        // in between. Same arithmetic in the same order as eval_many, so the
+        // same bits.
+        let damped = self.viscous.c_ev_fs_per_a2 > 0.0 || self.viscous.c_rot_ev_fs > 0.0;
+        let cached = self.axes.len() == el.len();
+        let axis = |k: usize| if cached { self.axes[k] } else { body_x_axis(&el.orient[k]) };
+        let mut x = Lanes::<LANES>::default();
+        let mut ids = [(0usize, 0usize); LANES];
+        let mut lids = [(0u16, 0u16); LANES];
+        let mut flush = |x: &Lanes<LANES>, ids: &[(usize, usize)], lids: &[(u16, u16)], e: &mut Energies| {
+            let f = p.eval_soa(x);
+            for (k, (&(i, j), &lij)) in ids.iter().zip(lids).enumerate() {
+                e[self.slot] += f.energy_ev[k];
+                let diss = if damped {
+                    viscous_relative(&self.viscous, &(el.vel[i] - el.vel[j]), &(el.omega[i] - el.omega[j])).0
+                } else {
+                    PairForces::ZERO
+                };
+                sink.add(lij, &PairOut { cons: f.forces(k), diss });
+            }
+        };
+        let mut len = 0;
+        for (&(i, j), &lij) in pairs.iter().zip(local) {
+            let (i, j) = (i as usize, j as usize);
+            let r = el.pos[j] - el.pos[i];
+            if r.norm_squared() < cut2_a2 {
+                x.set(len, &r, &axis(i), &axis(j));
+                ids[len] = (i, j);
+                lids[len] = lij;
+                len += 1;
+                if len == LANES {
+                    flush(&x, &ids, &lids, e);
+                    len = 0;
+                }
+            }
+        }
+        if len > 0 {
+            // The lanes past the last pair repeat it; their results are dropped.
+            let (i, j) = ids[len - 1];
+            for k in len..LANES {
+                x.set(k, &(el.pos[j] - el.pos[i]), &axis(i), &axis(j));
+            }
+            flush(&x, &ids[..len], &lids[..len], e);
         }
     }
 }

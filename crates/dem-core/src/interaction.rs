@@ -68,6 +68,127 @@ impl PairOut {
     pub const ZERO: Self = Self { cons: PairForces::ZERO, diss: PairForces::ZERO };
 }
 
+/// Interactions handed to [`PairLaw::eval_many`] or [`BondLaw::eval_many`] at once.
+pub(crate) const RUN: usize = 32;
+
+/// Sums of one chunk's interactions on one element: conservative force
+/// (eV/Å) and torque (eV), and the dissipative ones (eV/Å, eV).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ForceSums {
+    /// Conservative force, eV/Å.
+    pub force: Vec3,
+    /// Conservative torque, eV.
+    pub torque: Vec3,
+    /// Dissipative force, eV/Å.
+    pub force_diss: Vec3,
+    /// Dissipative torque, eV.
+    pub torque_diss: Vec3,
+}
+
+impl ForceSums {
+    /// Adds what `o` puts on element i.
+    #[inline]
+    pub fn add_i(&mut self, o: &PairOut) {
+        self.force += o.cons.force_i;
+        self.torque += o.cons.torque_i;
+        self.force_diss += o.diss.force_i;
+        self.torque_diss += o.diss.torque_i;
+    }
+
+    /// Adds what `o` puts on element j.
+    #[inline]
+    pub fn add_j(&mut self, o: &PairOut) {
+        self.force += o.cons.force_j;
+        self.torque += o.cons.torque_j;
+        self.force_diss += o.diss.force_j;
+        self.torque_diss += o.diss.torque_j;
+    }
+}
+
+/// Where a pair law puts the forces of the pairs it evaluates: one chunk's
+/// block of per-element sums, addressed by the chunk-local indices the step
+/// loop hands over with the pairs. Forces must be added in list order, so
+/// that every sum gets its terms in a fixed order (same bits on any thread
+/// count).
+pub struct PairSink<'a> {
+    sums: &'a mut [ForceSums],
+}
+
+impl<'a> PairSink<'a> {
+    /// A sink over `sums` (the step loop zeroes them first).
+    pub fn new(sums: &'a mut [ForceSums]) -> Self {
+        Self { sums }
+    }
+
+    /// Adds one pair's forces: `local` are the chunk-local indices of i and j.
+    #[inline]
+    pub fn add(&mut self, local: (u16, u16), o: &PairOut) {
+        self.sums[local.0 as usize].add_i(o);
+        self.sums[local.1 as usize].add_j(o);
+    }
+
+    /// Adds the forces of a run of pairs listed by i, in order. i's sum is
+    /// held in registers over its run: the same additions in the same order
+    /// as [`PairSink::add`], so the same bits (j never equals i).
+    #[inline]
+    pub fn add_run(&mut self, local: &[(u16, u16)], outs: &[PairOut]) {
+        let mut cur = usize::MAX;
+        let mut sum_i = ForceSums::default();
+        for (o, &(li, lj)) in outs.iter().zip(local) {
+            if li as usize != cur {
+                if cur != usize::MAX {
+                    self.sums[cur] = sum_i;
+                }
+                cur = li as usize;
+                sum_i = self.sums[cur];
+            }
+            sum_i.add_i(o);
+            self.sums[lj as usize].add_j(o);
+        }
+        if cur != usize::MAX {
+            self.sums[cur] = sum_i;
+        }
+    }
+}
+
+/// What [`PairLaw::eval_listed`] does unless a law overrides it: the pairs
+/// within the cutoff go to [`PairLaw::eval_many`] in runs of 32 and their
+/// forces into `sink` in list order. A law that overrides `eval_listed` for
+/// some of its cases calls this for the others.
+pub fn eval_listed_in_runs<L: PairLaw + ?Sized>(
+    law: &L,
+    elements: &Elements,
+    pairs: &[(u32, u32)],
+    local: &[(u16, u16)],
+    cut2_a2: f64,
+    energy: &mut Energies,
+    sink: &mut PairSink,
+) {
+    let mut run = [(0u32, 0u32); RUN];
+    let mut run_local = [(0u16, 0u16); RUN];
+    let mut outs = [PairOut::ZERO; RUN];
+    let mut len = 0;
+    let mut flush = |len: usize, run: &[(u32, u32)], run_local: &[(u16, u16)], e: &mut Energies| {
+        law.eval_many(elements, &run[..len], e, &mut outs[..len]);
+        sink.add_run(&run_local[..len], &outs[..len]);
+    };
+    let pos = &elements.pos;
+    for (&(i, j), &lij) in pairs.iter().zip(local) {
+        if (pos[j as usize] - pos[i as usize]).norm_squared() < cut2_a2 {
+            run[len] = (i, j);
+            run_local[len] = lij;
+            len += 1;
+            if len == RUN {
+                flush(len, &run, &run_local, energy);
+                len = 0;
+            }
+        }
+    }
+    if len > 0 {
+        flush(len, &run, &run_local, energy);
+    }
+}
+
 /// A pair interaction over the neighbour list.
 pub trait PairLaw: Send + Sync {
     /// Whether (i, j), i < j, may interact at all; exclusions (bonded
@@ -96,6 +217,25 @@ pub trait PairLaw: Send + Sync {
             *o = PairOut::ZERO;
             self.eval(elements, i as usize, j as usize, energy, o);
         }
+    }
+
+    /// Evaluates one chunk of the neighbour list: of the listed pairs
+    /// `pairs` (i < j, sorted by i), with chunk-local element indices
+    /// `local`, those whose centres are closer than the list cutoff (squared
+    /// distance below `cut2_a2`, Å²). Adds their energy (eV) into `energy`
+    /// and their forces into `sink`, both in list order. The default is
+    /// [`eval_listed_in_runs`]; a law overrides this to fuse the distance
+    /// test, its kernel and the additions into one pass.
+    fn eval_listed(
+        &self,
+        elements: &Elements,
+        pairs: &[(u32, u32)],
+        local: &[(u16, u16)],
+        cut2_a2: f64,
+        energy: &mut Energies,
+        sink: &mut PairSink,
+    ) {
+        eval_listed_in_runs(self, elements, pairs, local, cut2_a2, energy, sink);
     }
 }
 

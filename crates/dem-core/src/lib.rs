@@ -23,7 +23,8 @@ pub mod units;
 
 pub use elements::{body_x_axis, BodyState, Dof, ElementInit, Elements};
 pub use interaction::{
-    BondLaw, BondList, BondSet, BrokenBond, Energies, PairForces, PairLaw, PairOut, MAX_ENERGY_SLOTS,
+    BondLaw, BondList, BondSet, BrokenBond, Energies, ForceSums, PairForces, PairLaw, PairOut, PairSink,
+    MAX_ENERGY_SLOTS,
 };
 pub use ledger::Ledger;
 pub use neighbour::VerletList;

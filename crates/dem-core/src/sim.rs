@@ -26,7 +26,7 @@ use crate::integrate::{
     all_free, kick_free_rotation_lanes, kick_rotation, kick_translation, rk4_free_rotation_lanes, rk4_rotation,
     RotLanes, ROT_LANES,
 };
-use crate::interaction::{BondSet, Energies, PairLaw, PairOut};
+use crate::interaction::{BondSet, Energies, ForceSums as Acc, PairLaw, PairOut, PairSink, RUN};
 use crate::simd::{self, Isa};
 use crate::{checkpoint, io, Dof, Elements, Ledger, Quat, Vec3, VerletList, MAX_ENERGY_SLOTS};
 
@@ -127,33 +127,6 @@ pub struct Simulation {
     isa: Isa,
 }
 
-/// Sums of one chunk's interactions on one element: conservative force
-/// (eV/Å) and torque (eV), and the dissipative ones.
-#[derive(Clone, Copy, Debug, Default)]
-struct Acc {
-    force: Vec3,
-    torque: Vec3,
-    force_diss: Vec3,
-    torque_diss: Vec3,
-}
-
-impl Acc {
-    #[inline]
-    fn add_i(&mut self, o: &PairOut) {
-        self.force += o.cons.force_i;
-        self.torque += o.cons.torque_i;
-        self.force_diss += o.diss.force_i;
-        self.torque_diss += o.diss.torque_i;
-    }
-    #[inline]
-    fn add_j(&mut self, o: &PairOut) {
-        self.force += o.cons.force_j;
-        self.torque += o.cons.torque_j;
-        self.force_diss += o.diss.force_j;
-        self.torque_diss += o.diss.torque_j;
-    }
-}
-
 /// Where each interaction's forces go: chunk blocks of accumulators and,
 /// per element, the accumulator slots that hold its contributions.
 #[derive(Clone, Debug, Default)]
@@ -184,9 +157,6 @@ struct Snapshot {
 /// Largest chunk: a chunk touches at most 2 × chunk elements, whose
 /// block-local indices must fit in 16 bits.
 pub const MAX_CHUNK: usize = 32_768;
-
-/// Interactions handed to [`PairLaw::eval_many`] or [`crate::BondLaw::eval_many`] at once.
-const RUN: usize = 32;
 
 /// Per-chunk sums of booked energies: (external work, local, interaction).
 type Flows = (f64, f64, f64);
@@ -730,8 +700,9 @@ struct WorkItem<'a> {
     local: &'a [(u16, u16)],
 }
 
-/// One chunk of the pair list: pairs below the cutoff go to the law in runs
-/// of up to RUN; forces into the chunk's accumulator block. Returns its energy.
+/// One chunk of the pair list, pairs `pairs` with chunk-local indices
+/// `local`: the law evaluates those within the cutoff and adds their forces
+/// into the chunk's accumulator block. Returns the chunk's energy.
 fn eval_pair_chunk(
     law: &dyn PairLaw,
     el: &Elements,
@@ -741,47 +712,7 @@ fn eval_pair_chunk(
     acc: &mut [Acc],
 ) -> Energies {
     let mut e = [0.0; MAX_ENERGY_SLOTS];
-    let mut run = [(0u32, 0u32); RUN];
-    let mut run_local = [(0u16, 0u16); RUN];
-    let mut outs = [PairOut::ZERO; RUN];
-    let mut len = 0;
-    let mut flush = |len: usize, run: &[(u32, u32)], run_local: &[(u16, u16)], e: &mut Energies| {
-        let outs = &mut outs[..len];
-        law.eval_many(el, &run[..len], e, outs);
-        // The list is sorted by i: i's accumulator is held in registers over
-        // its run (the same additions in the same order as in memory, so the
-        // same bits; lj never equals li).
-        let mut cur = usize::MAX;
-        let mut acc_i = Acc::default();
-        for (o, &(li, lj)) in outs.iter().zip(run_local) {
-            if li as usize != cur {
-                if cur != usize::MAX {
-                    acc[cur] = acc_i;
-                }
-                cur = li as usize;
-                acc_i = acc[cur];
-            }
-            acc_i.add_i(o);
-            acc[lj as usize].add_j(o);
-        }
-        if cur != usize::MAX {
-            acc[cur] = acc_i;
-        }
-    };
-    for (&(i, j), &lij) in pairs.iter().zip(local) {
-        if (el.pos[j as usize] - el.pos[i as usize]).norm_squared() < cut2 {
-            run[len] = (i, j);
-            run_local[len] = lij;
-            len += 1;
-            if len == RUN {
-                flush(len, &run, &run_local, &mut e);
-                len = 0;
-            }
-        }
-    }
-    if len > 0 {
-        flush(len, &run, &run_local, &mut e);
-    }
+    law.eval_listed(el, pairs, local, cut2, &mut e, &mut PairSink::new(acc));
     e
 }
 
