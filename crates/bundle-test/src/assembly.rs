@@ -155,7 +155,7 @@ impl PairLaw for InterRowLaw {
         // each lane's forces straight into the sink, with no per-pair record
         // in between. Same arithmetic in the same order as eval_many, so the
         // same bits.
-        let damped = self.viscous.c_ev_fs_per_a2 > 0.0 || self.viscous.c_rot_ev_fs > 0.0;
+        let (damped, rot_damped) = (self.viscous.c_ev_fs_per_a2 > 0.0, self.viscous.c_rot_ev_fs > 0.0);
         let cached = self.axes.len() == el.len();
         let axis = |k: usize| if cached { self.axes[k] } else { body_x_axis(&el.orient[k]) };
         let mut x = Lanes::<LANES>::default();
@@ -165,12 +165,15 @@ impl PairLaw for InterRowLaw {
             let f = p.eval_soa(x);
             for (k, (&(i, j), &lij)) in ids.iter().zip(lids).enumerate() {
                 e[self.slot] += f.energy_ev[k];
-                let diss = if damped {
-                    viscous_relative(&self.viscous, &(el.vel[i] - el.vel[j]), &(el.omega[i] - el.omega[j])).0
+                if rot_damped {
+                    let diss =
+                        viscous_relative(&self.viscous, &(el.vel[i] - el.vel[j]), &(el.omega[i] - el.omega[j])).0;
+                    sink.add(lij, &PairOut { cons: f.forces(k), diss });
                 } else {
-                    PairForces::ZERO
-                };
-                sink.add(lij, &PairOut { cons: f.forces(k), diss });
+                    // viscous_relative's force, without its torques (zero here).
+                    let diss = damped.then(|| -(el.vel[i] - el.vel[j]) * self.viscous.c_ev_fs_per_a2);
+                    sink.add_without_diss_torque(lij, &f.forces(k), diss.as_ref());
+                }
             }
         };
         let mut len = 0;

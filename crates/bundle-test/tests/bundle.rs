@@ -200,9 +200,10 @@ fn inter_row_law_many_equals_one_by_one() {
 /// The fused one-pass evaluation of a list chunk (`InterRowLaw::eval_listed`:
 /// distance test, kernel and additions together) gives, bit for bit, the
 /// sums and energy of the generic path (runs of 32 through `eval_many`), on
-/// listed pairs inside and beyond the cutoff, with both dashpots on, with
-/// and without the axis cache, and for a count that is no multiple of the
-/// lane count.
+/// listed pairs inside and beyond the cutoff, with both dashpots, with the
+/// translational one only (the paper's setting, where the one-pass path
+/// skips the zero torques) and with none, with and without the axis cache,
+/// and for a count that is no multiple of the lane count.
 #[test]
 fn inter_row_law_fused_chunk_equals_runs() {
     use bundle_test::assembly::{InterRowLaw, VdwLaw};
@@ -213,36 +214,42 @@ fn inter_row_law_fused_chunk_equals_runs() {
     let mut b = build(&small(0.2), &ModelParams::paper_defaults()).expect("small bundle");
     b.sim.run(300).expect("steps");
     let el = &b.sim.elements;
-    let viscous = ViscousParams { c_ev_fs_per_a2: 12.0, c_rot_ev_fs: 3.0 };
-    let law =
-        || InterRowLaw::new(VdwLaw::Aniso(AnisoVdwLaw::new(&ModelParams::paper_defaults().vdw_paper)), viscous, 2);
     let cut2 = 54.24f64.powi(2);
     let all = &b.sim.neighbours.pairs;
     let beyond = all.iter().filter(|&&(i, j)| (el.pos[j as usize] - el.pos[i as usize]).norm_squared() >= cut2).count();
     assert!(beyond > 0 && beyond < all.len(), "{beyond} of {} listed pairs beyond the cutoff", all.len());
-    let mut prepared = law();
-    prepared.prepare(el);
-    for (name, l) in [("prepared", &prepared), ("unprepared", &law())] {
-        for pairs in [&all[..], &all[..203]] {
-            let local: Vec<(u16, u16)> = pairs.iter().map(|&(i, j)| (i as u16, j as u16)).collect();
-            let run = |fused: bool| {
-                let mut sums = vec![ForceSums::default(); el.len()];
-                let mut e = [0.0; MAX_ENERGY_SLOTS];
-                let mut sink = PairSink::new(&mut sums);
-                if fused {
-                    l.eval_listed(el, pairs, &local, cut2, &mut e, &mut sink);
-                } else {
-                    eval_listed_in_runs(l, el, pairs, &local, cut2, &mut e, &mut sink);
+    for (c, c_rot) in [(12.0, 3.0), (12.0, 0.0), (0.0, 0.0)] {
+        let viscous = ViscousParams { c_ev_fs_per_a2: c, c_rot_ev_fs: c_rot };
+        let law =
+            || InterRowLaw::new(VdwLaw::Aniso(AnisoVdwLaw::new(&ModelParams::paper_defaults().vdw_paper)), viscous, 2);
+        let mut prepared = law();
+        prepared.prepare(el);
+        for (name, l) in [("prepared", &prepared), ("unprepared", &law())] {
+            for pairs in [&all[..], &all[..203]] {
+                let local: Vec<(u16, u16)> = pairs.iter().map(|&(i, j)| (i as u16, j as u16)).collect();
+                let run = |fused: bool| {
+                    let mut sums = vec![ForceSums::default(); el.len()];
+                    let mut e = [0.0; MAX_ENERGY_SLOTS];
+                    let mut sink = PairSink::new(&mut sums);
+                    if fused {
+                        l.eval_listed(el, pairs, &local, cut2, &mut e, &mut sink);
+                    } else {
+                        eval_listed_in_runs(l, el, pairs, &local, cut2, &mut e, &mut sink);
+                    }
+                    (sums, e)
+                };
+                let ((s1, e1), (s2, e2)) = (run(true), run(false));
+                let case = format!("c = {c}, c_rot = {c_rot}, {name}, {} pairs", pairs.len());
+                assert!(e2[2] < 0.0, "{case}: no vdW energy");
+                assert_eq!(e1, e2, "{case}: energy");
+                for (k, (a, w)) in s1.iter().zip(&s2).enumerate() {
+                    // Debug output shows the sign of zero, so ±0 differences fail too.
+                    assert_eq!(format!("{a:?}"), format!("{w:?}"), "{case}: element {k}");
                 }
-                (sums, e)
-            };
-            let ((s1, e1), (s2, e2)) = (run(true), run(false));
-            assert!(e2[2] < 0.0, "{name}: no vdW energy");
-            assert_eq!(e1, e2, "{name}, {} pairs: energy", pairs.len());
-            for (k, (a, w)) in s1.iter().zip(&s2).enumerate() {
-                assert_eq!(format!("{a:?}"), format!("{w:?}"), "{name}, {} pairs: element {k}", pairs.len());
+                let active = |f: fn(&ForceSums) -> f64| s2.iter().any(|s| f(s) > 0.0);
+                assert_eq!(active(|s| s.force_diss.norm()), c > 0.0, "{case}: translational dashpot");
+                assert_eq!(active(|s| s.torque_diss.norm()), c_rot > 0.0, "{case}: rotational dashpot");
             }
-            assert!(s2.iter().any(|s| s.torque_diss.norm() > 0.0), "{name}: rotational dashpot inactive");
         }
     }
 }

@@ -127,6 +127,27 @@ impl<'a> PairSink<'a> {
         self.sums[local.1 as usize].add_j(o);
     }
 
+    /// Adds one pair's conservative forces and torques and, if given, a
+    /// dissipative force `diss_force_i` on i (eV/Å; its negative on j), with
+    /// no dissipative torque. The same bits as [`PairSink::add`] with the
+    /// missing parts zero: sums start at +0, so they are never −0, and
+    /// adding ±0 leaves every other value as it is.
+    #[inline]
+    pub fn add_without_diss_torque(&mut self, local: (u16, u16), cons: &PairForces, diss_force_i: Option<&Vec3>) {
+        let si = &mut self.sums[local.0 as usize];
+        si.force += cons.force_i;
+        si.torque += cons.torque_i;
+        if let Some(f) = diss_force_i {
+            si.force_diss += f;
+        }
+        let sj = &mut self.sums[local.1 as usize];
+        sj.force += cons.force_j;
+        sj.torque += cons.torque_j;
+        if let Some(f) = diss_force_i {
+            sj.force_diss -= f;
+        }
+    }
+
     /// Adds the forces of a run of pairs listed by i, in order. i's sum is
     /// held in registers over its run: the same additions in the same order
     /// as [`PairSink::add`], so the same bits (j never equals i).
