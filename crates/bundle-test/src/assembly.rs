@@ -75,6 +75,16 @@ impl InterRowLaw {
     pub fn new(vdw: VdwLaw, viscous: ViscousParams, slot: usize) -> Self {
         Self { vdw, viscous, slot, axes: Vec::new() }
     }
+
+    /// World axis of element k (unit), as a function of k: from the cache
+    /// [`PairLaw::prepare`] filled, or computed when this element set was
+    /// never prepared (the same numbers). The check is made once here,
+    /// not per pair.
+    #[inline]
+    fn axis_fn<'a>(&'a self, el: &'a Elements) -> impl Fn(usize) -> Vec3 + 'a {
+        let cached = self.axes.len() == el.len();
+        move |k| if cached { self.axes[k] } else { body_x_axis(&el.orient[k]) }
+    }
 }
 
 impl PairLaw for InterRowLaw {
@@ -113,10 +123,7 @@ impl PairLaw for InterRowLaw {
         // the element arrays; a short last group repeats its final pair and
         // drops the copies. Energy is added in pair order, as eval would.
         let damped = self.viscous.c_ev_fs_per_a2 > 0.0 || self.viscous.c_rot_ev_fs > 0.0;
-        // Axes from the cache `prepare` filled; a caller that never prepared
-        // this element set gets the same numbers computed per pair.
-        let cached = self.axes.len() == el.len();
-        let axis = |k: usize| if cached { self.axes[k] } else { body_x_axis(&el.orient[k]) };
+        let axis = self.axis_fn(el);
         for (group, outs) in pairs.chunks(LANES).zip(out.chunks_mut(LANES)) {
             let mut x = Lanes::<LANES>::default();
             for k in 0..LANES {
@@ -156,8 +163,7 @@ impl PairLaw for InterRowLaw {
         // in between. Same arithmetic in the same order as eval_many, so the
         // same bits.
         let (damped, rot_damped) = (self.viscous.c_ev_fs_per_a2 > 0.0, self.viscous.c_rot_ev_fs > 0.0);
-        let cached = self.axes.len() == el.len();
-        let axis = |k: usize| if cached { self.axes[k] } else { body_x_axis(&el.orient[k]) };
+        let axis = self.axis_fn(el);
         let mut x = Lanes::<LANES>::default();
         let mut ids = [(0usize, 0usize); LANES];
         let mut lids = [(0u16, 0u16); LANES];
