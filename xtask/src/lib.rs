@@ -9,13 +9,14 @@
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
+use std::sync::{Arc, Condvar, Mutex};
 use std::time::Instant;
 
+use bundle_test::fork::{comparable, latest_admitted};
 use bundle_test::output::{chains_projection, energy_plot, slip_map, write_results};
 use bundle_test::pullout::{pullout, Pullout};
 use bundle_test::svg::{line_plot, Series};
-use bundle_test::{RunConfig, Summary, TensileTest};
+use bundle_test::{Fork, RunConfig, Summary, TensileTest};
 use cnt_calib::{CalibInputs, ModelParams};
 use dem_core::io::atomic_write;
 
@@ -35,6 +36,9 @@ pub struct Options {
     /// Cases run at a time, each on its own share of the threads; 0 (the
     /// default): one case per thread.
     pub jobs: usize,
+    /// Run every case from the start, sharing no steps between cases
+    /// (the results are the same bits; this only costs more time).
+    pub no_share: bool,
 }
 
 /// One case of the suite.
@@ -212,7 +216,8 @@ pub fn reproduce(opts: &Options) -> Result<PathBuf, String> {
         "reproduce: {} cases to run, {jobs} at a time with {per_job} thread(s) each (--jobs sets the cases, RAYON_NUM_THREADS the threads)",
         pending.len(),
     );
-    let ran = run_cases(&list, &pending, &out, &params, jobs, per_job)?;
+    let bases = if opts.no_share { vec![None; list.len()] } else { fork_bases(&list) };
+    let ran = run_cases(&list, &bases, &pending, &out, &params, (jobs, per_job))?;
     let exec = (!pending.is_empty()).then_some((jobs, per_job));
     for (k, r) in ran {
         slots[k] = Some(r);
@@ -241,25 +246,56 @@ pub fn reproduce(opts: &Options) -> Result<PathBuf, String> {
 /// A finished case, or why it failed.
 type CaseResult = Result<Done, String>;
 
-/// Runs the cases `pending` (indices into `list`), `jobs` at a time, each
+/// For each case of `list`, the case whose forks it continues from
+/// (bundle_test::fork): among cases equal but for α and the loading
+/// protocol, the one with the largest α (the first on a tie) runs from the
+/// start and records forks; the others continue from the latest fork they
+/// would have passed through themselves, so the relaxation and early
+/// loading they share is computed once, with the same bits.
+fn fork_bases(list: &[Case]) -> Vec<Option<usize>> {
+    let key: Vec<RunConfig> = list.iter().map(|c| comparable(&c.cfg, true)).collect();
+    (0..list.len())
+        .map(|k| {
+            let group = (0..list.len()).filter(|&j| key[j] == key[k]);
+            let base = group
+                .reduce(|b, j| if list[j].cfg.crosslinks.alpha > list[b].cfg.crosslinks.alpha { j } else { b })
+                .expect("k is in its own group");
+            (base != k).then_some(base)
+        })
+        .collect()
+}
+
+/// Steps between the forks a base case records during loading.
+const FORK_EVERY: u64 = 500;
+
+/// Runs the cases `pending` (indices into `list`, `bases` their fork bases), `jobs` at a time, each
 /// worker on its own pool of `per_job` threads, so a case keeps its own
 /// data in its core's cache. (One pool shared by all cases was tried: an
 /// idle thread then picks up a whole other case inside a wait, and the
 /// case it left stalls until that one ends.) Results do not depend on the
-/// threads (fixed chunks, fixed reduction order). Returns each case's
-/// result by index; Err only for an output that could not be written.
+/// threads (fixed chunks, fixed reduction order). Bases of forks
+/// ([`fork_bases`]) go first; a case with a pending base waits for it.
+/// Returns each case's result by index; Err only for an output that could
+/// not be written.
 fn run_cases(
     list: &[Case],
+    bases: &[Option<usize>],
     pending: &[usize],
     out: &Path,
     params: &ModelParams,
-    jobs: usize,
-    per_job: usize,
+    (jobs, per_job): (usize, usize),
 ) -> Result<Vec<(usize, CaseResult)>, String> {
+    // A base already finished (read back) left no forks: its cases run from the start.
+    let base_of: Vec<Option<usize>> = bases.iter().map(|b| b.filter(|b| pending.contains(b))).collect();
+    let is_base = |k: usize| pending.iter().any(|&j| base_of[j] == Some(k));
+    let mut order: Vec<usize> = pending.iter().copied().filter(|&k| is_base(k)).collect();
+    order.extend(pending.iter().copied().filter(|&k| !is_base(k)));
     let queue = Queue {
         list,
-        pending,
-        next: AtomicUsize::new(0),
+        base_of,
+        sched: Mutex::new(Sched { waiting: order, forks: Vec::new() }),
+        wake: Condvar::new(),
+        of: pending.len(),
         finished: AtomicUsize::new(0),
         results: Mutex::new(Vec::new()),
         fatal: Mutex::new(None),
@@ -275,12 +311,24 @@ fn run_cases(
     Ok(queue.results.into_inner().unwrap_or_else(|e| e.into_inner()))
 }
 
+/// Which cases are still to start, and the forks of the finished bases.
+struct Sched {
+    /// Cases not started, in the order they are handed out.
+    waiting: Vec<usize>,
+    /// Forks of each finished base case, by index.
+    forks: Vec<(usize, Arc<Vec<Fork>>)>,
+}
+
 /// The cases still to run, shared by the workers of [`run_cases`].
 struct Queue<'a> {
     list: &'a [Case],
-    pending: &'a [usize],
-    /// Next position in `pending` to hand out.
-    next: AtomicUsize,
+    /// Each case's base among the pending cases ([`fork_bases`]).
+    base_of: Vec<Option<usize>>,
+    sched: Mutex<Sched>,
+    /// Signalled when a case ends (its forks may be what another waits for).
+    wake: Condvar,
+    /// Cases to run, for the progress count.
+    of: usize,
     /// Cases finished, for the progress count.
     finished: AtomicUsize,
     results: Mutex<Vec<(usize, CaseResult)>>,
@@ -288,9 +336,51 @@ struct Queue<'a> {
     fatal: Mutex<Option<String>>,
 }
 
+/// What a case starts from: nothing, or the forks of its base.
+type Start = Option<Arc<Vec<Fork>>>;
+
 impl Queue<'_> {
     fn stop(&self, e: String) {
         *self.fatal.lock().unwrap_or_else(|e| e.into_inner()) = Some(e);
+        self.wake.notify_all();
+    }
+
+    fn stopped(&self) -> bool {
+        self.fatal.lock().unwrap_or_else(|e| e.into_inner()).is_some()
+    }
+
+    /// The next case whose base (if any) has finished, with that base's
+    /// forks; waits while only cases with a running base are left. None
+    /// when nothing is left (or the suite stopped).
+    fn next(&self) -> Option<(usize, Start)> {
+        let mut s = self.sched.lock().unwrap_or_else(|e| e.into_inner());
+        loop {
+            if self.stopped() || s.waiting.is_empty() {
+                return None;
+            }
+            let ready = s.waiting.iter().position(|&k| match self.base_of[k] {
+                None => true,
+                Some(b) => s.forks.iter().any(|(j, _)| *j == b),
+            });
+            if let Some(pos) = ready {
+                let k = s.waiting.remove(pos);
+                let start = self.base_of[k].and_then(|b| s.forks.iter().find(|(j, _)| *j == b)).map(|f| f.1.clone());
+                return Some((k, start));
+            }
+            s = self.wake.wait(s).unwrap_or_else(|e| e.into_inner());
+        }
+    }
+
+    /// A case ended: its forks (empty unless it is a base) become available.
+    fn ended(&self, k: usize, forks: Vec<Fork>) {
+        let mut s = self.sched.lock().unwrap_or_else(|e| e.into_inner());
+        if self.base_of.contains(&Some(k)) {
+            s.forks.push((k, Arc::new(forks)));
+        }
+        // The forks are dropped once no waiting case needs them.
+        let needed: Vec<usize> = s.waiting.iter().filter_map(|&j| self.base_of[j]).collect();
+        s.forks.retain(|(b, _)| needed.contains(b));
+        self.wake.notify_all();
     }
 
     /// One worker: its own pool of `per_job` threads, then cases until none is left.
@@ -299,47 +389,76 @@ impl Queue<'_> {
             Ok(p) => p,
             Err(e) => return self.stop(format!("thread pool: {e}")),
         };
-        while self.fatal.lock().unwrap_or_else(|e| e.into_inner()).is_none() {
-            let Some(&k) = self.pending.get(self.next.fetch_add(1, Ordering::Relaxed)) else { break };
+        while let Some((k, start)) = self.next() {
             let case = &self.list[k];
+            let record = self.base_of.contains(&Some(k));
             let t0 = Instant::now();
-            let r = pool.install(|| run_case(case, out, params));
+            let r = pool.install(|| run_case(case, out, params, start.as_deref().map(Vec::as_slice), record));
             let n = self.finished.fetch_add(1, Ordering::Relaxed) + 1;
-            let of = self.pending.len();
-            let r = match r {
+            let of = self.of;
+            let (r, forks) = match r {
                 Ok(r) => r,
-                Err(e) => return self.stop(e),
+                Err(e) => {
+                    self.ended(k, Vec::new());
+                    return self.stop(e);
+                }
             };
             match &r {
                 Ok(d) => eprintln!(
-                    "reproduce: [{n}/{of}] {:<26} E {:>7} GPa  σ_c {:6.3} GPa  ε_c {:5.2} %  ({:.0} s, {:.2} ms/step)",
+                    "reproduce: [{n}/{of}] {:<26} E {:>7} GPa  σ_c {:6.3} GPa  ε_c {:5.2} %  ({:.0} s, {:.2} ms/step{})",
                     case.id,
                     d.summary.E_GPa.map_or("n/a".into(), |e| format!("{e:.1}")),
                     d.summary.sigma_c_GPa,
                     d.summary.eps_c_percent,
                     t0.elapsed().as_secs_f64(),
-                    d.summary.ms_per_step
+                    d.summary.ms_per_step,
+                    match self.base_of[k] {
+                        Some(b) if d.summary.inherited_steps > 0 => format!(
+                            "; its first {} of {} steps from {}",
+                            d.summary.inherited_steps, d.summary.steps, self.list[b].id
+                        ),
+                        _ => String::new(),
+                    }
                 ),
                 // One failed case is reported, not allowed to sink the suite.
                 Err(e) => eprintln!("reproduce: [{n}/{of}] {:<26} FAILED: {e}", case.id),
             }
             self.results.lock().unwrap_or_else(|e| e.into_inner()).push((k, r));
+            self.ended(k, forks);
         }
     }
 }
 
-/// Runs one case into `out/runs/<id>` and writes its results and figures.
-/// Ok(Err) is a failed run (reported in the suite); Err is an output that
-/// could not be written (stops the suite).
-fn run_case(case: &Case, out: &Path, params: &ModelParams) -> Result<CaseResult, String> {
+/// Runs one case into `out/runs/<id>` and writes its results and figures:
+/// from the latest of `forks` that admits it, else from the start;
+/// recording forks if `record`. Ok(Err) is a failed run (reported in the
+/// suite); Err is an output that could not be written (stops the suite).
+fn run_case(
+    case: &Case,
+    out: &Path,
+    params: &ModelParams,
+    forks: Option<&[Fork]>,
+    record: bool,
+) -> Result<(CaseResult, Vec<Fork>), String> {
     let dir = out.join("runs").join(&case.id);
-    let result = TensileTest::new(case.cfg.clone(), params.clone())
-        .and_then(|t| t.with_output(&dir))
-        .and_then(|mut t| t.run().map(|summary| (t, summary)));
-    let (t, summary) = match result {
+    let fork = forks.and_then(|f| latest_admitted(f, &case.cfg, params));
+    let result = match fork {
+        Some(f) => TensileTest::from_fork(case.cfg.clone(), params.clone(), f),
+        None => TensileTest::new(case.cfg.clone(), params.clone()),
+    }
+    .and_then(|mut t| {
+        if record {
+            t.record_forks(FORK_EVERY)?;
+        }
+        Ok(t)
+    })
+    .and_then(|t| t.with_output(&dir))
+    .and_then(|mut t| t.run().map(|summary| (t, summary)));
+    let (mut t, summary) = match result {
         Ok(x) => x,
-        Err(e) => return Ok(Err(e.to_string())),
+        Err(e) => return Ok((Err(e.to_string()), Vec::new())),
     };
+    let forks = t.take_forks();
     write_results(&t, &dir, &summary).map_err(|e| format!("{}: {e}", case.id))?;
     let d = Done {
         case: case.clone(),
@@ -353,7 +472,7 @@ fn run_case(case: &Case, out: &Path, params: &ModelParams) -> Result<CaseResult,
         write(&dir, name, svg)?;
     }
     let _ = std::fs::remove_file(dir.join("checkpoint.bin"));
-    Ok(Ok(d))
+    Ok((Ok(d), forks))
 }
 
 /// The two pull-outs (anisotropic and isotropic law), read from
@@ -532,7 +651,7 @@ fn report(
     let line = |d: &Done| {
         let bound = if peak_at_end(d) { "≥ " } else { "" };
         format!(
-            "| {} | {} | {bound}{:.3} | {bound}{:.2} | {}/{} | {:.1} | {:.1e} | {:.0} | {:.2} |",
+            "| {} | {} | {bound}{:.3} | {bound}{:.2} | {}/{} | {:.1} | {:.1e} | {:.0} | {:.2} | {} |",
             d.case.id,
             d.summary.E_GPa.map_or("n/a".into(), |e| format!("{e:.1}")),
             d.summary.sigma_c_GPa,
@@ -542,10 +661,11 @@ fn report(
             d.summary.temperature_rise_K,
             d.summary.energy_balance_max_rel_error,
             d.summary.wall_seconds,
-            d.summary.ms_per_step
+            d.summary.ms_per_step,
+            d.summary.inherited_steps,
         )
     };
-    let _ = writeln!(r, "## Every run\n\n| case | E (GPa) | σ_c (GPa) | ε_c (%) | links broken/placed | ΔT (K) | balance error | wall (s) | ms/step |\n|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(r, "## Every run\n\n| case | E (GPa) | σ_c (GPa) | ε_c (%) | links broken/placed | ΔT (K) | balance error | wall (s) | ms/step | shared steps |\n|---|---|---|---|---|---|---|---|---|---|");
     for d in done {
         let _ = writeln!(r, "{}", line(d));
     }
@@ -633,22 +753,25 @@ fn report(
     let _ = writeln!(r, "## Ideal bundle\n\nE_CNT·S_t/S_c = {e_cnt} GPa × {st} / {sc:.1} = {:.0} GPa (paper 385 GPa); ideal strength 150 GPa × S_t/S_c = {:.0} GPa (paper 56 GPa).\n", e_cnt * st / sc, 150.0 * st / sc);
     let _ = writeln!(r, "## Parameters and where they come from\n\n- segment, bonds, cross-link: the paper's values (`ModelParams::paper_defaults`; docs/calibration.md derives each);\n- vdW: the published anisotropic set, and the set fitted by cnt-calib to a 12-6 LJ reference;\n- protocol and damping: `RunConfig::{}` (docs/bundle-test.md gives the studies behind the defaults; the inter-tube viscosity c is the one parameter calibrated on a Table I value, σ_c at γ = 0).\n\n```toml\n{}```\n", if opts.quick { "small" } else { "paper" }, toml_of(&done[0].case.cfg));
     let total_steps: u64 = done.iter().map(|d| d.summary.steps).sum();
-    let run_seconds: f64 = done.iter().map(|d| d.summary.wall_seconds).sum();
+    let shared: u64 = done.iter().map(|d| d.summary.inherited_steps).sum();
+    let run_seconds: f64 = done.iter().map(|d| d.summary.wall_seconds - d.summary.inherited_wall_seconds).sum();
     let steps = total_steps.max(1) as f64;
     let _ = write!(
         r,
-        "## Cost\n\n{} runs, {} steps in all. The runs' own wall times add up to {:.0} s ({:.2} ms per step of a run). ",
+        "## Cost\n\n{} runs, {} steps in all, {} of them computed: {shared} are shared (column \"shared steps\": a run that differs from another only in α or in the loading protocol continues from that run's saved state at the latest step the two trajectories are bit for bit the same, bundle_test::fork). The runs' own wall times (without the shared steps) add up to {:.0} s ({:.2} ms per computed step). A run's wall (s) and ms/step count its shared steps at the time the other run took for them. ",
         done.len(),
         total_steps,
+        total_steps - shared,
         run_seconds,
-        1e3 * run_seconds / steps,
+        1e3 * run_seconds / (total_steps - shared).max(1) as f64,
     );
     let _ = match exec {
         Some((jobs, threads)) => writeln!(
             r,
-            "Suite wall time, calibration and pull-outs included: {suite_seconds:.0} s ({:.1} min), {jobs} run(s) at a time with {threads} thread(s) each, so {:.2} ms of suite time per step. A run's own ms/step (table \"Every run\") is measured with {threads} thread(s) per run. docs/performance.md has the benchmarks.",
+            "Suite wall time, calibration and pull-outs included: {suite_seconds:.0} s ({:.1} min), {jobs} run(s) at a time with {threads} thread(s) each, so {:.2} ms of suite time per step ({:.2} per computed step). A run's own ms/step (table \"Every run\") is measured with {threads} thread(s) per run. docs/performance.md has the benchmarks.",
             suite_seconds / 60.0,
             1e3 * suite_seconds / steps,
+            1e3 * suite_seconds / (total_steps - shared).max(1) as f64,
         ),
         None => writeln!(
             r,

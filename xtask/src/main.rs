@@ -1,4 +1,4 @@
-//! `cargo xtask reproduce [--quick] [--resume] [--report-only] [--jobs N] [--out DIR]`: the paper-reproduction suite
+//! `cargo xtask reproduce [--quick] [--resume] [--report-only] [--jobs N] [--no-share] [--out DIR]`: the paper-reproduction suite
 //! (`--resume` reuses the cases already finished in the output folder;
 //! `--report-only` rebuilds the report from them without running anything;
 //! `--jobs N` runs N cases at a time, each with its share of the threads;
@@ -10,7 +10,9 @@ use std::process::ExitCode;
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let Some(task) = args.first() else {
-        eprintln!("usage: cargo xtask reproduce [--quick] [--resume] [--report-only] [--jobs N] [--out DIR]");
+        eprintln!(
+            "usage: cargo xtask reproduce [--quick] [--resume] [--report-only] [--jobs N] [--no-share] [--out DIR]"
+        );
         return ExitCode::from(2);
     };
     if task != "reproduce" {
@@ -24,6 +26,7 @@ fn main() -> ExitCode {
             "--quick" => opts.quick = true,
             "--report-only" => opts.report_only = true,
             "--resume" => opts.resume = true,
+            "--no-share" => opts.no_share = true,
             "--jobs" => match it.next().map(|v| v.parse::<usize>()) {
                 Some(Ok(n)) if (1..=64).contains(&n) => opts.jobs = n,
                 _ => {
@@ -40,7 +43,7 @@ fn main() -> ExitCode {
             },
             other => {
                 eprintln!(
-                    "cargo xtask reproduce: unknown flag '{other}' (--quick, --resume, --report-only, --jobs N, --out DIR)"
+                    "cargo xtask reproduce: unknown flag '{other}' (--quick, --resume, --report-only, --jobs N, --no-share, --out DIR)"
                 );
                 return ExitCode::from(2);
             }

@@ -2,13 +2,14 @@
 //!
 //! The cross-linked CNT bundle tensile test of the seed paper (§III):
 //! [`assembly`] builds the bundle, [`run`] drives the protocol (relax,
-//! grip, equilibrate, ramp, pull) and records the observables, [`output`]
-//! writes them. The `bundle-test` binary is the command-line front end.
+//! grip, equilibrate, ramp, pull) and records the observables, [`fork`]
+//! lets runs share the steps they have in common, [`output`] writes them. The `bundle-test` binary is the command-line front end.
 //!
 //! Units: Å, eV, fs inside; GPa, %, nN, K in reports.
 
 pub mod assembly;
 pub mod config;
+pub mod fork;
 pub mod observables;
 pub mod output;
 pub mod pullout;
@@ -17,4 +18,5 @@ pub mod svg;
 
 pub use assembly::{build, Bundle, Layout};
 pub use config::{ConfigError, RunConfig};
+pub use fork::Fork;
 pub use run::{RunError, Summary, TensileTest};

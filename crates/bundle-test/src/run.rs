@@ -17,6 +17,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::assembly::{build, slot, Bundle};
 use crate::config::{ConfigError, RunConfig};
+use crate::fork::ForkLog;
 use crate::observables::{modulus, peak, temperature_rise_k, SlipReference};
 
 /// Protocol stage.
@@ -113,6 +114,10 @@ pub struct ProtocolState {
     load: Option<LoadStart>,
     /// Wall time spent so far (all sessions), s.
     pub wall_seconds: f64,
+    /// Steps taken over from another run's fork (crate::fork), 0 if none.
+    pub inherited_steps: u64,
+    /// Wall time that run spent on them, s (part of `wall_seconds`).
+    pub inherited_wall_seconds: f64,
 }
 
 /// The summary of one test (`summary.json`).
@@ -144,6 +149,13 @@ pub struct Summary {
     pub wall_seconds: f64,
     /// Wall time per step, ms.
     pub ms_per_step: f64,
+    /// Of `steps`, those taken over from another run's fork (the two runs
+    /// shared them bit for bit, crate::fork); 0 if none.
+    #[serde(default)]
+    pub inherited_steps: u64,
+    /// Of `wall_seconds`, the time the other run spent on those steps, s.
+    #[serde(default)]
+    pub inherited_wall_seconds: f64,
     /// Threads of the pool the run's steps ran on (shared with other runs
     /// when `cargo xtask reproduce` runs several at a time; 0 in summaries
     /// written before this field existed).
@@ -207,6 +219,7 @@ pub struct TensileTest {
     out_dir: Option<PathBuf>,
     /// Print progress to stderr.
     pub progress: bool,
+    pub(crate) forks: Option<ForkLog>,
 }
 
 /// Mean x of a set of elements, Å.
@@ -244,9 +257,12 @@ impl TensileTest {
                 relax_start: None,
                 load: None,
                 wall_seconds: 0.0,
+                inherited_steps: 0,
+                inherited_wall_seconds: 0.0,
             },
             out_dir: None,
             progress: false,
+            forks: None,
         })
     }
 
@@ -438,6 +454,8 @@ impl TensileTest {
                 self.state.stage = Stage::Done;
             }
         }
+        // Last: a fork holds the state as the step leaves it, sample included.
+        self.note_fork_point()?;
         Ok(self.state.stage != Stage::Done)
     }
 
@@ -538,6 +556,8 @@ impl TensileTest {
             steps,
             wall_seconds: self.state.wall_seconds,
             ms_per_step: 1e3 * self.state.wall_seconds / steps.max(1) as f64,
+            inherited_steps: self.state.inherited_steps,
+            inherited_wall_seconds: self.state.inherited_wall_seconds,
             threads: rayon::current_num_threads(),
             gamma: self.cfg.crosslinks.gamma,
             seed: self.cfg.crosslinks.seed,

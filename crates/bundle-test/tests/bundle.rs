@@ -102,7 +102,78 @@ fn fingerprint(s: &bundle_test::Summary) -> String {
     s.wall_seconds = 0.0;
     s.ms_per_step = 0.0;
     s.threads = 0;
+    s.inherited_steps = 0;
+    s.inherited_wall_seconds = 0.0;
     serde_json::to_string(&s).unwrap()
+}
+
+/// A run continued from another run's fork equals the same run made from
+/// scratch, bit for bit (summary, every sample, slip), and the admission
+/// rule refuses forks the run would not have passed through.
+#[test]
+fn forked_runs_equal_their_own_runs() {
+    use bundle_test::fork::latest_admitted;
+    let p = ModelParams::paper_defaults();
+    let with = |alpha: f64, speed: f64| {
+        let mut c = small(0.2);
+        c.crosslinks.alpha = alpha;
+        c.protocol.grip_speed_a_per_fs *= speed;
+        c
+    };
+    let fresh = |cfg: &RunConfig| {
+        let mut t = TensileTest::new(cfg.clone(), p.clone()).unwrap();
+        let s = t.run().unwrap();
+        (fingerprint(&s), t.state.samples.clone(), t.slip())
+    };
+    let mut base = TensileTest::new(with(4.0, 1.0), p.clone()).unwrap();
+    base.record_forks(100).unwrap();
+    let sb = base.run().unwrap();
+    let forks = base.take_forks();
+    let pre = (base.cfg.protocol.relax_steps + base.cfg.protocol.equilibrate_steps) as usize;
+    assert!(forks[0].before_loading && forks[0].step as usize == pre && forks[1..].iter().all(|f| !f.before_loading));
+    println!("base α = 4: {} steps, {} links broken, {} forks", sb.steps, sb.crosslinks_broken, forks.len());
+    for (alpha, speed) in [(1.0, 1.0), (0.5, 1.0), (2.0, 1.0), (1.0, 0.5)] {
+        let cfg = with(alpha, speed);
+        let fork = latest_admitted(&forks, &cfg, &p).expect("the fork at the end of the equilibration admits it");
+        let mut t = TensileTest::from_fork(cfg.clone(), p.clone(), fork).unwrap();
+        let s = t.run().unwrap();
+        println!(
+            "α = {alpha}, speed × {speed}: {} of {} steps from the fork at step {} (peak intact link {:.3} eV/Å)",
+            s.inherited_steps, s.steps, fork.step, fork.peak_intact_link_shear_ev_per_a
+        );
+        assert_eq!(s.inherited_steps, fork.step);
+        assert_eq!((fingerprint(&s), t.state.samples.clone(), t.slip()), fresh(&cfg), "α = {alpha}, speed × {speed}");
+        if speed == 1.0 {
+            // Past the first ramp step; where the base's links got as strong as
+            // α f_c, the next fork is refused.
+            assert!(fork.step as usize > pre, "α = {alpha}: only the equilibration was shared");
+            let next = forks.iter().find(|f| f.step > fork.step);
+            assert!(next.is_some() || alpha > 1.0, "α = {alpha}: no later fork to refuse it");
+            if let Some(next) = next {
+                let why = next.admits(&cfg, &p).unwrap_err();
+                assert!(why.contains("at or above this run's strength"), "{why}");
+            }
+        } else {
+            assert!(fork.before_loading);
+        }
+    }
+    // Anything else that differs is refused, naming what.
+    let mut other = with(1.0, 1.0);
+    other.crosslinks.beta = 2.0;
+    let why = forks[0].admits(&other, &p).unwrap_err();
+    assert!(why.contains("crosslinks.alpha"), "{why}");
+    let e = TensileTest::from_fork(other, p.clone(), &forks[0]).err().expect("refused").to_string();
+    assert!(e.contains("cannot continue from the fork"), "{e}");
+    // A stronger run cannot follow a base once it has broken links.
+    let mut weak = TensileTest::new(with(1.0, 1.0), p.clone()).unwrap();
+    weak.record_forks(100).unwrap();
+    assert!(weak.run().unwrap().crosslinks_broken > 0);
+    let (ok, refused): (Vec<_>, Vec<_>) = weak.forks().iter().partition(|f| f.links_broken == 0);
+    assert!(ok.iter().all(|f| f.admits(&with(4.0, 1.0), &p).is_ok()) && !refused.is_empty());
+    for f in refused {
+        let why = f.admits(&with(4.0, 1.0), &p).unwrap_err();
+        assert!(why.contains("broke"), "{why}");
+    }
 }
 
 #[test]

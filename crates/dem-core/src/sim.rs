@@ -642,10 +642,10 @@ impl Simulation {
         self.ledger.kinetic_rotational = kr;
     }
 
-    /// Saves the full state (and the caller's `user` bytes) to `path`, atomically.
-    pub fn save_checkpoint(&self, path: &std::path::Path, user: &[u8]) -> Result<(), SimError> {
-        let ck = |msg: String| SimError::Checkpoint { path: path.display().to_string(), msg };
-        let bond_states = self.bonds.iter().map(|b| b.save_state()).collect::<Result<Vec<_>, _>>().map_err(ck)?;
+    /// The full state (and the caller's `user` bytes) as a checksummed
+    /// byte image: what [`Simulation::save_checkpoint`] writes to a file.
+    pub fn state_bytes(&self, user: &[u8]) -> Result<Vec<u8>, String> {
+        let bond_states = self.bonds.iter().map(|b| b.save_state()).collect::<Result<Vec<_>, _>>()?;
         let snap = Snapshot {
             elements: self.elements.clone(),
             params: self.params.clone(),
@@ -657,28 +657,22 @@ impl Simulation {
             bond_states,
             user: user.to_vec(),
         };
-        let payload =
-            bincode::serde::encode_to_vec(&snap, bincode::config::standard()).map_err(|e| ck(e.to_string()))?;
-        io::atomic_write(path, &checkpoint::wrap(&payload))
-            .map_err(|source| SimError::Io { path: path.display().to_string(), source })
+        let payload = bincode::serde::encode_to_vec(&snap, bincode::config::standard()).map_err(|e| e.to_string())?;
+        Ok(checkpoint::wrap(&payload))
     }
 
-    /// Restores a state saved by [`Simulation::save_checkpoint`] into a
-    /// simulation built with the same laws and bond lists; returns the user bytes.
-    pub fn load_checkpoint(&mut self, path: &std::path::Path) -> Result<Vec<u8>, SimError> {
-        let p = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|source| SimError::Io { path: p.clone(), source })?;
-        let payload = checkpoint::unwrap(&bytes).map_err(|msg| SimError::Checkpoint { path: p.clone(), msg })?;
-        let (snap, _): (Snapshot, usize) = bincode::serde::decode_from_slice(payload, bincode::config::standard())
-            .map_err(|e| SimError::Checkpoint { path: p.clone(), msg: e.to_string() })?;
+    /// Restores an image made by [`Simulation::state_bytes`] into a
+    /// simulation built with the same laws and bond lists (law parameters
+    /// are not in the image: they stay the ones built); returns the user bytes.
+    pub fn restore_bytes(&mut self, bytes: &[u8]) -> Result<Vec<u8>, String> {
+        let payload = checkpoint::unwrap(bytes)?;
+        let (snap, _): (Snapshot, usize) =
+            bincode::serde::decode_from_slice(payload, bincode::config::standard()).map_err(|e| e.to_string())?;
         if snap.bond_states.len() != self.bonds.len() {
-            return Err(SimError::Checkpoint {
-                path: p,
-                msg: format!("{} bond lists saved, model has {}", snap.bond_states.len(), self.bonds.len()),
-            });
+            return Err(format!("{} bond lists saved, model has {}", snap.bond_states.len(), self.bonds.len()));
         }
         for (b, s) in self.bonds.iter_mut().zip(&snap.bond_states) {
-            b.load_state(s).map_err(|msg| SimError::Checkpoint { path: p.clone(), msg })?;
+            b.load_state(s)?;
         }
         self.elements = snap.elements;
         self.params = snap.params;
@@ -689,6 +683,21 @@ impl Simulation {
         self.ledger_started = snap.ledger_started;
         self.csr_dirty = true;
         Ok(snap.user)
+    }
+
+    /// Saves the full state (and the caller's `user` bytes) to `path`, atomically.
+    pub fn save_checkpoint(&self, path: &std::path::Path, user: &[u8]) -> Result<(), SimError> {
+        let bytes =
+            self.state_bytes(user).map_err(|msg| SimError::Checkpoint { path: path.display().to_string(), msg })?;
+        io::atomic_write(path, &bytes).map_err(|source| SimError::Io { path: path.display().to_string(), source })
+    }
+
+    /// Restores a state saved by [`Simulation::save_checkpoint`] into a
+    /// simulation built with the same laws and bond lists; returns the user bytes.
+    pub fn load_checkpoint(&mut self, path: &std::path::Path) -> Result<Vec<u8>, SimError> {
+        let p = path.display().to_string();
+        let bytes = std::fs::read(path).map_err(|source| SimError::Io { path: p.clone(), source })?;
+        self.restore_bytes(&bytes).map_err(|msg| SimError::Checkpoint { path: p, msg })
     }
 }
 

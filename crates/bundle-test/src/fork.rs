@@ -1,0 +1,215 @@
+//! Saved points of a run from which other runs continue.
+//!
+//! Two tests follow the same trajectory, bit for bit, as long as nothing
+//! they differ in has acted yet: the loading protocol (grip speed, ramp,
+//! sampling, stop rule) acts only from the first ramp step on, and the
+//! cross-link strength α only decides when a link breaks (β k_s |δ_s| ≥
+//! α f_c). A run that records forks saves its full state at the end of the
+//! equilibration and every `every` steps of loading, with the largest shear
+//! force any intact link has carried so far. A run that differs in α or in
+//! the loading protocol starts from the latest fork it would have passed
+//! through itself: every link intact in the base so far must also be intact
+//! under its α (that largest force below its α f_c), and every link the base
+//! broke must break under its α too (its α f_c no larger than the base's).
+//! `cargo xtask reproduce` uses this to share the relaxation and early
+//! loading of the α sweep and the grip-speed run (docs/performance.md).
+
+use std::time::Instant;
+
+use cnt_calib::ModelParams;
+use dem_contacts::adapters::CrosslinkLaw;
+use dem_contacts::crosslink::{crosslink, CrosslinkParams};
+use dem_core::interaction::{BondList, BondSet};
+
+use crate::config::RunConfig;
+use crate::run::{ProtocolState, RunError, Stage, TensileTest};
+
+/// The full state of a run at one step, and what another run must share
+/// with it to continue from there.
+#[derive(Clone)]
+pub struct Fork {
+    cfg: RunConfig,
+    params: ModelParams,
+    /// Step of the saved state.
+    pub step: u64,
+    /// True for the fork at the end of the equilibration, before any
+    /// loading: runs differing in the loading protocol may start from it.
+    pub before_loading: bool,
+    /// Largest shear force β k_s |δ_s| an intact cross-link carried at any
+    /// step up to this one, eV/Å (−∞ without links).
+    pub peak_intact_link_shear_ev_per_a: f64,
+    /// Cross-links broken up to this step.
+    pub links_broken: usize,
+    /// Wall time the recording run had spent up to this step, s.
+    pub wall_seconds: f64,
+    /// Simulation image with the protocol state as its user bytes.
+    image: Vec<u8>,
+}
+
+/// The forks a run records, and the running peak link force.
+pub(crate) struct ForkLog {
+    every: u64,
+    peak_ev_per_a: f64,
+    saved: Vec<Fork>,
+    started: Instant,
+    wall0: f64,
+}
+
+fn link_params(cfg: &RunConfig, params: &ModelParams) -> CrosslinkParams {
+    // The same product the law compares against (assembly::build).
+    CrosslinkParams { alpha: cfg.crosslinks.alpha, beta: cfg.crosslinks.beta, ..params.crosslink }
+}
+
+impl Fork {
+    /// Ok when a run with `cfg` and `params` would have followed this
+    /// fork's trajectory up to its step; else why not.
+    pub fn admits(&self, cfg: &RunConfig, params: &ModelParams) -> Result<(), String> {
+        if *params != self.params {
+            return Err("the model parameters differ".into());
+        }
+        if comparable(cfg, self.before_loading) != comparable(&self.cfg, self.before_loading) {
+            return Err(if self.before_loading {
+                "the configurations differ beyond crosslinks.alpha and the loading protocol".into()
+            } else {
+                "the configurations differ beyond crosslinks.alpha".into()
+            });
+        }
+        let mine = link_params(cfg, params).f_c_eff();
+        let base = link_params(&self.cfg, &self.params).f_c_eff();
+        if self.peak_intact_link_shear_ev_per_a >= mine {
+            return Err(format!(
+                "a link intact in the base carried {:.4} eV/Å, at or above this run's strength α f_c = {mine:.4} eV/Å",
+                self.peak_intact_link_shear_ev_per_a
+            ));
+        }
+        if self.links_broken > 0 && mine > base {
+            return Err(format!(
+                "the base broke {} links at α f_c = {base:.4} eV/Å, below this run's {mine:.4} eV/Å",
+                self.links_broken
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// `cfg` with what may differ between two runs sharing a fork set to
+/// zero: α, and, for a fork before loading (`before_loading`), the loading
+/// protocol (grip speed, ramp, sampling, final strain, stop rule). Two runs
+/// whose results here are equal may share such a fork, if the link forces
+/// allow it ([`Fork::admits`]).
+pub fn comparable(cfg: &RunConfig, before_loading: bool) -> RunConfig {
+    let mut c = cfg.clone();
+    c.crosslinks.alpha = 0.0;
+    if before_loading {
+        let p = &mut c.protocol;
+        p.grip_speed_a_per_fs = 0.0;
+        p.ramp_steps = 0;
+        p.sample_every = 0;
+        p.final_strain_percent = 0.0;
+        p.stop_fraction = 0.0;
+    }
+    c
+}
+
+/// The latest of `forks` (in step order) that a run with `cfg` and
+/// `params` may continue from.
+pub fn latest_admitted<'a>(forks: &'a [Fork], cfg: &RunConfig, params: &ModelParams) -> Option<&'a Fork> {
+    forks.iter().rev().find(|f| f.admits(cfg, params).is_ok())
+}
+
+impl TensileTest {
+    /// Records forks from now on: at the end of the equilibration and every
+    /// `every` steps of loading (ramp and pull). Only from the first step,
+    /// since the peak link force must cover every step.
+    pub fn record_forks(&mut self, every: u64) -> Result<(), RunError> {
+        if self.bundle.sim.step != 0 || self.state.stage != Stage::Relax {
+            return Err(RunError::Input("forks can only be recorded from the first step of a run".into()));
+        }
+        if every == 0 {
+            return Err(RunError::Input("fork interval: must be at least 1 step".into()));
+        }
+        self.forks = Some(ForkLog {
+            every,
+            peak_ev_per_a: self.intact_link_peak(),
+            saved: Vec::new(),
+            started: Instant::now(),
+            wall0: self.state.wall_seconds,
+        });
+        Ok(())
+    }
+
+    /// The forks recorded so far, in step order.
+    pub fn forks(&self) -> &[Fork] {
+        self.forks.as_ref().map_or(&[], |l| &l.saved)
+    }
+
+    /// Takes the recorded forks out of the run.
+    pub fn take_forks(&mut self) -> Vec<Fork> {
+        self.forks.take().map_or_else(Vec::new, |l| l.saved)
+    }
+
+    /// A test with `cfg` and `params` continuing from `fork` (which must
+    /// admit them, [`Fork::admits`]); its summary counts the fork's steps
+    /// and wall time as inherited.
+    pub fn from_fork(cfg: RunConfig, params: ModelParams, fork: &Fork) -> Result<Self, RunError> {
+        fork.admits(&cfg, &params).map_err(|why| RunError::Input(format!("cannot continue from the fork: {why}")))?;
+        let mut t = Self::new(cfg, params)?;
+        let user = t.bundle.sim.restore_bytes(&fork.image).map_err(|e| RunError::Input(format!("fork image: {e}")))?;
+        let (mut state, _): (ProtocolState, usize) =
+            bincode::serde::decode_from_slice(&user, bincode::config::standard())
+                .map_err(|e| RunError::Input(format!("fork protocol state: {e}")))?;
+        state.inherited_steps = fork.step;
+        state.inherited_wall_seconds = state.wall_seconds;
+        t.state = state;
+        Ok(t)
+    }
+
+    /// Largest shear force of the intact cross-links in the current state,
+    /// eV/Å, computed exactly as the law computes it in the step.
+    fn intact_link_peak(&self) -> f64 {
+        let set = self.bundle.sim.bond_set(self.bundle.sets.links);
+        let list = set.as_any().downcast_ref::<BondList<CrosslinkLaw>>().expect("the link set holds cross-links");
+        let el = &self.bundle.sim.elements;
+        list.pairs()
+            .iter()
+            .zip(list.states())
+            .map(|(&(i, j), s)| {
+                crosslink(&list.law.params, s, &el.state(i as usize), &el.state(j as usize)).shear_force
+            })
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// After a step: updates the peak and saves a fork where one is due.
+    pub(crate) fn note_fork_point(&mut self) -> Result<(), RunError> {
+        let Some(log) = self.forks.as_ref() else { return Ok(()) };
+        let peak = log.peak_ev_per_a.max(self.intact_link_peak());
+        let p = &self.cfg.protocol;
+        let s = &self.state;
+        let before_loading = s.stage == Stage::Equilibrate && s.stage_step == p.equilibrate_steps;
+        let loading = matches!(s.stage, Stage::Ramp | Stage::Pull);
+        let due = before_loading || (loading && self.bundle.sim.step.is_multiple_of(log.every));
+        let wall = log.wall0 + log.started.elapsed().as_secs_f64();
+        let fork = if due {
+            let mut state = self.state.clone();
+            state.wall_seconds = wall;
+            let user = bincode::serde::encode_to_vec(&state, bincode::config::standard())
+                .map_err(|e| RunError::Input(format!("encoding protocol state: {e}")))?;
+            Some(Fork {
+                cfg: self.cfg.clone(),
+                params: self.params.clone(),
+                step: self.bundle.sim.step,
+                before_loading,
+                peak_intact_link_shear_ev_per_a: peak,
+                links_broken: self.bundle.sim.bond_set(self.bundle.sets.links).broken().len(),
+                wall_seconds: wall,
+                image: self.bundle.sim.state_bytes(&user).map_err(RunError::Input)?,
+            })
+        } else {
+            None
+        };
+        let log = self.forks.as_mut().expect("checked above");
+        log.peak_ev_per_a = peak;
+        log.saved.extend(fork);
+        Ok(())
+    }
+}
