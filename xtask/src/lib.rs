@@ -5,6 +5,8 @@
 //! sensitivity runs (grip speed, viscosity, counting basis, stagger) and the
 //! isotropic-versus-anisotropic pull-out. Writes `table1.csv`, `report.md`
 //! with SVG figures, and every run's own outputs under `runs/`.
+//! Cases that differ only in α or in the loading protocol compute their
+//! common first steps once (`fork_bases`, bundle_test::fork).
 
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
