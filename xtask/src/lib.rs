@@ -270,8 +270,9 @@ fn fork_bases(list: &[Case]) -> Vec<Option<usize>> {
 /// Steps between the forks a base case records during loading.
 const FORK_EVERY: u64 = 500;
 
-/// Runs the cases `pending` (indices into `list`, `bases` their fork bases), `jobs` at a time, each
-/// worker on its own pool of `per_job` threads, so a case keeps its own
+/// Runs the cases `pending` (indices into `list`; `bases` from
+/// [`fork_bases`]), `jobs` at a time, each worker on its own pool of
+/// `per_job` threads, so a case keeps its own
 /// data in its core's cache. (One pool shared by all cases was tried: an
 /// idle thread then picks up a whole other case inside a wait, and the
 /// case it left stalls until that one ends.) Results do not depend on the
@@ -289,9 +290,8 @@ fn run_cases(
 ) -> Result<Vec<(usize, CaseResult)>, String> {
     // A base already finished (read back) left no forks: its cases run from the start.
     let base_of: Vec<Option<usize>> = bases.iter().map(|b| b.filter(|b| pending.contains(b))).collect();
-    let is_base = |k: usize| pending.iter().any(|&j| base_of[j] == Some(k));
-    let mut order: Vec<usize> = pending.iter().copied().filter(|&k| is_base(k)).collect();
-    order.extend(pending.iter().copied().filter(|&k| !is_base(k)));
+    let mut order: Vec<usize> = pending.iter().copied().filter(|&k| base_of.contains(&Some(k))).collect();
+    order.extend(pending.iter().copied().filter(|&k| !base_of.contains(&Some(k))));
     let queue = Queue {
         list,
         base_of,
@@ -360,14 +360,13 @@ impl Queue<'_> {
             if self.stopped() || s.waiting.is_empty() {
                 return None;
             }
-            let ready = s.waiting.iter().position(|&k| match self.base_of[k] {
-                None => true,
-                Some(b) => s.forks.iter().any(|(j, _)| *j == b),
+            // Ready: no base, or a base whose forks are in.
+            let ready = s.waiting.iter().enumerate().find_map(|(pos, &k)| match self.base_of[k] {
+                None => Some((pos, None)),
+                Some(b) => s.forks.iter().find(|(j, _)| *j == b).map(|(_, f)| (pos, Some(f.clone()))),
             });
-            if let Some(pos) = ready {
-                let k = s.waiting.remove(pos);
-                let start = self.base_of[k].and_then(|b| s.forks.iter().find(|(j, _)| *j == b)).map(|f| f.1.clone());
-                return Some((k, start));
+            if let Some((pos, start)) = ready {
+                return Some((s.waiting.remove(pos), start));
             }
             s = self.wake.wait(s).unwrap_or_else(|e| e.into_inner());
         }

@@ -12,7 +12,8 @@
 //! under its α (that largest force below its α f_c), and every link the base
 //! broke must break under its α too (its α f_c no larger than the base's).
 //! `cargo xtask reproduce` uses this to share the relaxation and early
-//! loading of the α sweep and the grip-speed run (docs/performance.md).
+//! loading of the α sweep, the grip-speed run and the MD case's γ = 0.5
+//! partner (docs/performance.md, item 25).
 
 use std::time::Instant;
 
@@ -40,9 +41,8 @@ pub struct Fork {
     pub peak_intact_link_shear_ev_per_a: f64,
     /// Cross-links broken up to this step.
     pub links_broken: usize,
-    /// Wall time the recording run had spent up to this step, s.
-    pub wall_seconds: f64,
-    /// Simulation image with the protocol state as its user bytes.
+    /// Simulation image with the protocol state (wall time up to this
+    /// step included) as its user bytes.
     image: Vec<u8>,
 }
 
@@ -188,10 +188,9 @@ impl TensileTest {
         let before_loading = s.stage == Stage::Equilibrate && s.stage_step == p.equilibrate_steps;
         let loading = matches!(s.stage, Stage::Ramp | Stage::Pull);
         let due = before_loading || (loading && self.bundle.sim.step.is_multiple_of(log.every));
-        let wall = log.wall0 + log.started.elapsed().as_secs_f64();
         let fork = if due {
             let mut state = self.state.clone();
-            state.wall_seconds = wall;
+            state.wall_seconds = log.wall0 + log.started.elapsed().as_secs_f64();
             let user = bincode::serde::encode_to_vec(&state, bincode::config::standard())
                 .map_err(|e| RunError::Input(format!("encoding protocol state: {e}")))?;
             Some(Fork {
@@ -201,7 +200,6 @@ impl TensileTest {
                 before_loading,
                 peak_intact_link_shear_ev_per_a: peak,
                 links_broken: self.bundle.sim.bond_set(self.bundle.sets.links).broken().len(),
-                wall_seconds: wall,
                 image: self.bundle.sim.state_bytes(&user).map_err(RunError::Input)?,
             })
         } else {

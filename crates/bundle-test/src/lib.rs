@@ -3,7 +3,8 @@
 //! The cross-linked CNT bundle tensile test of the seed paper (§III):
 //! [`assembly`] builds the bundle, [`run`] drives the protocol (relax,
 //! grip, equilibrate, ramp, pull) and records the observables, [`fork`]
-//! lets runs share the steps they have in common, [`output`] writes them. The `bundle-test` binary is the command-line front end.
+//! lets runs share the steps they have in common, [`output`] writes them.
+//! The `bundle-test` binary is the command-line front end.
 //!
 //! Units: Å, eV, fs inside; GPa, %, nN, K in reports.
 
