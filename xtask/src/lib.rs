@@ -372,11 +372,24 @@ impl Queue<'_> {
         }
     }
 
-    /// A case ended: its forks (empty unless it is a base) become available.
-    fn ended(&self, k: usize, forks: Vec<Fork>) {
+    /// A case ended: its forks (empty unless it is a base) become available,
+    /// only those its waiting cases will start from: the latest each admits
+    /// (a base of 46,100 steps records 71 states of 3.35 MB on the paper bundle).
+    fn ended(&self, k: usize, forks: Vec<Fork>, params: &ModelParams) {
         let mut s = self.sched.lock().unwrap_or_else(|e| e.into_inner());
         if self.base_of.contains(&Some(k)) {
-            s.forks.push((k, Arc::new(forks)));
+            let starts: Vec<u64> = (s.waiting.iter())
+                .filter(|&&j| self.base_of[j] == Some(k))
+                .filter_map(|&j| latest_admitted(&forks, &self.list[j].cfg, params).map(|f| f.step))
+                .collect();
+            let recorded = forks.len();
+            let kept: Vec<Fork> = forks.into_iter().filter(|f| starts.contains(&f.step)).collect();
+            eprintln!(
+                "reproduce: {} keeps {} of its {recorded} saved states, at steps {starts:?}, for the cases that continue from it",
+                self.list[k].id,
+                kept.len()
+            );
+            s.forks.push((k, Arc::new(kept)));
         }
         // The forks are dropped once no waiting case needs them.
         let needed: Vec<usize> = s.waiting.iter().filter_map(|&j| self.base_of[j]).collect();
@@ -400,7 +413,7 @@ impl Queue<'_> {
             let (r, forks) = match r {
                 Ok(r) => r,
                 Err(e) => {
-                    self.ended(k, Vec::new());
+                    self.ended(k, Vec::new(), params);
                     return self.stop(e);
                 }
             };
@@ -425,7 +438,7 @@ impl Queue<'_> {
                 Err(e) => eprintln!("reproduce: [{n}/{of}] {:<26} FAILED: {e}", case.id),
             }
             self.results.lock().unwrap_or_else(|e| e.into_inner()).push((k, r));
-            self.ended(k, forks);
+            self.ended(k, forks, params);
         }
     }
 }
