@@ -372,24 +372,11 @@ impl Queue<'_> {
         }
     }
 
-    /// A case ended: its forks (empty unless it is a base) become available,
-    /// only those its waiting cases will start from: the latest each admits
-    /// (a base of 46,100 steps records 71 states of 3.35 MB on the paper bundle).
-    fn ended(&self, k: usize, forks: Vec<Fork>, params: &ModelParams) {
+    /// A case ended: its forks (empty unless it is a base) become available.
+    fn ended(&self, k: usize, forks: Vec<Fork>) {
         let mut s = self.sched.lock().unwrap_or_else(|e| e.into_inner());
         if self.base_of.contains(&Some(k)) {
-            let starts: Vec<u64> = (s.waiting.iter())
-                .filter(|&&j| self.base_of[j] == Some(k))
-                .filter_map(|&j| latest_admitted(&forks, &self.list[j].cfg, params).map(|f| f.step))
-                .collect();
-            let recorded = forks.len();
-            let kept: Vec<Fork> = forks.into_iter().filter(|f| starts.contains(&f.step)).collect();
-            eprintln!(
-                "reproduce: {} keeps {} of its {recorded} saved states, at steps {starts:?}, for the cases that continue from it",
-                self.list[k].id,
-                kept.len()
-            );
-            s.forks.push((k, Arc::new(kept)));
+            s.forks.push((k, Arc::new(forks)));
         }
         // The forks are dropped once no waiting case needs them.
         let needed: Vec<usize> = s.waiting.iter().filter_map(|&j| self.base_of[j]).collect();
@@ -405,7 +392,12 @@ impl Queue<'_> {
         };
         while let Some((k, start)) = self.next() {
             let case = &self.list[k];
-            let record = self.base_of.contains(&Some(k));
+            // A base keeps only the saved states its cases will start from.
+            let followers: Vec<RunConfig> = (0..self.list.len())
+                .filter(|&j| self.base_of[j] == Some(k))
+                .map(|j| self.list[j].cfg.clone())
+                .collect();
+            let record = (!followers.is_empty()).then_some(followers);
             let t0 = Instant::now();
             let r = pool.install(|| run_case(case, out, params, start.as_deref().map(Vec::as_slice), record));
             let n = self.finished.fetch_add(1, Ordering::Relaxed) + 1;
@@ -413,7 +405,7 @@ impl Queue<'_> {
             let (r, forks) = match r {
                 Ok(r) => r,
                 Err(e) => {
-                    self.ended(k, Vec::new(), params);
+                    self.ended(k, Vec::new());
                     return self.stop(e);
                 }
             };
@@ -437,22 +429,30 @@ impl Queue<'_> {
                 // One failed case is reported, not allowed to sink the suite.
                 Err(e) => eprintln!("reproduce: [{n}/{of}] {:<26} FAILED: {e}", case.id),
             }
+            if self.base_of.contains(&Some(k)) {
+                let steps: Vec<u64> = forks.iter().map(|f| f.step).collect();
+                eprintln!(
+                    "reproduce: {} kept its saved states at steps {steps:?} for the cases that continue from it",
+                    case.id
+                );
+            }
             self.results.lock().unwrap_or_else(|e| e.into_inner()).push((k, r));
-            self.ended(k, forks, params);
+            self.ended(k, forks);
         }
     }
 }
 
 /// Runs one case into `out/runs/<id>` and writes its results and figures:
 /// from the latest of `forks` that admits it, else from the start;
-/// recording forks if `record`. Ok(Err) is a failed run (reported in the
+/// recording the forks that the runs in `record` will start from. Ok(Err)
+/// is a failed run (reported in the
 /// suite); Err is an output that could not be written (stops the suite).
 fn run_case(
     case: &Case,
     out: &Path,
     params: &ModelParams,
     forks: Option<&[Fork]>,
-    record: bool,
+    record: Option<Vec<RunConfig>>,
 ) -> Result<(CaseResult, Vec<Fork>), String> {
     let dir = out.join("runs").join(&case.id);
     let fork = forks.and_then(|f| latest_admitted(f, &case.cfg, params));
@@ -461,8 +461,9 @@ fn run_case(
         None => TensileTest::new(case.cfg.clone(), params.clone()),
     }
     .and_then(|mut t| {
-        if record {
+        if let Some(runs) = record {
             t.record_forks(FORK_EVERY)?;
+            t.keep_forks_only_for(runs)?;
         }
         Ok(t)
     })

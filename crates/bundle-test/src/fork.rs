@@ -51,6 +51,8 @@ pub(crate) struct ForkLog {
     every: u64,
     peak_ev_per_a: f64,
     saved: Vec<Fork>,
+    /// If set, only the latest fork admitting each of these is kept.
+    keep_for: Option<Vec<RunConfig>>,
     started: Instant,
     wall0: f64,
 }
@@ -117,6 +119,15 @@ pub fn latest_admitted<'a>(forks: &'a [Fork], cfg: &RunConfig, params: &ModelPar
     forks.iter().rev().find(|f| f.admits(cfg, params).is_ok())
 }
 
+/// Drops every fork of `forks` that is not the latest one admitting some
+/// run of `runs` (with `params`). Applied after each new fork this loses
+/// nothing: a fork that a later one has replaced for every run can never
+/// again be the latest admitted.
+pub fn keep_latest_admitted(forks: &mut Vec<Fork>, runs: &[RunConfig], params: &ModelParams) {
+    let keep: Vec<u64> = runs.iter().filter_map(|c| latest_admitted(forks, c, params).map(|f| f.step)).collect();
+    forks.retain(|f| keep.contains(&f.step));
+}
+
 impl TensileTest {
     /// Records forks from now on: at the end of the equilibration and every
     /// `every` steps of loading (ramp and pull). Only from the first step,
@@ -132,9 +143,22 @@ impl TensileTest {
             every,
             peak_ev_per_a: self.intact_link_peak(),
             saved: Vec::new(),
+            keep_for: None,
             started: Instant::now(),
             wall0: self.state.wall_seconds,
         });
+        Ok(())
+    }
+
+    /// Keeps, of the forks recorded from now on, only the latest that
+    /// admits each of `runs` (with this test's parameters), so that memory
+    /// holds at most one saved state per run instead of one per `every`
+    /// steps (3.35 MB each on the paper bundle). Needs
+    /// [`TensileTest::record_forks`] first.
+    pub fn keep_forks_only_for(&mut self, runs: Vec<RunConfig>) -> Result<(), RunError> {
+        let log =
+            self.forks.as_mut().ok_or_else(|| RunError::Input("keep_forks_only_for: no forks recorded".into()))?;
+        log.keep_for = Some(runs);
         Ok(())
     }
 
@@ -207,7 +231,12 @@ impl TensileTest {
         };
         let log = self.forks.as_mut().expect("checked above");
         log.peak_ev_per_a = peak;
-        log.saved.extend(fork);
+        if fork.is_some() {
+            log.saved.extend(fork);
+            if let Some(runs) = &log.keep_for {
+                keep_latest_admitted(&mut log.saved, runs, &self.params);
+            }
+        }
         Ok(())
     }
 }

@@ -157,6 +157,19 @@ fn forked_runs_equal_their_own_runs() {
             assert!(fork.before_loading);
         }
     }
+    // Keeping only what given runs need keeps exactly their latest admitted
+    // forks, and the same bits.
+    let runs: Vec<RunConfig> = [(1.0, 1.0), (0.5, 1.0), (2.0, 1.0), (1.0, 0.5)].map(|(a, v)| with(a, v)).into();
+    let mut lean = TensileTest::new(with(4.0, 1.0), p.clone()).unwrap();
+    lean.record_forks(100).unwrap();
+    lean.keep_forks_only_for(runs.clone()).unwrap();
+    assert_eq!(fingerprint(&lean.run().unwrap()), fingerprint(&sb));
+    let mut want: Vec<u64> = runs.iter().map(|c| latest_admitted(&forks, c, &p).unwrap().step).collect();
+    want.sort_unstable();
+    want.dedup();
+    let kept: Vec<u64> = lean.forks().iter().map(|f| f.step).collect();
+    println!("kept {kept:?} of {} forks", forks.len());
+    assert_eq!(kept, want);
     // Anything else that differs is refused, naming what.
     let mut other = with(1.0, 1.0);
     other.crosslinks.beta = 2.0;
