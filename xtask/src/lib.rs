@@ -397,7 +397,8 @@ impl Queue<'_> {
                 .filter(|&j| self.base_of[j] == Some(k))
                 .map(|j| self.list[j].cfg.clone())
                 .collect();
-            let record = (!followers.is_empty()).then_some(followers);
+            let is_base = !followers.is_empty();
+            let record = is_base.then_some(followers);
             let t0 = Instant::now();
             let r = pool.install(|| run_case(case, out, params, start.as_deref().map(Vec::as_slice), record));
             let n = self.finished.fetch_add(1, Ordering::Relaxed) + 1;
@@ -429,7 +430,7 @@ impl Queue<'_> {
                 // One failed case is reported, not allowed to sink the suite.
                 Err(e) => eprintln!("reproduce: [{n}/{of}] {:<26} FAILED: {e}", case.id),
             }
-            if self.base_of.contains(&Some(k)) {
+            if is_base {
                 let steps: Vec<u64> = forks.iter().map(|f| f.step).collect();
                 eprintln!(
                     "reproduce: {} kept its saved states at steps {steps:?} for the cases that continue from it",
@@ -445,8 +446,8 @@ impl Queue<'_> {
 /// Runs one case into `out/runs/<id>` and writes its results and figures:
 /// from the latest of `forks` that admits it, else from the start;
 /// recording the forks that the runs in `record` will start from. Ok(Err)
-/// is a failed run (reported in the
-/// suite); Err is an output that could not be written (stops the suite).
+/// is a failed run (reported in the suite); Err is an output that could
+/// not be written (stops the suite).
 fn run_case(
     case: &Case,
     out: &Path,
