@@ -160,9 +160,38 @@ fn workspace_root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().expect("xtask lives in the workspace").to_path_buf()
 }
 
+/// Jiffies of all CPUs since boot, (all states, steal), from Linux's
+/// /proc/stat; None elsewhere. Steal is time the VM's host ran other work
+/// on these CPUs, which slows every run on a shared machine.
+fn cpu_jiffies() -> Option<(u64, u64)> {
+    let stat = std::fs::read_to_string("/proc/stat").ok()?;
+    let line = stat.lines().find(|l| l.starts_with("cpu "))?;
+    // user nice system idle iowait irq softirq steal (guest time is within user).
+    let v: Vec<u64> = line.split_whitespace().skip(1).take(8).map(|x| x.parse().ok()).collect::<Option<_>>()?;
+    (v.len() == 8).then(|| (v.iter().sum(), v[7]))
+}
+
+/// The fraction of CPU time stolen between two [`cpu_jiffies`] readings.
+fn steal_fraction(before: Option<(u64, u64)>, after: Option<(u64, u64)>) -> Option<f64> {
+    let ((t0, s0), (t1, s1)) = (before?, after?);
+    (t1 > t0).then(|| s1.saturating_sub(s0) as f64 / (t1 - t0) as f64)
+}
+
+/// How the cases of a measured suite ran.
+#[derive(Clone, Copy)]
+struct Exec {
+    /// Cases at a time.
+    jobs: usize,
+    /// Threads per case.
+    threads: usize,
+    /// Fraction of CPU time stolen by the VM's host during the suite.
+    steal: Option<f64>,
+}
+
 /// Runs the suite; returns the output folder.
 pub fn reproduce(opts: &Options) -> Result<PathBuf, String> {
     let t_suite = Instant::now();
+    let cpu0 = cpu_jiffies();
     let root = workspace_root();
     let out = opts.out.clone().unwrap_or_else(|| {
         if opts.quick {
@@ -220,7 +249,8 @@ pub fn reproduce(opts: &Options) -> Result<PathBuf, String> {
     );
     let bases = if opts.no_share { vec![None; list.len()] } else { fork_bases(&list) };
     let ran = run_cases(&list, &bases, &pending, &out, &params, (jobs, per_job))?;
-    let exec = (!pending.is_empty()).then_some((jobs, per_job));
+    let steal = steal_fraction(cpu0, cpu_jiffies());
+    let exec = (!pending.is_empty()).then_some(Exec { jobs, threads: per_job, steal });
     for (k, r) in ran {
         slots[k] = Some(r);
     }
@@ -570,7 +600,7 @@ fn report(
     outcome: Outcome,
     calib: &cnt_calib::CalibReport,
     suite_seconds: f64,
-    exec: Option<(usize, usize)>,
+    exec: Option<Exec>,
 ) -> Result<(), String> {
     let Outcome { done, failed, pulls } = outcome;
     // Table I over seeds.
@@ -782,12 +812,13 @@ fn report(
         1e3 * run_seconds / (total_steps - shared).max(1) as f64,
     );
     let _ = match exec {
-        Some((jobs, threads)) => writeln!(
+        Some(Exec { jobs, threads, steal }) => writeln!(
             r,
-            "Suite wall time, calibration and pull-outs included: {suite_seconds:.0} s ({:.1} min), {jobs} run(s) at a time with {threads} thread(s) each, so {:.2} ms of suite time per step ({:.2} per computed step). A run's own ms/step (table \"Every run\") is measured with {threads} thread(s) per run. docs/performance.md has the benchmarks.",
+            "Suite wall time, calibration and pull-outs included: {suite_seconds:.0} s ({:.1} min), {jobs} run(s) at a time with {threads} thread(s) each, so {:.2} ms of suite time per step ({:.2} per computed step). A run's own ms/step (table \"Every run\") is measured with {threads} thread(s) per run. CPU steal during the suite (/proc/stat: time the virtual machine's host took these CPUs for other work, which slows every run on a shared machine): {}. docs/performance.md has the benchmarks.",
             suite_seconds / 60.0,
             1e3 * suite_seconds / steps,
             1e3 * suite_seconds / (total_steps - shared).max(1) as f64,
+            steal.map_or("not available on this system".into(), |f| format!("{:.1} %", 100.0 * f)),
         ),
         None => writeln!(
             r,
@@ -917,4 +948,20 @@ fn peak_at_end(d: &Done) -> bool {
 
 fn toml_of(cfg: &RunConfig) -> String {
     toml::to_string_pretty(cfg).expect("config serialises")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn steal_is_the_stolen_share_of_all_cpu_time() {
+        assert_eq!(steal_fraction(Some((1000, 10)), Some((3000, 210))), Some(0.1));
+        assert_eq!(steal_fraction(None, Some((3000, 210))), None);
+        assert_eq!(steal_fraction(Some((3000, 10)), Some((3000, 10))), None);
+        // This machine: a reading, with steal no larger than the total.
+        if let Some((total, steal)) = cpu_jiffies() {
+            assert!(steal <= total && total > 0);
+        }
+    }
 }

@@ -32,6 +32,7 @@ fn quick_suite_writes_report_and_table() {
         "Relaxation",
         "Ideal bundle",
         "Cost",
+        "CPU steal during the suite",
     ] {
         assert!(report.contains(needle), "report lacks {needle}");
     }
