@@ -39,6 +39,8 @@ pub mod slot {
 }
 
 /// The vdW law between rows.
+// One per simulation: a box would only add a pointer to follow per kernel call.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug)]
 pub enum VdwLaw {
     /// Anisotropic (paper or fitted set), prepared.

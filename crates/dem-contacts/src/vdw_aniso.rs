@@ -305,6 +305,12 @@ pub struct AnisoVdwLaw {
     /// The parameters.
     pub params: AnisoVdwParams,
     theta_poly: [f64; 6],
+    /// dΘ/dc = c · Σ_k dtheta_poly[k] y^k (2(k + 1) times Θ's coefficients).
+    dtheta_poly: [f64; 5],
+    /// 4εA, 4εB, 4εAα, 4εBβ (eV): V and dV/dD with no constant left to multiply.
+    radial_coef: [f64; 4],
+    /// L where w stops being constant, R·l_s (Å).
+    switch_a: f64,
     pow_alpha: NegPow,
     pow_beta: NegPow,
     pow_delta: NegPow,
@@ -351,9 +357,13 @@ impl AnisoVdwLaw {
                 theta_poly[d] += ck * polys[k + 1][d];
             }
         }
+        let (ka, kb) = (4.0 * p.eps_ev * p.a, 4.0 * p.eps_ev * p.b);
         Self {
             params: *p,
             theta_poly,
+            dtheta_poly: std::array::from_fn(|k| 2.0 * (k + 1) as f64 * theta_poly[k + 1]),
+            radial_coef: [ka, kb, ka * p.alpha, kb * p.beta],
+            switch_a: p.radius_a * p.w_switch,
             pow_alpha: NegPow::new(p.alpha),
             pow_beta: NegPow::new(p.beta),
             pow_delta: NegPow::new(-p.delta),
@@ -391,12 +401,12 @@ impl AnisoVdwLaw {
         let inv: [f64; W] = std::array::from_fn(|k| 1.0 / dd[k]);
         let ra = self.pow_alpha.eval_inv_lanes(&inv);
         let rb = self.pow_beta.eval_inv_lanes(&inv);
+        let [ka, kb, kaa, kbb] = self.radial_coef;
         let mut v = [0.0; W];
         let mut dv = [0.0; W];
         for k in 0..W {
-            let (ra, rb) = (p.a * ra[k], p.b * rb[k]);
-            dv[k] = 4.0 * p.eps_ev * (-p.alpha * ra + p.beta * rb) * inv[k];
-            v[k] = 4.0 * p.eps_ev * (ra - rb) + dv[k] * (d[k] - dd[k]);
+            dv[k] = (kbb * rb[k] - kaa * ra[k]) * inv[k];
+            v[k] = (ka * ra[k] - kb * rb[k]) + dv[k] * (d[k] - dd[k]);
         }
         (v, dv)
     }
@@ -407,8 +417,8 @@ impl AnisoVdwLaw {
         let y = c * c;
         let t = &self.theta_poly;
         let th = t[0] + y * (t[1] + y * (t[2] + y * (t[3] + y * (t[4] + y * t[5]))));
-        let dy = t[1] + y * (2.0 * t[2] + y * (3.0 * t[3] + y * (4.0 * t[4] + y * 5.0 * t[5])));
-        (th, 2.0 * c * dy)
+        let d = &self.dtheta_poly;
+        (th, c * (d[0] + y * (d[1] + y * (d[2] + y * (d[3] + y * d[4])))))
     }
 
     /// Evaluates the contact between `a` (i) and `b` (j): forces, torques
@@ -455,6 +465,9 @@ impl AnisoVdwLaw {
     /// the taper and its slope are exactly 0, so every output is 0 too.
     #[inline(always)]
     fn kernel<const W: usize>(&self, x: &Lanes<W>) -> LanesOut<W> {
+        // The kernel's time follows its count of vector operations
+        // (docs/performance.md, item 27): shared factors are formed once and
+        // constants are folded in `new`.
         let p = &self.params;
         let [rx, ry, rz] = &x.r_a;
         let [ax, ay, az] = &x.axis_i;
@@ -467,11 +480,11 @@ impl AnisoVdwLaw {
         let mut inv_l = [0.0; W];
         let mut inv_m = [0.0; W];
         let mut c = [0.0; W];
-        let mut th = [0.0; W];
         let mut dth = [0.0; W];
         let mut inv_th = [0.0; W];
+        let mut inv_rth = [0.0; W];
         let mut dval = [0.0; W];
-        let t = &self.theta_poly;
+        let (t, dt) = (&self.theta_poly, &self.dtheta_poly);
         for k in 0..W {
             l[k] = (rx[k] * rx[k] + ry[k] * ry[k] + rz[k] * rz[k]).sqrt();
             let g0 = ax[k] * bx0[k] + ay[k] * by0[k] + az[k] * bz0[k];
@@ -490,47 +503,58 @@ impl AnisoVdwLaw {
             (cx[k], cy[k], cz[k]) = (sx * inv_m[k], sy * inv_m[k], sz * inv_m[k]);
             c[k] = (cx[k] * nx[k] + cy[k] * ny[k] + cz[k] * nz[k]).clamp(-1.0, 1.0);
             let y = c[k] * c[k];
-            th[k] = t[0] + y * (t[1] + y * (t[2] + y * (t[3] + y * (t[4] + y * t[5]))));
-            let dy = t[1] + y * (2.0 * t[2] + y * (3.0 * t[3] + y * (4.0 * t[4] + y * 5.0 * t[5])));
-            dth[k] = 2.0 * c[k] * dy;
-            inv_th[k] = 1.0 / th[k];
-            dval[k] = l[k] * self.inv_r * inv_th[k] - 2.0;
+            let th = t[0] + y * (t[1] + y * (t[2] + y * (t[3] + y * (t[4] + y * t[5]))));
+            dth[k] = c[k] * (dt[0] + y * (dt[1] + y * (dt[2] + y * (dt[3] + y * dt[4]))));
+            inv_th[k] = 1.0 / th;
+            inv_rth[k] = self.inv_r * inv_th[k];
+            dval[k] = l[k] * inv_rth[k] - 2.0;
         }
         let (v, dv) = self.radial_lanes(&dval);
         // w(L) = C_g max(L/R, l_s)^δ from 1/max(L/R, l_s); its slope is 0 below the switch.
         let inv_x: [f64; W] = std::array::from_fn(|k| (p.radius_a * inv_l[k]).min(self.inv_switch));
         let wa0 = self.pow_delta.eval_inv_lanes(&inv_x);
         let inv_span = 1.0 / (p.cutoff_a - p.taper_start_a);
+        let slope_span = -6.0 * inv_span;
+        let two_delta = 2.0 * p.delta;
         let mut o = LanesOut::<W>::default();
         for k in 0..W {
             let tt = ((l[k] - p.taper_start_a) * inv_span).clamp(0.0, 1.0);
             let w_t = 1.0 - tt * tt * (3.0 - 2.0 * tt);
-            let dw_t = -6.0 * tt * (1.0 - tt) * inv_span;
+            let dw_t = slope_span * tt * (1.0 - tt);
+            // G = 1 + 2 w s², s² = 1 − g²; ∂G/∂L = 2δ w s²/L above the switch.
             let wa = p.c_g * wa0[k];
-            let dwa = if l[k] * self.inv_r > p.w_switch { p.delta * wa * inv_l[k] } else { 0.0 };
-            let s2 = 1.0 - g[k] * g[k];
-            let gg = 1.0 + 2.0 * wa * s2;
-            o.energy_ev[k] = gg * w_t * v[k];
-            let inv_rth = self.inv_r * inv_th[k];
-            let u_l = 2.0 * dwa * s2 * w_t * v[k] + gg * dw_t * v[k] + gg * w_t * dv[k] * inv_rth;
-            let u_c = gg * w_t * dv[k] * (-l[k] * dth[k] * inv_rth * inv_th[k]);
-            let u_g = -4.0 * wa * g[k] * w_t * v[k];
-            // ∂U/∂x_j = U_L n + U_c (b3 − c n)/L
-            let (uc_l, uc_m) = (u_c * inv_l[k], u_c * inv_m[k]);
-            o.grad_j[0][k] = nx[k] * u_l + (cx[k] - nx[k] * c[k]) * uc_l;
-            o.grad_j[1][k] = ny[k] * u_l + (cy[k] - ny[k] * c[k]) * uc_l;
-            o.grad_j[2][k] = nz[k] * u_l + (cz[k] - nz[k] * c[k]) * uc_l;
-            // perp = n − b3 c; torques −(b × perp)·U_c/|b1 + b2| ∓ (b1 × b2)·U_g
-            let (px, py, pz) = (nx[k] - cx[k] * c[k], ny[k] - cy[k] * c[k], nz[k] - cz[k] * c[k]);
-            let b12x = (ay[k] * bz[k] - az[k] * by[k]) * u_g;
-            let b12y = (az[k] * bx[k] - ax[k] * bz[k]) * u_g;
-            let b12z = (ax[k] * by[k] - ay[k] * bx[k]) * u_g;
-            o.torque_i[0][k] = -((ay[k] * pz - az[k] * py) * uc_m + b12x);
-            o.torque_i[1][k] = -((az[k] * px - ax[k] * pz) * uc_m + b12y);
-            o.torque_i[2][k] = -((ax[k] * py - ay[k] * px) * uc_m + b12z);
-            o.torque_j[0][k] = -((by[k] * pz - bz[k] * py) * uc_m - b12x);
-            o.torque_j[1][k] = -((bz[k] * px - bx[k] * pz) * uc_m - b12y);
-            o.torque_j[2][k] = -((bx[k] * py - by[k] * px) * uc_m - b12z);
+            let ws2 = wa * (1.0 - g[k] * g[k]);
+            let gg = 1.0 + 2.0 * ws2;
+            let dg_l = if l[k] > self.switch_a { two_delta * ws2 * inv_l[k] } else { 0.0 };
+            let wv = w_t * v[k];
+            o.energy_ev[k] = gg * wv;
+            // ∂V/∂L at fixed θ, and U's derivatives in L, c (as −U_c) and g (as −U_g).
+            let dv_l = dv[k] * inv_rth[k];
+            let u_l = dg_l * wv + gg * (dw_t * v[k] + w_t * dv_l);
+            let neg_u_c = gg * w_t * dv_l * (l[k] * dth[k] * inv_th[k]);
+            let neg_u_g = 4.0 * wa * g[k] * wv;
+            // ∂U/∂x_j = U_L n + U_c (b3 − c n)/L = (U_L − c U_c/L) n + (U_c/L) b3
+            let neg_uc_l = neg_u_c * inv_l[k];
+            let h = u_l + c[k] * neg_uc_l;
+            o.grad_j[0][k] = nx[k] * h - cx[k] * neg_uc_l;
+            o.grad_j[1][k] = ny[k] * h - cy[k] * neg_uc_l;
+            o.grad_j[2][k] = nz[k] * h - cz[k] * neg_uc_l;
+            // With perp = n − b3 c: torque on i = b1 × (−U_c perp/|b1 + b2| − U_g b2),
+            // on j = b2 × (−U_c perp/|b1 + b2| − U_g b1).
+            let neg_uc_m = neg_u_c * inv_m[k];
+            let (px, py, pz) = (
+                (nx[k] - cx[k] * c[k]) * neg_uc_m,
+                (ny[k] - cy[k] * c[k]) * neg_uc_m,
+                (nz[k] - cz[k] * c[k]) * neg_uc_m,
+            );
+            let (ix, iy, iz) = (px + neg_u_g * bx[k], py + neg_u_g * by[k], pz + neg_u_g * bz[k]);
+            let (jx, jy, jz) = (px + neg_u_g * ax[k], py + neg_u_g * ay[k], pz + neg_u_g * az[k]);
+            o.torque_i[0][k] = ay[k] * iz - az[k] * iy;
+            o.torque_i[1][k] = az[k] * ix - ax[k] * iz;
+            o.torque_i[2][k] = ax[k] * iy - ay[k] * ix;
+            o.torque_j[0][k] = by[k] * jz - bz[k] * jy;
+            o.torque_j[1][k] = bz[k] * jx - bx[k] * jz;
+            o.torque_j[2][k] = bx[k] * jy - by[k] * jx;
         }
         o
     }
