@@ -166,46 +166,59 @@ impl PairLaw for InterRowLaw {
         // same bits.
         let (damped, rot_damped) = (self.viscous.c_ev_fs_per_a2 > 0.0, self.viscous.c_rot_ev_fs > 0.0);
         let axis = self.axis_fn(el);
-        let mut x = Lanes::<LANES>::default();
-        let mut ids = [(0usize, 0usize); LANES];
-        let mut lids = [(0u16, 0u16); LANES];
-        let mut flush = |x: &Lanes<LANES>, ids: &[(usize, usize)], lids: &[(u16, u16)], e: &mut Energies| {
-            let f = p.eval_soa(x);
-            for (k, (&(i, j), &lij)) in ids.iter().zip(lids).enumerate() {
-                e[self.slot] += f.energy_ev[k];
-                if rot_damped {
-                    let diss =
-                        viscous_relative(&self.viscous, &(el.vel[i] - el.vel[j]), &(el.omega[i] - el.omega[j])).0;
-                    sink.add(lij, &PairOut { cons: f.forces(k), diss });
-                } else {
-                    // viscous_relative's force, without its torques (zero here).
-                    let diss = damped.then(|| -(el.vel[i] - el.vel[j]) * self.viscous.c_ev_fs_per_a2);
-                    sink.add_without_diss_torque(lij, &f.forces(k), diss.as_ref());
+        let flush =
+            |x: &Lanes<LANES>, ids: &[(usize, usize)], lids: &[(u16, u16)], e: &mut Energies, sink: &mut PairSink| {
+                let f = p.eval_soa(x);
+                for (k, (&(i, j), &lij)) in ids.iter().zip(lids).enumerate() {
+                    e[self.slot] += f.energy_ev[k];
+                    if rot_damped {
+                        let diss =
+                            viscous_relative(&self.viscous, &(el.vel[i] - el.vel[j]), &(el.omega[i] - el.omega[j])).0;
+                        sink.add(lij, &PairOut { cons: f.forces(k), diss });
+                    } else {
+                        // viscous_relative's force, without its torques (zero here).
+                        let diss = damped.then(|| -(el.vel[i] - el.vel[j]) * self.viscous.c_ev_fs_per_a2);
+                        sink.add_without_diss_torque(lij, &f.forces(k), diss.as_ref());
+                    }
                 }
-            }
-        };
+            };
+        // Two lane buffers: a full buffer goes to the kernel only once the
+        // next one is full, so the kernel's vector loads read stores that
+        // have long left the store buffer. Flushed in fill order, so the
+        // sums get the same terms in the same order.
+        let mut x = [Lanes::<LANES>::default(); 2];
+        let mut ids = [[(0usize, 0usize); LANES]; 2];
+        let mut lids = [[(0u16, 0u16); LANES]; 2];
+        let (mut cur, mut pending) = (0, false);
         let mut len = 0;
         for (&(i, j), &lij) in pairs.iter().zip(local) {
             let (i, j) = (i as usize, j as usize);
             let r = el.pos[j] - el.pos[i];
             if r.norm_squared() < cut2_a2 {
-                x.set(len, &r, &axis(i), &axis(j));
-                ids[len] = (i, j);
-                lids[len] = lij;
+                x[cur].set(len, &r, &axis(i), &axis(j));
+                ids[cur][len] = (i, j);
+                lids[cur][len] = lij;
                 len += 1;
                 if len == LANES {
-                    flush(&x, &ids, &lids, e);
+                    if pending {
+                        flush(&x[1 - cur], &ids[1 - cur], &lids[1 - cur], e, sink);
+                    }
+                    pending = true;
+                    cur = 1 - cur;
                     len = 0;
                 }
             }
         }
+        if pending {
+            flush(&x[1 - cur], &ids[1 - cur], &lids[1 - cur], e, sink);
+        }
         if len > 0 {
             // The lanes past the last pair repeat it; their results are dropped.
-            let (i, j) = ids[len - 1];
+            let (i, j) = ids[cur][len - 1];
             for k in len..LANES {
-                x.set(k, &(el.pos[j] - el.pos[i]), &axis(i), &axis(j));
+                x[cur].set(k, &(el.pos[j] - el.pos[i]), &axis(i), &axis(j));
             }
-            flush(&x, &ids[..len], &lids[..len], e);
+            flush(&x[cur], &ids[cur][..len], &lids[cur][..len], e, sink);
         }
     }
 }
