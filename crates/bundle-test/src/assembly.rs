@@ -191,11 +191,16 @@ impl PairLaw for InterRowLaw {
         let mut lids = [[(0u16, 0u16); LANES]; 2];
         let (mut cur, mut pending) = (0, false);
         let mut len = 0;
+        // The list runs by i: i's position and axis are read once per run.
+        let (mut last_i, mut pos_i, mut axis_i) = (usize::MAX, Vec3::zeros(), Vec3::zeros());
         for (&(i, j), &lij) in pairs.iter().zip(local) {
             let (i, j) = (i as usize, j as usize);
-            let r = el.pos[j] - el.pos[i];
+            if i != last_i {
+                (last_i, pos_i, axis_i) = (i, el.pos[i], axis(i));
+            }
+            let r = el.pos[j] - pos_i;
             if r.norm_squared() < cut2_a2 {
-                x[cur].set(len, &r, &axis(i), &axis(j));
+                x[cur].set(len, &r, &axis_i, &axis(j));
                 ids[cur][len] = (i, j);
                 lids[cur][len] = lij;
                 len += 1;
