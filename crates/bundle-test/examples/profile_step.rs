@@ -3,12 +3,19 @@
 //!
 //! `cargo run --release -p bundle-test --example profile_step -- [steps] [tubes per row] [warm-up steps] [vdw set]`
 //! (defaults 500, 4 = the paper bundle, 200, `paper`; `fitted` calibrates
-//! first and uses the fitted vdW set).
+//! first and uses the fitted vdW set). Runs inside a thread pool of
+//! RAYON_NUM_THREADS threads, as the reproduction suite runs its cases, so
+//! that the parallel passes start on a pool thread.
 
 use bundle_test::{build, RunConfig};
 use cnt_calib::ModelParams;
 
 fn main() {
+    let pool = rayon::ThreadPoolBuilder::new().build().expect("thread pool");
+    pool.install(profile);
+}
+
+fn profile() {
     let arg = |k: usize, default: u64| std::env::args().nth(k).and_then(|s| s.parse().ok()).unwrap_or(default);
     let steps = arg(1, 500);
     let mut cfg = RunConfig::paper();
