@@ -171,12 +171,21 @@ impl NegPow {
 /// operation, so each instruction set gives the same bits.
 #[inline(always)]
 pub fn pow_lanes<const W: usize>(x: &[f64; W], p: f64) -> [f64; W] {
+    let ln = ln_lanes(x);
+    exp_lanes(&std::array::from_fn(|j| p * ln[j]))
+}
+
+// ln 2 split so that k · LN2_HI is exact for |k| < 2^11.
+const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
+const TWO52: f64 = 4_503_599_627_370_496.0;
+
+/// ln x on every lane for positive normal x (the first half of
+/// [`pow_lanes`]; two powers of one x share it).
+#[inline(always)]
+fn ln_lanes<const W: usize>(x: &[f64; W]) -> [f64; W] {
     const SQRT2: f64 = std::f64::consts::SQRT_2;
-    // ln 2 split so that k · LN2_HI is exact for |k| < 2^11.
-    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
-    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
-    const TWO52: f64 = 4_503_599_627_370_496.0;
-    // 1/3, 1/5, …, 1/21 (series of atanh) and 1/1!, …, 1/13! (Taylor of exp).
+    // 1/3, 1/5, …, 1/21: the series of atanh.
     const ATANH: [f64; 10] = [
         0.3333333333333333,
         0.2,
@@ -189,6 +198,30 @@ pub fn pow_lanes<const W: usize>(x: &[f64; W], p: f64) -> [f64; W] {
         0.05263157894736842,
         0.047619047619047616,
     ];
+    // ln x = k ln 2 + ln m, m in [1/√2, √2): exponent and mantissa from the bits.
+    std::array::from_fn(|j| {
+        let bits = x[j].to_bits();
+        let biased = f64::from_bits(0x4330_0000_0000_0000 | (bits >> 52)) - TWO52;
+        let m1 = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+        let big = m1 > SQRT2;
+        let m = if big { 0.5 * m1 } else { m1 };
+        let k = biased - 1023.0 + if big { 1.0 } else { 0.0 };
+        // ln m = 2 atanh(s), s = (m − 1)/(m + 1), |s| ≤ 0.1716: series to s^21.
+        let s = (m - 1.0) / (m + 1.0);
+        let z = s * s;
+        let mut q = ATANH[9];
+        for c in ATANH[..9].iter().rev() {
+            q = c + z * q;
+        }
+        let ln_m = 2.0 * s + 2.0 * s * z * q;
+        k * LN2_HI + (ln_m + k * LN2_LO)
+    })
+}
+
+/// e^y on every lane for |y| < 700 (the second half of [`pow_lanes`]).
+#[inline(always)]
+fn exp_lanes<const W: usize>(y: &[f64; W]) -> [f64; W] {
+    // 1/1!, …, 1/13!: the Taylor series of exp.
     const INV_FACT: [f64; 13] = [
         1.0,
         0.5,
@@ -204,29 +237,9 @@ pub fn pow_lanes<const W: usize>(x: &[f64; W], p: f64) -> [f64; W] {
         2.08767569878681e-09,
         1.6059043836821613e-10,
     ];
-    // ln x = k ln 2 + ln m, m in [1/√2, √2): exponent and mantissa from the bits.
-    let mut y = [0.0; W];
-    for j in 0..W {
-        let bits = x[j].to_bits();
-        let biased = f64::from_bits(0x4330_0000_0000_0000 | (bits >> 52)) - TWO52;
-        let m1 = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
-        let big = m1 > SQRT2;
-        let m = if big { 0.5 * m1 } else { m1 };
-        let k = biased - 1023.0 + if big { 1.0 } else { 0.0 };
-        // ln m = 2 atanh(s), s = (m − 1)/(m + 1), |s| ≤ 0.1716: series to s^21.
-        let s = (m - 1.0) / (m + 1.0);
-        let z = s * s;
-        let mut q = ATANH[9];
-        for c in ATANH[..9].iter().rev() {
-            q = c + z * q;
-        }
-        let ln_m = 2.0 * s + 2.0 * s * z * q;
-        y[j] = p * (k * LN2_HI + (ln_m + k * LN2_LO));
-    }
     // e^y = 2^n e^r, n = round(y / ln 2) by the 1.5·2^52 trick (round to
     // nearest without an SSE4.1 instruction), |r| ≤ ln 2 / 2: Taylor to r^13.
-    let mut out = [0.0; W];
-    for j in 0..W {
+    std::array::from_fn(|j| {
         let yc = y[j].clamp(-700.0, 700.0);
         let shifted = yc * std::f64::consts::LOG2_E + 1.5 * TWO52;
         let n = shifted - 1.5 * TWO52;
@@ -238,9 +251,8 @@ pub fn pow_lanes<const W: usize>(x: &[f64; W], p: f64) -> [f64; W] {
         let e = 1.0 + r * e;
         // 2^n from n's bits in the shifted sum (n is its low mantissa bits).
         let n_int = shifted.to_bits().wrapping_sub((1.5 * TWO52).to_bits());
-        out[j] = e * f64::from_bits(n_int.wrapping_add(1023) << 52);
-    }
-    out
+        e * f64::from_bits(n_int.wrapping_add(1023) << 52)
+    })
 }
 
 /// V(D) and dV/dD of the radial part (eV), with the linear close-range continuation.
@@ -399,8 +411,14 @@ impl AnisoVdwLaw {
         let p = &self.params;
         let dd: [f64; W] = std::array::from_fn(|k| d[k].max(p.core_d));
         let inv: [f64; W] = std::array::from_fn(|k| 1.0 / dd[k]);
-        let ra = self.pow_alpha.eval_inv_lanes(&inv);
-        let rb = self.pow_beta.eval_inv_lanes(&inv);
+        let (ra, rb) = match (self.pow_alpha, self.pow_beta) {
+            // Two real powers of one D share its logarithm (the same bits as two pow_lanes).
+            (NegPow::Real(alpha), NegPow::Real(beta)) => {
+                let ln = ln_lanes(&inv);
+                (exp_lanes(&std::array::from_fn(|k| alpha * ln[k])), exp_lanes(&std::array::from_fn(|k| beta * ln[k])))
+            }
+            _ => (self.pow_alpha.eval_inv_lanes(&inv), self.pow_beta.eval_inv_lanes(&inv)),
+        };
         let [ka, kb, kaa, kbb] = self.radial_coef;
         let mut v = [0.0; W];
         let mut dv = [0.0; W];
