@@ -231,8 +231,8 @@ impl TensileTest {
         };
         let log = self.forks.as_mut().expect("checked above");
         log.peak_ev_per_a = peak;
-        if fork.is_some() {
-            log.saved.extend(fork);
+        if let Some(fork) = fork {
+            log.saved.push(fork);
             if let Some(runs) = &log.keep_for {
                 keep_latest_admitted(&mut log.saved, runs, &self.params);
             }
