@@ -3,7 +3,7 @@
 
 use cnt_calib::ModelParams;
 use dem_contacts::adapters::{CrosslinkLaw, EndContactLaw, EvmBondLaw, ModeSlots, ParallelBondLaw};
-use dem_contacts::vdw_aniso::{Lanes, LANES};
+use dem_contacts::vdw_aniso::{Lanes, LanesOut, LANES};
 use dem_contacts::{
     vdw_iso, viscous, viscous_relative, AnisoVdwLaw, CrosslinkParams, CrosslinkState, EndContactParams, EvmState,
     IsoVdwParams, ParallelBondParams, ParallelBondState, ViscousParams,
@@ -166,9 +166,10 @@ impl PairLaw for InterRowLaw {
         // same bits.
         let (damped, rot_damped) = (self.viscous.c_ev_fs_per_a2 > 0.0, self.viscous.c_rot_ev_fs > 0.0);
         let axis = self.axis_fn(el);
-        let flush =
+        let mut f = LanesOut::<LANES>::default();
+        let mut flush =
             |x: &Lanes<LANES>, ids: &[(usize, usize)], lids: &[(u16, u16)], e: &mut Energies, sink: &mut PairSink| {
-                let f = p.eval_soa(x);
+                p.eval_soa_into(x, &mut f);
                 for (k, (&(i, j), &lij)) in ids.iter().zip(lids).enumerate() {
                     e[self.slot] += f.energy_ev[k];
                     if rot_damped {

@@ -3,7 +3,7 @@
 //! re-exported, and the one conversion from a kernel's lane outputs to
 //! [`PairForces`].
 
-pub use dem_core::simd::{run, Isa};
+pub use dem_core::simd::{run, run_io, Isa};
 use dem_core::{PairForces, Vec3};
 
 /// Lane k of a kernel's structure-of-arrays outputs as forces and torques on

@@ -449,7 +449,8 @@ impl AnisoVdwLaw {
         }
         let mut x = Lanes::<1>::default();
         x.set(0, &r, &a.axis(), &b.axis());
-        let o = self.kernel(&x);
+        let mut o = LanesOut::<1>::default();
+        self.kernel(&x, &mut o);
         (o.forces(0), o.energy_ev[0])
     }
 
@@ -470,10 +471,23 @@ impl AnisoVdwLaw {
     /// fast path of the step loop); same arithmetic as [`AnisoVdwLaw::eval`].
     #[inline]
     pub fn eval_soa(&self, x: &Lanes<LANES>) -> LanesOut<LANES> {
-        crate::simd::run(
+        let mut o = LanesOut::default();
+        self.eval_soa_into(x, &mut o);
+        o
+    }
+
+    /// [`AnisoVdwLaw::eval_soa`] writing every output into `o`, so that the
+    /// step loop reuses one output block instead of receiving a copy of the
+    /// kernel's 1.3 KB result on every call (docs/performance.md, item 32).
+    #[inline]
+    pub fn eval_soa_into(&self, x: &Lanes<LANES>, o: &mut LanesOut<LANES>) {
+        crate::simd::run_io(
             self.isa,
+            self,
+            x,
+            o,
             #[inline(always)]
-            || self.kernel(x),
+            |law, x, o| law.kernel(x, o),
         )
     }
 
@@ -482,7 +496,7 @@ impl AnisoVdwLaw {
     /// one SSE2 register; nothing branches on the data. Beyond the cutoff
     /// the taper and its slope are exactly 0, so every output is 0 too.
     #[inline(always)]
-    fn kernel<const W: usize>(&self, x: &Lanes<W>) -> LanesOut<W> {
+    fn kernel<const W: usize>(&self, x: &Lanes<W>, o: &mut LanesOut<W>) {
         // The kernel's time follows its count of vector operations
         // (docs/performance.md, item 27): shared factors are formed once and
         // constants are folded in `new`.
@@ -534,7 +548,6 @@ impl AnisoVdwLaw {
         let inv_span = 1.0 / (p.cutoff_a - p.taper_start_a);
         let slope_span = -6.0 * inv_span;
         let two_delta = 2.0 * p.delta;
-        let mut o = LanesOut::<W>::default();
         for k in 0..W {
             let tt = ((l[k] - p.taper_start_a) * inv_span).clamp(0.0, 1.0);
             let w_t = 1.0 - tt * tt * (3.0 - 2.0 * tt);
@@ -574,7 +587,6 @@ impl AnisoVdwLaw {
             o.torque_j[1][k] = bz[k] * jx - bx[k] * jz;
             o.torque_j[2][k] = bx[k] * jy - by[k] * jx;
         }
-        o
     }
 }
 

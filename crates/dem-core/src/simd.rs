@@ -59,6 +59,28 @@ pub fn run<R>(isa: Isa, f: impl FnOnce() -> R) -> R {
     f()
 }
 
+/// Runs `f(s, x, o)` compiled for `isa`, like [`run`], with the kernel's
+/// state `s`, inputs `x` and outputs `o` passed as parameters of the wide
+/// function, not captured by the closure: parameters carry the compiler's
+/// no-alias facts and captures do not. Measured on the vdW kernel
+/// (docs/performance.md, item 32): `o` captured ran 1.5 % slower than
+/// returning the result by value, `o` as a parameter 5 % faster.
+#[inline]
+pub fn run_io<S: ?Sized, I: ?Sized, O: ?Sized, R>(
+    isa: Isa,
+    s: &S,
+    x: &I,
+    o: &mut O,
+    f: impl FnOnce(&S, &I, &mut O) -> R,
+) -> R {
+    #[cfg(target_arch = "x86_64")]
+    if isa != Isa::Baseline && isa.available() {
+        return wide::run_io(isa, s, x, o, f);
+    }
+    let _ = isa;
+    f(s, x, o)
+}
+
 /// a × b in nalgebra's operation order, on arrays (for lane kernels that
 /// must give nalgebra's bits).
 #[inline(always)]
@@ -92,6 +114,38 @@ mod wide {
     #[target_feature(enable = "avx512f")]
     fn avx512<R>(f: impl FnOnce() -> R) -> R {
         f()
+    }
+
+    #[target_feature(enable = "avx2")]
+    fn avx2_io<S: ?Sized, I: ?Sized, O: ?Sized, R>(s: &S, x: &I, o: &mut O, f: impl FnOnce(&S, &I, &mut O) -> R) -> R {
+        f(s, x, o)
+    }
+
+    #[target_feature(enable = "avx512f")]
+    fn avx512_io<S: ?Sized, I: ?Sized, O: ?Sized, R>(
+        s: &S,
+        x: &I,
+        o: &mut O,
+        f: impl FnOnce(&S, &I, &mut O) -> R,
+    ) -> R {
+        f(s, x, o)
+    }
+
+    #[inline]
+    pub(super) fn run_io<S: ?Sized, I: ?Sized, O: ?Sized, R>(
+        isa: Isa,
+        s: &S,
+        x: &I,
+        o: &mut O,
+        f: impl FnOnce(&S, &I, &mut O) -> R,
+    ) -> R {
+        match isa {
+            // SAFETY: the caller checked `isa.available()`.
+            Isa::Avx512 => unsafe { avx512_io(s, x, o, f) },
+            // SAFETY: as above.
+            Isa::Avx2 => unsafe { avx2_io(s, x, o, f) },
+            Isa::Baseline => f(s, x, o),
+        }
     }
 
     #[inline]
