@@ -82,6 +82,23 @@ impl Default for AnisoVdwParams {
     }
 }
 
+/// a·b + c rounded once (a fused multiply-add). One instruction where the
+/// kernel is compiled for AVX2 or AVX-512; on the baseline build a libm
+/// call, correctly rounded too, so every instruction set gives the same
+/// bits. The kernel's time follows its operation count
+/// (docs/performance.md, item 33).
+#[inline(always)]
+fn fma(a: f64, b: f64, c: f64) -> f64 {
+    a.mul_add(b, c)
+}
+
+/// a·b + c·d with the second product fused (the form of the kernel's dot
+/// and cross products).
+#[inline(always)]
+fn fma2(a: f64, b: f64, c: f64, d: f64) -> f64 {
+    fma(c, d, a * b)
+}
+
 /// x^n for n ≥ 0 by repeated squaring (inlined; no library call).
 #[inline(always)]
 fn pow_u(mut x: f64, mut n: u32) -> f64 {
@@ -210,11 +227,12 @@ fn ln_lanes<const W: usize>(x: &[f64; W]) -> [f64; W] {
         let s = (m - 1.0) / (m + 1.0);
         let z = s * s;
         let mut q = ATANH[9];
-        for c in ATANH[..9].iter().rev() {
-            q = c + z * q;
+        for &c in ATANH[..9].iter().rev() {
+            q = fma(z, q, c);
         }
-        let ln_m = 2.0 * s + 2.0 * s * z * q;
-        k * LN2_HI + (ln_m + k * LN2_LO)
+        let two_s = 2.0 * s;
+        let ln_m = fma(two_s * z, q, two_s);
+        fma(k, LN2_HI, fma(k, LN2_LO, ln_m))
     })
 }
 
@@ -241,14 +259,14 @@ fn exp_lanes<const W: usize>(y: &[f64; W]) -> [f64; W] {
     // nearest without an SSE4.1 instruction), |r| ≤ ln 2 / 2: Taylor to r^13.
     std::array::from_fn(|j| {
         let yc = y[j].clamp(-700.0, 700.0);
-        let shifted = yc * std::f64::consts::LOG2_E + 1.5 * TWO52;
+        let shifted = fma(yc, std::f64::consts::LOG2_E, 1.5 * TWO52);
         let n = shifted - 1.5 * TWO52;
-        let r = (yc - n * LN2_HI) - n * LN2_LO;
+        let r = fma(-n, LN2_LO, fma(-n, LN2_HI, yc));
         let mut e = INV_FACT[12];
-        for c in INV_FACT[..12].iter().rev() {
-            e = c + r * e;
+        for &c in INV_FACT[..12].iter().rev() {
+            e = fma(r, e, c);
         }
-        let e = 1.0 + r * e;
+        let e = fma(r, e, 1.0);
         // 2^n from n's bits in the shifted sum (n is its low mantissa bits).
         let n_int = shifted.to_bits().wrapping_sub((1.5 * TWO52).to_bits());
         e * f64::from_bits(n_int.wrapping_add(1023) << 52)
@@ -423,20 +441,19 @@ impl AnisoVdwLaw {
         let mut v = [0.0; W];
         let mut dv = [0.0; W];
         for k in 0..W {
-            dv[k] = (kbb * rb[k] - kaa * ra[k]) * inv[k];
-            v[k] = (ka * ra[k] - kb * rb[k]) + dv[k] * (d[k] - dd[k]);
+            dv[k] = fma(kbb, rb[k], -(kaa * ra[k])) * inv[k];
+            v[k] = fma(dv[k], d[k] - dd[k], fma(ka, ra[k], -(kb * rb[k])));
         }
         (v, dv)
     }
 
-    /// Θ and dΘ/dc at c = cos θ.
-    #[inline]
+    /// Θ and dΘ/dc at c = cos θ (the kernel's own evaluation).
+    #[inline(always)]
     pub fn theta(&self, c: f64) -> (f64, f64) {
         let y = c * c;
-        let t = &self.theta_poly;
-        let th = t[0] + y * (t[1] + y * (t[2] + y * (t[3] + y * (t[4] + y * t[5]))));
-        let d = &self.dtheta_poly;
-        (th, c * (d[0] + y * (d[1] + y * (d[2] + y * (d[3] + y * d[4])))))
+        let (t, d) = (&self.theta_poly, &self.dtheta_poly);
+        let th = fma(y, fma(y, fma(y, fma(y, fma(y, t[5], t[4]), t[3]), t[2]), t[1]), t[0]);
+        (th, c * fma(y, fma(y, fma(y, fma(y, d[4], d[3]), d[2]), d[1]), d[0]))
     }
 
     /// Evaluates the contact between `a` (i) and `b` (j): forces, torques
@@ -450,7 +467,16 @@ impl AnisoVdwLaw {
         let mut x = Lanes::<1>::default();
         x.set(0, &r, &a.axis(), &b.axis());
         let mut o = LanesOut::<1>::default();
-        self.kernel(&x, &mut o);
+        // Through the wide build too: its fused multiply-adds are single
+        // instructions, the baseline's are library calls.
+        crate::simd::run_io(
+            self.isa,
+            self,
+            &x,
+            &mut o,
+            #[inline(always)]
+            |law, x, o| law.kernel(x, o),
+        );
         (o.forces(0), o.energy_ev[0])
     }
 
@@ -516,30 +542,28 @@ impl AnisoVdwLaw {
         let mut inv_th = [0.0; W];
         let mut inv_rth = [0.0; W];
         let mut dval = [0.0; W];
-        let (t, dt) = (&self.theta_poly, &self.dtheta_poly);
         for k in 0..W {
-            l[k] = (rx[k] * rx[k] + ry[k] * ry[k] + rz[k] * rz[k]).sqrt();
-            let g0 = ax[k] * bx0[k] + ay[k] * by0[k] + az[k] * bz0[k];
+            l[k] = fma(rz[k], rz[k], fma2(rx[k], rx[k], ry[k], ry[k])).sqrt();
+            let g0 = fma(az[k], bz0[k], fma2(ax[k], bx0[k], ay[k], by0[k]));
             // Flip b2 so that cos γ ≥ 0 (a select, not a branch).
             let sgn = if g0 < 0.0 { -1.0 } else { 1.0 };
             (bx[k], by[k], bz[k]) = (bx0[k] * sgn, by0[k] * sgn, bz0[k] * sgn);
             g[k] = (g0 * sgn).min(1.0);
             let (sx, sy, sz) = (ax[k] + bx[k], ay[k] + by[k], az[k] + bz[k]);
             // |b1 + b2| ≥ √2 because g ≥ 0; one division for both 1/L and 1/|b1 + b2|.
-            let m = (sx * sx + sy * sy + sz * sz).sqrt();
+            let m = fma(sz, sz, fma2(sx, sx, sy, sy)).sqrt();
             let q = 1.0 / (l[k] * m);
             inv_l[k] = m * q;
             inv_m[k] = l[k] * q;
             (nx[k], ny[k], nz[k]) = (rx[k] * inv_l[k], ry[k] * inv_l[k], rz[k] * inv_l[k]);
             // b3 = (b1 + b2)/|b1 + b2|
             (cx[k], cy[k], cz[k]) = (sx * inv_m[k], sy * inv_m[k], sz * inv_m[k]);
-            c[k] = (cx[k] * nx[k] + cy[k] * ny[k] + cz[k] * nz[k]).clamp(-1.0, 1.0);
-            let y = c[k] * c[k];
-            let th = t[0] + y * (t[1] + y * (t[2] + y * (t[3] + y * (t[4] + y * t[5]))));
-            dth[k] = c[k] * (dt[0] + y * (dt[1] + y * (dt[2] + y * (dt[3] + y * dt[4]))));
+            c[k] = fma(cz[k], nz[k], fma2(cx[k], nx[k], cy[k], ny[k])).clamp(-1.0, 1.0);
+            let th;
+            (th, dth[k]) = self.theta(c[k]);
             inv_th[k] = 1.0 / th;
             inv_rth[k] = self.inv_r * inv_th[k];
-            dval[k] = l[k] * inv_rth[k] - 2.0;
+            dval[k] = fma(l[k], inv_rth[k], -2.0);
         }
         let (v, dv) = self.radial_lanes(&dval);
         // w(L) = C_g max(L/R, l_s)^δ from 1/max(L/R, l_s); its slope is 0 below the switch.
@@ -550,42 +574,42 @@ impl AnisoVdwLaw {
         let two_delta = 2.0 * p.delta;
         for k in 0..W {
             let tt = ((l[k] - p.taper_start_a) * inv_span).clamp(0.0, 1.0);
-            let w_t = 1.0 - tt * tt * (3.0 - 2.0 * tt);
+            let w_t = fma(-(tt * tt), fma(-2.0, tt, 3.0), 1.0);
             let dw_t = slope_span * tt * (1.0 - tt);
             // G = 1 + 2 w s², s² = 1 − g²; ∂G/∂L = 2δ w s²/L above the switch.
             let wa = p.c_g * wa0[k];
-            let ws2 = wa * (1.0 - g[k] * g[k]);
-            let gg = 1.0 + 2.0 * ws2;
+            let ws2 = wa * fma(-g[k], g[k], 1.0);
+            let gg = fma(2.0, ws2, 1.0);
             let dg_l = if l[k] > self.switch_a { two_delta * ws2 * inv_l[k] } else { 0.0 };
             let wv = w_t * v[k];
             o.energy_ev[k] = gg * wv;
             // ∂V/∂L at fixed θ, and U's derivatives in L, c (as −U_c) and g (as −U_g).
             let dv_l = dv[k] * inv_rth[k];
-            let u_l = dg_l * wv + gg * (dw_t * v[k] + w_t * dv_l);
+            let u_l = fma(dg_l, wv, gg * fma2(dw_t, v[k], w_t, dv_l));
             let neg_u_c = gg * w_t * dv_l * (l[k] * dth[k] * inv_th[k]);
             let neg_u_g = 4.0 * wa * g[k] * wv;
             // ∂U/∂x_j = U_L n + U_c (b3 − c n)/L = (U_L − c U_c/L) n + (U_c/L) b3
             let neg_uc_l = neg_u_c * inv_l[k];
-            let h = u_l + c[k] * neg_uc_l;
-            o.grad_j[0][k] = nx[k] * h - cx[k] * neg_uc_l;
-            o.grad_j[1][k] = ny[k] * h - cy[k] * neg_uc_l;
-            o.grad_j[2][k] = nz[k] * h - cz[k] * neg_uc_l;
+            let h = fma(c[k], neg_uc_l, u_l);
+            o.grad_j[0][k] = fma(nx[k], h, -(cx[k] * neg_uc_l));
+            o.grad_j[1][k] = fma(ny[k], h, -(cy[k] * neg_uc_l));
+            o.grad_j[2][k] = fma(nz[k], h, -(cz[k] * neg_uc_l));
             // With perp = n − b3 c: torque on i = b1 × (−U_c perp/|b1 + b2| − U_g b2),
             // on j = b2 × (−U_c perp/|b1 + b2| − U_g b1).
             let neg_uc_m = neg_u_c * inv_m[k];
             let (px, py, pz) = (
-                (nx[k] - cx[k] * c[k]) * neg_uc_m,
-                (ny[k] - cy[k] * c[k]) * neg_uc_m,
-                (nz[k] - cz[k] * c[k]) * neg_uc_m,
+                fma(-cx[k], c[k], nx[k]) * neg_uc_m,
+                fma(-cy[k], c[k], ny[k]) * neg_uc_m,
+                fma(-cz[k], c[k], nz[k]) * neg_uc_m,
             );
-            let (ix, iy, iz) = (px + neg_u_g * bx[k], py + neg_u_g * by[k], pz + neg_u_g * bz[k]);
-            let (jx, jy, jz) = (px + neg_u_g * ax[k], py + neg_u_g * ay[k], pz + neg_u_g * az[k]);
-            o.torque_i[0][k] = ay[k] * iz - az[k] * iy;
-            o.torque_i[1][k] = az[k] * ix - ax[k] * iz;
-            o.torque_i[2][k] = ax[k] * iy - ay[k] * ix;
-            o.torque_j[0][k] = by[k] * jz - bz[k] * jy;
-            o.torque_j[1][k] = bz[k] * jx - bx[k] * jz;
-            o.torque_j[2][k] = bx[k] * jy - by[k] * jx;
+            let (ix, iy, iz) = (fma(neg_u_g, bx[k], px), fma(neg_u_g, by[k], py), fma(neg_u_g, bz[k], pz));
+            let (jx, jy, jz) = (fma(neg_u_g, ax[k], px), fma(neg_u_g, ay[k], py), fma(neg_u_g, az[k], pz));
+            o.torque_i[0][k] = fma2(ay[k], iz, -az[k], iy);
+            o.torque_i[1][k] = fma2(az[k], ix, -ax[k], iz);
+            o.torque_i[2][k] = fma2(ax[k], iy, -ay[k], ix);
+            o.torque_j[0][k] = fma2(by[k], jz, -bz[k], jy);
+            o.torque_j[1][k] = fma2(bz[k], jx, -bx[k], jz);
+            o.torque_j[2][k] = fma2(bx[k], jy, -by[k], jx);
         }
     }
 }

@@ -5,15 +5,17 @@
 //! function with wider vector units and picked when the CPU has them.
 
 /// Vector instruction set a multi-lane kernel runs with. Every choice gives
-/// the same bits: the kernels have no fused multiply-adds (Rust does not
-/// contract), and sqrt, division, min and max are exactly rounded.
+/// the same bits: Rust never fuses a multiply and an add on its own, the
+/// kernels' explicit fused multiply-adds (`mul_add`) are correctly rounded
+/// everywhere (one instruction with FMA, a libm call without), and sqrt,
+/// division, min and max are exactly rounded.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Isa {
     /// Whatever the build targets (SSE2 on a default x86-64 build).
     Baseline,
-    /// AVX2 (4 lanes per register).
+    /// AVX2 with FMA (4 lanes per register).
     Avx2,
-    /// AVX-512F (8 lanes per register).
+    /// AVX-512F, which includes FMA (8 lanes per register).
     Avx512,
 }
 
@@ -22,10 +24,10 @@ impl Isa {
     pub fn detect() -> Self {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx512f") {
+            if Isa::Avx512.available() {
                 return Isa::Avx512;
             }
-            if std::arch::is_x86_feature_detected!("avx2") {
+            if Isa::Avx2.available() {
                 return Isa::Avx2;
             }
         }
@@ -37,9 +39,9 @@ impl Isa {
         match self {
             Isa::Baseline => true,
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            Isa::Avx2 => std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma"),
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            Isa::Avx512 => std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("fma"),
             #[cfg(not(target_arch = "x86_64"))]
             _ => false,
         }
@@ -106,22 +108,22 @@ pub fn qmul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
 mod wide {
     use super::Isa;
 
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     fn avx2<R>(f: impl FnOnce() -> R) -> R {
         f()
     }
 
-    #[target_feature(enable = "avx512f")]
+    #[target_feature(enable = "avx512f,fma")]
     fn avx512<R>(f: impl FnOnce() -> R) -> R {
         f()
     }
 
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     fn avx2_io<S: ?Sized, I: ?Sized, O: ?Sized, R>(s: &S, x: &I, o: &mut O, f: impl FnOnce(&S, &I, &mut O) -> R) -> R {
         f(s, x, o)
     }
 
-    #[target_feature(enable = "avx512f")]
+    #[target_feature(enable = "avx512f,fma")]
     fn avx512_io<S: ?Sized, I: ?Sized, O: ?Sized, R>(
         s: &S,
         x: &I,
