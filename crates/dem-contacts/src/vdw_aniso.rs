@@ -469,14 +469,7 @@ impl AnisoVdwLaw {
         let mut o = LanesOut::<1>::default();
         // Through the wide build too: its fused multiply-adds are single
         // instructions, the baseline's are library calls.
-        crate::simd::run_io(
-            self.isa,
-            self,
-            &x,
-            &mut o,
-            #[inline(always)]
-            |law, x, o| law.kernel(x, o),
-        );
+        self.run_kernel(&x, &mut o);
         (o.forces(0), o.energy_ev[0])
     }
 
@@ -507,6 +500,13 @@ impl AnisoVdwLaw {
     /// kernel's 1.3 KB result on every call (docs/performance.md, item 32).
     #[inline]
     pub fn eval_soa_into(&self, x: &Lanes<LANES>, o: &mut LanesOut<LANES>) {
+        self.run_kernel(x, o);
+    }
+
+    /// The kernel compiled for the law's instruction set, with the law,
+    /// inputs and outputs as parameters of the wide function (`run_io`).
+    #[inline]
+    fn run_kernel<const W: usize>(&self, x: &Lanes<W>, o: &mut LanesOut<W>) {
         crate::simd::run_io(
             self.isa,
             self,

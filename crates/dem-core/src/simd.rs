@@ -51,22 +51,25 @@ impl Isa {
 /// Runs `f` compiled for `isa`. `f` must be a closure around `#[inline(always)]`
 /// kernels so that they are inlined into, and vectorised for, the wide
 /// function. An `isa` the CPU lacks runs the baseline build instead.
+/// ([`run_io`] with nothing passed.)
 #[inline]
 pub fn run<R>(isa: Isa, f: impl FnOnce() -> R) -> R {
-    #[cfg(target_arch = "x86_64")]
-    if isa != Isa::Baseline && isa.available() {
-        return wide::run(isa, f);
-    }
-    let _ = isa;
-    f()
+    run_io(
+        isa,
+        &(),
+        &(),
+        &mut (),
+        #[inline(always)]
+        |_, _, _| f(),
+    )
 }
 
 /// Runs `f(s, x, o)` compiled for `isa`, like [`run`], with the kernel's
 /// state `s`, inputs `x` and outputs `o` passed as parameters of the wide
 /// function, not captured by the closure: parameters carry the compiler's
 /// no-alias facts and captures do not. Measured on the vdW kernel
-/// (docs/performance.md, item 32): `o` captured ran 1.5 % slower than
-/// returning the result by value, `o` as a parameter 5 % faster.
+/// (docs/performance.md, item 32): `o` captured ran about 2 % slower than
+/// returning the result by value, `o` as a parameter 3–10 % faster.
 #[inline]
 pub fn run_io<S: ?Sized, I: ?Sized, O: ?Sized, R>(
     isa: Isa,
@@ -77,7 +80,7 @@ pub fn run_io<S: ?Sized, I: ?Sized, O: ?Sized, R>(
 ) -> R {
     #[cfg(target_arch = "x86_64")]
     if isa != Isa::Baseline && isa.available() {
-        return wide::run_io(isa, s, x, o, f);
+        return wide::run(isa, s, x, o, f);
     }
     let _ = isa;
     f(s, x, o)
@@ -102,39 +105,24 @@ pub fn qmul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
 }
 
 /// Calling a function with a `target_feature` needs `unsafe`; each call is
-/// behind the run-time check in [`run`].
+/// behind the run-time check in [`run_io`].
 #[cfg(target_arch = "x86_64")]
 #[allow(unsafe_code)]
 mod wide {
     use super::Isa;
 
     #[target_feature(enable = "avx2,fma")]
-    fn avx2<R>(f: impl FnOnce() -> R) -> R {
-        f()
-    }
-
-    #[target_feature(enable = "avx512f,fma")]
-    fn avx512<R>(f: impl FnOnce() -> R) -> R {
-        f()
-    }
-
-    #[target_feature(enable = "avx2,fma")]
-    fn avx2_io<S: ?Sized, I: ?Sized, O: ?Sized, R>(s: &S, x: &I, o: &mut O, f: impl FnOnce(&S, &I, &mut O) -> R) -> R {
+    fn avx2<S: ?Sized, I: ?Sized, O: ?Sized, R>(s: &S, x: &I, o: &mut O, f: impl FnOnce(&S, &I, &mut O) -> R) -> R {
         f(s, x, o)
     }
 
     #[target_feature(enable = "avx512f,fma")]
-    fn avx512_io<S: ?Sized, I: ?Sized, O: ?Sized, R>(
-        s: &S,
-        x: &I,
-        o: &mut O,
-        f: impl FnOnce(&S, &I, &mut O) -> R,
-    ) -> R {
+    fn avx512<S: ?Sized, I: ?Sized, O: ?Sized, R>(s: &S, x: &I, o: &mut O, f: impl FnOnce(&S, &I, &mut O) -> R) -> R {
         f(s, x, o)
     }
 
     #[inline]
-    pub(super) fn run_io<S: ?Sized, I: ?Sized, O: ?Sized, R>(
+    pub(super) fn run<S: ?Sized, I: ?Sized, O: ?Sized, R>(
         isa: Isa,
         s: &S,
         x: &I,
@@ -143,21 +131,10 @@ mod wide {
     ) -> R {
         match isa {
             // SAFETY: the caller checked `isa.available()`.
-            Isa::Avx512 => unsafe { avx512_io(s, x, o, f) },
+            Isa::Avx512 => unsafe { avx512(s, x, o, f) },
             // SAFETY: as above.
-            Isa::Avx2 => unsafe { avx2_io(s, x, o, f) },
+            Isa::Avx2 => unsafe { avx2(s, x, o, f) },
             Isa::Baseline => f(s, x, o),
-        }
-    }
-
-    #[inline]
-    pub(super) fn run<R>(isa: Isa, f: impl FnOnce() -> R) -> R {
-        match isa {
-            // SAFETY: the caller checked `isa.available()`.
-            Isa::Avx512 => unsafe { avx512(f) },
-            // SAFETY: as above.
-            Isa::Avx2 => unsafe { avx2(f) },
-            Isa::Baseline => f(),
         }
     }
 }
