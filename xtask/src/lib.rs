@@ -14,6 +14,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::Instant;
 
+use bundle_test::config::{LinkBasis, Stagger, VdwChoice};
 use bundle_test::fork::{comparable, latest_admitted};
 use bundle_test::output::{chains_projection, energy_plot, slip_map, write_results};
 use bundle_test::pullout::{pullout, Pullout};
@@ -116,16 +117,16 @@ fn cases(base: &RunConfig) -> Vec<Case> {
     }
     v.push(mk("sens-g0.2-nvdw-basis".into(), "sensitivity", &|c| {
         c.crosslinks.gamma = 0.2;
-        c.crosslinks.basis = "paper_nvdw".into();
+        c.crosslinks.basis = LinkBasis::PaperNvdw;
     }));
     v.push(mk("sens-g0.2-no-stagger".into(), "sensitivity", &|c| {
         c.crosslinks.gamma = 0.2;
-        c.bundle.stagger = "none".into();
+        c.bundle.stagger = Stagger::None;
     }));
     for g in [0.0, 0.2] {
         v.push(mk(format!("fitted-g{g}"), "vdw_sets", &|c| {
             c.crosslinks.gamma = g;
-            c.model.vdw = "fitted".into();
+            c.model.vdw = VdwChoice::Fitted;
         }));
     }
     // Sensitivity: each changes one thing against the γ = 0.2 (and γ = 0) seed-1 runs.
@@ -541,9 +542,9 @@ fn pullouts(out: &Path, base: &RunConfig, params: &ModelParams, opts: &Options) 
     }
     eprintln!("reproduce: pulling one tube out of a 7-tube bundle (anisotropic, then isotropic law) ...");
     let pull_speed = base.protocol.grip_speed_a_per_fs;
-    let pulls: Vec<Pullout> = ["paper", "isotropic"]
+    let pulls: Vec<Pullout> = [VdwChoice::Paper, VdwChoice::Isotropic]
         .iter()
-        .map(|law| pullout(base, params, law, if opts.quick { 12 } else { 20 }, pull_speed, 3.0 * 13.56))
+        .map(|&law| pullout(base, params, law, if opts.quick { 12 } else { 20 }, pull_speed, 3.0 * 13.56))
         .collect::<Result<_, _>>()
         .map_err(|e| e.to_string())?;
     write(out, "pullout.json", &serde_json::to_string(&pulls).expect("pull-outs serialise"))?;
@@ -689,7 +690,10 @@ fn report(
     }
     let pull_series: Vec<Series> = pulls
         .iter()
-        .map(|p| Series { label: if p.law == "paper" { "anisotropic" } else { "isotropic" }, points: &p.samples })
+        .map(|p| Series {
+            label: if p.law == VdwChoice::Paper { "anisotropic" } else { "isotropic" },
+            points: &p.samples,
+        })
         .collect();
     write(
         out,
@@ -774,7 +778,7 @@ fn report(
         let _ = writeln!(
             r,
             "- {}: mean drag {:.3} eV/Å, peak-to-peak {:.3} eV/Å over the second half",
-            if p.law == "paper" { "anisotropic" } else { "isotropic" },
+            if p.law == VdwChoice::Paper { "anisotropic" } else { "isotropic" },
             p.mean_force_ev_per_a,
             p.force_span_ev_per_a
         );

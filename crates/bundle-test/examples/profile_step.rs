@@ -23,7 +23,7 @@ fn profile() {
     cfg.bundle.tubes_per_row = arg(2, 4) as u32;
     let mut params = ModelParams::paper_defaults();
     if std::env::args().nth(4).as_deref() == Some("fitted") {
-        cfg.model.vdw = "fitted".into();
+        cfg.model.vdw = bundle_test::config::VdwChoice::Fitted;
         params.vdw_fitted = cnt_calib::run(&cnt_calib::CalibInputs::default()).expect("calibration").model.vdw_fitted;
     }
     let mut b = build(&cfg, &params).expect("paper bundle");

@@ -18,7 +18,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::config::{ConfigError, RunConfig};
+use crate::config::{choice_name, BondChoice, ConfigError, LinkBasis, LinkProfile, RunConfig, Stagger, VdwChoice};
 
 /// Ledger slot names.
 pub mod slot {
@@ -326,14 +326,14 @@ pub fn hex_rows(n: u32, r0: f64) -> Vec<(f64, f64, u32)> {
 
 fn row_offsets(cfg: &RunConfig, rows: usize) -> Vec<usize> {
     let s = cfg.bundle.segments_per_tube as usize;
-    match cfg.bundle.stagger.as_str() {
-        "regular" => (0..rows).map(|k| (k * s) / rows).collect(),
-        "random" => {
+    match cfg.bundle.stagger {
+        Stagger::Regular => (0..rows).map(|k| (k * s) / rows).collect(),
+        Stagger::Random => {
             use rand::Rng;
             let mut rng = ChaCha8Rng::seed_from_u64(cfg.crosslinks.seed ^ 0x5747_4745);
             (0..rows).map(|_| rng.gen_range(0..s)).collect()
         }
-        _ => vec![0; rows],
+        Stagger::None => vec![0; rows],
     }
 }
 
@@ -426,11 +426,15 @@ pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigErro
     let bracket = 3 + 9 * (b.tubes_per_side as usize - 1).pow(2);
     let n_vdw = 4 * per_row * bracket;
     let c = &cfg.crosslinks;
-    let basis = if c.basis == "paper_nvdw" { n_vdw } else { n_ff };
+    let basis = match c.basis {
+        LinkBasis::PaperNvdw => n_vdw,
+        LinkBasis::FaceToFace => n_ff,
+    };
     let n_links = (c.gamma * basis as f64).round() as usize;
     let n = b.tubes_per_side as f64;
     let apothem = r0 * 3f64.sqrt() / 2.0;
-    let in_shell = |r: usize| c.profile != "shell" || ((n - 1.0 - hex[r].2 as f64) * apothem) < c.shell_depth_a;
+    let in_shell =
+        |r: usize| c.profile != LinkProfile::Shell || ((n - 1.0 - hex[r].2 as f64) * apothem) < c.shell_depth_a;
     let mut candidates: Vec<(usize, usize)> = Vec::new();
     for &(i, j) in &adjacent {
         if in_shell(i) && in_shell(j) {
@@ -445,9 +449,9 @@ pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigErro
             msg: format!(
                 "γ = {} on the {} basis ({basis}) asks for {n_links} links, but only {} face-to-face pairs are available{}",
                 c.gamma,
-                c.basis,
+                choice_name(&c.basis),
                 candidates.len(),
-                if c.profile == "shell" { " in the shell" } else { "" }
+                if c.profile == LinkProfile::Shell { " in the shell" } else { "" }
             ),
         });
     }
@@ -457,13 +461,13 @@ pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigErro
     chosen.sort_unstable();
 
     // Simulation.
-    let vdw = match cfg.model.vdw.as_str() {
-        "isotropic" => VdwLaw::Iso(params.vdw_isotropic),
-        "fitted" => VdwLaw::Aniso(AnisoVdwLaw::new(&params.vdw_fitted.ok_or_else(|| ConfigError {
+    let vdw = match cfg.model.vdw {
+        VdwChoice::Isotropic => VdwLaw::Iso(params.vdw_isotropic),
+        VdwChoice::Fitted => VdwLaw::Aniso(AnisoVdwLaw::new(&params.vdw_fitted.ok_or_else(|| ConfigError {
             key: "model.vdw".into(),
             msg: "'fitted' needs a params file with a fitted vdW set (cnt-calib --out)".into(),
         })?)),
-        _ => VdwLaw::Aniso(AnisoVdwLaw::new(&params.vdw_paper)),
+        VdwChoice::Paper => VdwLaw::Aniso(AnisoVdwLaw::new(&params.vdw_paper)),
     };
     let step = StepParams {
         dt_fs: cfg.protocol.dt_fs,
@@ -501,7 +505,7 @@ pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigErro
     let n_bonds;
     let mut n_ends = 0;
     let st = |sim: &Simulation, k: usize| sim.elements.state(k);
-    let (sets_bonds, sets_weak) = if cfg.model.bond == "evm" {
+    let (sets_bonds, sets_weak) = if cfg.model.bond == BondChoice::Evm {
         let mut normal = BondList::new("tubes", EvmBondLaw { params: params.evm_bond, slots });
         let mut weakened = BondList::new(
             "tubes_weakened",

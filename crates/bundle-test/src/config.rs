@@ -15,14 +15,13 @@ pub struct BundleConfig {
     pub segments_per_tube: u32,
     /// Centre-to-centre spacing r0, Å.
     pub spacing_a: f64,
-    /// Tube-end stagger between rows: "none" (all ends at the same planes),
-    /// "regular" (row k shifted by k·S/rows segments) or "random" (seeded).
-    pub stagger: String,
+    /// Tube-end stagger between rows.
+    pub stagger: Stagger,
 }
 
 impl Default for BundleConfig {
     fn default() -> Self {
-        Self { tubes_per_side: 3, tubes_per_row: 4, segments_per_tube: 50, spacing_a: 17.1, stagger: "regular".into() }
+        Self { tubes_per_side: 3, tubes_per_row: 4, segments_per_tube: 50, spacing_a: 17.1, stagger: Stagger::Regular }
     }
 }
 
@@ -34,16 +33,14 @@ pub struct CrosslinkConfig {
     pub gamma: f64,
     /// RNG seed of the link placement.
     pub seed: u64,
-    /// Counting basis: "face_to_face" (N_ff, same-index segments of adjacent
-    /// tubes) or "paper_nvdw" (N_vdw = 800[3 + 9(N − 1)²]).
-    pub basis: String,
+    /// What γ counts links against.
+    pub basis: LinkBasis,
     /// Strength multiplier α.
     pub alpha: f64,
     /// Stiffness multiplier β.
     pub beta: f64,
-    /// "uniform", or "shell": links only on tubes whose axis lies within
-    /// `shell_depth_a` of the outermost tube axes.
-    pub profile: String,
+    /// Where links may be placed.
+    pub profile: LinkProfile,
     /// Shell depth for profile = "shell", Å.
     pub shell_depth_a: f64,
     /// Factor (0, 1] on the parallel-bond stiffnesses of cross-linked
@@ -51,6 +48,79 @@ pub struct CrosslinkConfig {
     pub bond_weakening: f64,
     /// Whose stiffness k_s is: the link's, or each linked element's.
     pub stiffness: LinkStiffness,
+}
+
+/// Tube-end stagger between rows (TOML: "none", "regular", "random").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stagger {
+    /// Every row's tube ends at the same planes.
+    None,
+    /// Row k shifted by k·S/rows segments (S segments per tube). Default.
+    Regular,
+    /// Each row shifted by a seeded random number of segments.
+    Random,
+}
+
+/// What γ counts links against (TOML: "face_to_face", "paper_nvdw").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LinkBasis {
+    /// N_ff: same-index segments of adjacent tubes. Default.
+    FaceToFace,
+    /// The paper's N_vdw = 800[3 + 9(N − 1)²] for 200 segments per row.
+    PaperNvdw,
+}
+
+/// Where links may be placed (TOML: "uniform", "shell").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LinkProfile {
+    /// Any face-to-face pair. Default.
+    Uniform,
+    /// Only pairs of tubes whose axes lie within `shell_depth_a` of the
+    /// outermost tube axes.
+    Shell,
+}
+
+/// vdW law between tubes (TOML: "paper", "fitted", "isotropic").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VdwChoice {
+    /// The published anisotropic set. Default.
+    Paper,
+    /// The anisotropic set fitted by cnt-calib (needs a params file with one).
+    Fitted,
+    /// The isotropic Lennard-Jones-type law.
+    Isotropic,
+}
+
+/// Intra-tube bond law (TOML: "parallel", "evm").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BondChoice {
+    /// Parallel bond (beam). Default.
+    Parallel,
+    /// The enhanced vector model bond.
+    Evm,
+}
+
+/// A value that does not deserialise, as an error on its key: toml ends
+/// its message with "in `table.key`".
+fn value_error(msg: &str) -> ConfigError {
+    let msg = msg.trim();
+    match msg.rsplit_once("\nin `") {
+        Some((what, key)) => err(key.trim_end_matches('`'), what.trim().to_string()),
+        None => err("config", msg.to_string()),
+    }
+}
+
+/// The TOML spelling of a choice (`LinkBasis::PaperNvdw` → "paper_nvdw").
+pub fn choice_name<T: Serialize>(v: &T) -> String {
+    match toml::Value::try_from(v) {
+        Ok(toml::Value::String(s)) => s,
+        _ => String::from("?"),
+    }
 }
 
 /// Reading of the cross-link stiffness k_s = 4E_b/Δx² (docs/bundle-test.md).
@@ -82,10 +152,10 @@ impl Default for CrosslinkConfig {
         Self {
             gamma: 0.2,
             seed: 1,
-            basis: "face_to_face".into(),
+            basis: LinkBasis::FaceToFace,
             alpha: 1.0,
             beta: 1.0,
-            profile: "uniform".into(),
+            profile: LinkProfile::Uniform,
             shell_depth_a: 17.1,
             bond_weakening: 1.0,
             stiffness: LinkStiffness::Series,
@@ -97,11 +167,10 @@ impl Default for CrosslinkConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ModelConfig {
-    /// vdW law: "paper" (published anisotropic set), "fitted" (cnt-calib fit;
-    /// needs a params file with one) or "isotropic".
-    pub vdw: String,
-    /// Intra-tube bond: "parallel" or "evm".
-    pub bond: String,
+    /// vdW law between tubes.
+    pub vdw: VdwChoice,
+    /// Intra-tube bond law.
+    pub bond: BondChoice,
     /// Viscous coefficient c on every vdW pair, eV·fs/Å².
     pub viscous_c: f64,
     /// Rotational viscous coefficient c_r, eV·fs/rad².
@@ -114,7 +183,7 @@ impl Default for ModelConfig {
     fn default() -> Self {
         // c calibrated once on γ = 0 at the default grip speed: σ_c 0.520 / 0.549 GPa at
         // c = 4.94 / 5.5, interpolated to the paper's 0.53 (docs/bundle-test.md).
-        Self { vdw: "paper".into(), bond: "parallel".into(), viscous_c: 5.13, viscous_c_rot: 0.0, skin_a: 3.0 }
+        Self { vdw: VdwChoice::Paper, bond: BondChoice::Parallel, viscous_c: 5.13, viscous_c_rot: 0.0, skin_a: 3.0 }
     }
 }
 
@@ -249,14 +318,6 @@ fn range(key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
     }
 }
 
-fn one_of(key: &str, v: &str, allowed: &[&str]) -> Result<(), ConfigError> {
-    if allowed.contains(&v) {
-        Ok(())
-    } else {
-        Err(err(key, format!("'{v}' is not one of {}", allowed.join(", "))))
-    }
-}
-
 /// An interval in ps of at least one step of `dt_fs` (or 0 where `zero_ok`).
 fn interval(key: &str, ps: f64, dt_fs: f64, zero_ok: bool) -> Result<(), ConfigError> {
     range(key, ps, 0.0, 1e6)?;
@@ -348,7 +409,7 @@ impl RunConfig {
         let mut merged = toml::Value::try_from(base).map_err(|e| err("config", e.to_string()))?;
         let over: toml::Value = toml::from_str(text).map_err(|e| err("config", e.to_string()))?;
         merge(&mut merged, over, "")?;
-        merged.try_into().map_err(|e: toml::de::Error| err("config", e.to_string()))
+        merged.try_into().map_err(|e: toml::de::Error| value_error(&e.to_string()))
     }
 
     /// Checks every value; the error names the key and the allowed range.
@@ -358,18 +419,13 @@ impl RunConfig {
         range("bundle.tubes_per_row", b.tubes_per_row as f64, 1.0, 1000.0)?;
         range("bundle.segments_per_tube", b.segments_per_tube as f64, 4.0, 10_000.0)?;
         range("bundle.spacing_a", b.spacing_a, 14.0, 25.0)?;
-        one_of("bundle.stagger", &b.stagger, &["none", "regular", "random"])?;
         let c = &self.crosslinks;
         range("crosslinks.gamma", c.gamma, 0.0, 1.0)?;
-        one_of("crosslinks.basis", &c.basis, &["face_to_face", "paper_nvdw"])?;
         range("crosslinks.alpha", c.alpha, 1e-3, 1e3)?;
         range("crosslinks.beta", c.beta, 1e-3, 1e3)?;
-        one_of("crosslinks.profile", &c.profile, &["uniform", "shell"])?;
         range("crosslinks.shell_depth_a", c.shell_depth_a, 0.0, 1e4)?;
         range("crosslinks.bond_weakening", c.bond_weakening, 1e-3, 1.0)?;
         let m = &self.model;
-        one_of("model.vdw", &m.vdw, &["paper", "fitted", "isotropic"])?;
-        one_of("model.bond", &m.bond, &["parallel", "evm"])?;
         range("model.viscous_c", m.viscous_c, 0.0, 1e6)?;
         range("model.viscous_c_rot", m.viscous_c_rot, 0.0, 1e9)?;
         range("model.skin_a", m.skin_a, 0.1, 20.0)?;
@@ -466,6 +522,26 @@ mod tests {
         }
         let e = RunConfig::from_toml_over(&RunConfig::default(), "[protocol]\nrelax_time = 1\n").unwrap_err();
         assert_eq!(e.msg, "unknown key");
+    }
+
+    #[test]
+    fn an_unknown_choice_is_an_error_on_its_key() {
+        for (table, key, bad) in [
+            ("bundle", "stagger", "wavy"),
+            ("crosslinks", "basis", "nff"),
+            ("crosslinks", "profile", "core"),
+            ("crosslinks", "stiffness", "parallel"),
+            ("model", "vdw", "lj"),
+            ("model", "bond", "beam"),
+        ] {
+            let e = RunConfig::from_toml_over(&RunConfig::default(), &format!("[{table}]\n{key} = \"{bad}\"\n"))
+                .unwrap_err();
+            assert_eq!(e.key, format!("{table}.{key}"));
+            assert!(e.msg.contains(bad) && e.msg.contains("expected"), "{}", e.msg);
+        }
+        let c = RunConfig::from_toml_over(&RunConfig::default(), "[bundle]\nstagger = \"random\"\n").unwrap();
+        assert_eq!(c.bundle.stagger, Stagger::Random);
+        assert_eq!(choice_name(&LinkBasis::PaperNvdw), "paper_nvdw");
     }
 
     #[test]

@@ -9,13 +9,13 @@ use dem_core::Dof;
 use serde::{Deserialize, Serialize};
 
 use crate::assembly::build;
-use crate::config::{ConfigError, RunConfig};
+use crate::config::{ConfigError, RunConfig, Stagger, VdwChoice};
 
 /// Force–displacement record of one pull-out.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Pullout {
-    /// vdW law ("paper" or "isotropic").
-    pub law: String,
+    /// vdW law.
+    pub law: VdwChoice,
     /// (displacement Å, drag force eV/Å) samples.
     pub samples: Vec<(f64, f64)>,
     /// Mean force over the second half, eV/Å.
@@ -29,7 +29,7 @@ pub struct Pullout {
 pub fn pullout(
     base: &RunConfig,
     params: &ModelParams,
-    law: &str,
+    law: VdwChoice,
     segments: u32,
     speed_a_per_fs: f64,
     distance_a: f64,
@@ -38,9 +38,9 @@ pub fn pullout(
     cfg.bundle.tubes_per_side = 2;
     cfg.bundle.tubes_per_row = 1;
     cfg.bundle.segments_per_tube = segments;
-    cfg.bundle.stagger = "none".into();
+    cfg.bundle.stagger = Stagger::None;
     cfg.crosslinks.gamma = 0.0;
-    cfg.model.vdw = law.into();
+    cfg.model.vdw = law;
     let mut b = build(&cfg, params)?;
     let centre = (0..b.layout.rows)
         .min_by(|&a, &c| {
@@ -82,5 +82,5 @@ pub fn pullout(
     let half: Vec<f64> = samples[samples.len() / 2..].iter().map(|s| s.1).collect();
     let mean = half.iter().sum::<f64>() / half.len().max(1) as f64;
     let span = half.iter().cloned().fold(f64::MIN, f64::max) - half.iter().cloned().fold(f64::MAX, f64::min);
-    Ok(Pullout { law: law.into(), samples, mean_force_ev_per_a: mean, force_span_ev_per_a: span })
+    Ok(Pullout { law, samples, mean_force_ev_per_a: mean, force_span_ev_per_a: span })
 }

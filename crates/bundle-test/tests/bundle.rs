@@ -1,5 +1,6 @@
 //! Assembly, protocol and outputs of the bundle tensile test.
 
+use bundle_test::config::{BondChoice, LinkBasis, Stagger};
 use bundle_test::{build, RunConfig, TensileTest};
 use cnt_calib::ModelParams;
 
@@ -27,12 +28,12 @@ fn assembly_counts_paper_and_n2() {
     assert_eq!((l.grip_left.len(), l.grip_right.len()), (38, 38));
     // No stagger: 4 whole tubes per row.
     let mut cfg = RunConfig::paper();
-    cfg.bundle.stagger = "none".into();
+    cfg.bundle.stagger = Stagger::None;
     let b = build(&cfg, &p).unwrap();
     assert_eq!((b.layout.tubes, b.layout.bonds, b.layout.end_contacts), (76, 3800 - 76, 57));
     // N = 2: 7 rows, 12 adjacent pairs.
     let mut cfg = small(0.5);
-    cfg.bundle.stagger = "none".into();
+    cfg.bundle.stagger = Stagger::None;
     let b = build(&cfg, &p).unwrap();
     let l = &b.layout;
     assert_eq!((l.rows, l.adjacent_rows.len(), b.sim.elements.len(), l.tubes), (7, 12, 140, 14));
@@ -41,7 +42,7 @@ fn assembly_counts_paper_and_n2() {
     // The paper's N_vdw basis at γ = 0.5 needs more links than there are pairs.
     let mut cfg = RunConfig::paper();
     cfg.crosslinks.gamma = 0.5;
-    cfg.crosslinks.basis = "paper_nvdw".into();
+    cfg.crosslinks.basis = LinkBasis::PaperNvdw;
     let e = build(&cfg, &p).err().expect("too many links").to_string();
     assert!(e.contains("crosslinks.gamma") && e.contains("15600"), "{e}");
 }
@@ -224,7 +225,7 @@ fn resumed_run_matches_uninterrupted() {
 #[test]
 fn evm_bond_option_runs_and_is_slightly_stiffer() {
     let mut cfg = small(0.2);
-    cfg.model.bond = "evm".into();
+    cfg.model.bond = BondChoice::Evm;
     let evm = run(cfg);
     let pb = run(small(0.2));
     println!(
