@@ -28,9 +28,7 @@ fn chain(model: Model) -> Simulation {
             orient: Quat::identity(),
             mass: m,
             inertia: Vec3::new(ia, it, it),
-            tube: 0,
-            row: 0,
-            index: k as u32,
+            group: 0,
         });
     }
     el.trans_dof[0] = [Dof::Fixed; 3];
@@ -47,14 +45,14 @@ fn chain(model: Model) -> Simulation {
             for k in 0..N - 1 {
                 b.push(k, k + 1, ParallelBondState::new(&s(&sim, k), &s(&sim, k + 1)));
             }
-            sim.add_bond_set(Box::new(b));
+            sim.add_bond_set(b);
         }
         Model::Evm => {
             let mut b = BondList::new("evm", EvmBondLaw { params: EvmParams::default(), slots: ModeSlots::all(slot) });
             for k in 0..N - 1 {
                 b.push(k, k + 1, EvmState::new(&s(&sim, k), &s(&sim, k + 1)));
             }
-            sim.add_bond_set(Box::new(b));
+            sim.add_bond_set(b);
         }
     }
     sim

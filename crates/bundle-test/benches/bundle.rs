@@ -1,16 +1,16 @@
-//! Benchmarks on the assembled paper bundle (issue 7): each law over the
+//! Benchmarks on the assembled paper bundle: each law over the
 //! bundle's real pair and bond lists, one full step with 1 and 2 threads,
 //! two bundles stepping at once on one thread each (the suite's default),
 //! and the neighbour rebuild for the paper bundle and one 100 times larger.
 #![allow(missing_docs)] // criterion macros generate undocumented items
 
+use bundle_test::assembly::TubeBonds;
 use bundle_test::{build, RunConfig};
 use cnt_calib::ModelParams;
 use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use dem_contacts::adapters::{CrosslinkLaw, ParallelBondLaw};
 use dem_contacts::vdw_aniso::{Isa, LANES};
 use dem_contacts::{crosslink, parallel_bond, vdw_iso, AnisoVdwLaw, CrosslinkParams, IsoVdwParams, ParallelBondParams};
-use dem_core::{neighbour::cell_list_pairs, BodyState, BondList};
+use dem_core::{neighbour::cell_list_pairs, BodyState};
 
 fn paper(gamma: f64) -> bundle_test::Bundle {
     let mut cfg = RunConfig::paper();
@@ -27,7 +27,7 @@ fn laws(c: &mut Criterion) {
     let cut = 54.24;
     let pairs: Vec<(BodyState, BodyState)> = b
         .sim
-        .neighbours
+        .neighbours()
         .pairs
         .iter()
         .filter(|&&(i, j)| (el.pos[j as usize] - el.pos[i as usize]).norm() < cut)
@@ -81,7 +81,8 @@ fn laws(c: &mut Criterion) {
                 .sum::<f64>()
         })
     });
-    let bonds = b.sim.bond_set(b.sets.bonds).as_any().downcast_ref::<BondList<ParallelBondLaw>>().unwrap();
+    let TubeBonds::Parallel { normal, .. } = b.sets.bonds else { panic!("the paper bundle has parallel bonds") };
+    let bonds = b.sim.bonds(normal);
     let pb: ParallelBondParams = bonds.law.params;
     let bl: Vec<_> = dem_core::BondSet::pairs(bonds)
         .iter()
@@ -113,7 +114,7 @@ fn laws(c: &mut Criterion) {
             benergy.iter().map(|e| e.iter().sum::<f64>()).sum::<f64>()
         })
     });
-    let links = b.sim.bond_set(b.sets.links).as_any().downcast_ref::<BondList<CrosslinkLaw>>().unwrap();
+    let links = b.sim.bonds(b.sets.links);
     let xp: CrosslinkParams = links.law.params;
     let ll: Vec<_> = dem_core::BondSet::pairs(links)
         .iter()
@@ -169,7 +170,7 @@ fn step_group(c: &mut Criterion, group: &str, mut cfg: RunConfig, params: &Model
         let n = b.sim.elements.len();
         eprintln!(
             "{group}: {n} elements, {} pairs in the list, {:.2} accumulators per element, resident-set growth {:.0} B/element",
-            b.sim.neighbours.pairs.len(),
+            b.sim.neighbours().pairs.len(),
             b.sim.accumulators() as f64 / n as f64,
             bytes as f64 / n as f64
         );
@@ -240,7 +241,7 @@ fn rebuild(c: &mut Criterion) {
         let range = 54.24 + cfg.model.skin_a;
         g.throughput(Throughput::Elements(el.len() as u64));
         g.bench_function(name, |bch| {
-            bch.iter(|| cell_list_pairs(&el.pos, range, &|i, j| el.row[i] != el.row[j]).len())
+            bch.iter(|| cell_list_pairs(&el.pos, range, &|i, j| el.group[i] != el.group[j]).len())
         });
     }
     g.finish();

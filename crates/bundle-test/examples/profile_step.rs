@@ -44,7 +44,7 @@ fn profile() {
     println!(
         "{steps} steps of {} elements, {} listed pairs, {} list rebuilds: {ms:.2} ms/step, state fingerprint {fingerprint:016x}",
         el.len(),
-        b.sim.neighbours.pairs.len(),
-        b.sim.neighbours.builds
+        b.sim.neighbours().pairs.len(),
+        b.sim.neighbours().builds
     );
 }

@@ -3,15 +3,13 @@
 
 use cnt_calib::ModelParams;
 use dem_contacts::adapters::{CrosslinkLaw, EndContactLaw, EvmBondLaw, ModeSlots, ParallelBondLaw};
-use dem_contacts::vdw_aniso::{Lanes, LanesOut, LANES};
 use dem_contacts::{
-    vdw_iso, viscous, viscous_relative, AnisoVdwLaw, CrosslinkParams, CrosslinkState, EndContactParams, EvmState,
-    IsoVdwParams, ParallelBondParams, ParallelBondState, ViscousParams,
+    different_groups, AnisoVdwLaw, CrosslinkParams, CrosslinkState, EndContactParams, EvmParams, EvmState,
+    ParallelBondParams, ParallelBondState, VdwDashpotLaw, VdwLaw, ViscousParams,
 };
-use dem_core::interaction::eval_listed_in_runs;
 use dem_core::{
-    body_x_axis, BodyState, BondLaw, BondList, ElementInit, Elements, Energies, PairForces, PairLaw, PairOut, PairSink,
-    Quat, RotationScheme, Simulation, StepParams, Vec3,
+    BodyState, BondLaw, BondList, BondSet, BondSetId, ElementInit, Elements, Quat, RotationScheme, Simulation,
+    StepParams, Vec3,
 };
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
@@ -36,197 +34,6 @@ pub mod slot {
     pub const VDW: &str = "vdw";
     /// End-contact energy.
     pub const END: &str = "end_contacts";
-}
-
-/// The vdW law between rows.
-// One per simulation: a box would only add a pointer to follow per kernel call.
-#[allow(clippy::large_enum_variant)]
-#[derive(Clone, Copy, Debug)]
-pub enum VdwLaw {
-    /// Anisotropic (paper or fitted set), prepared.
-    Aniso(AnisoVdwLaw),
-    /// Isotropic.
-    Iso(IsoVdwParams),
-}
-
-impl VdwLaw {
-    /// Cutoff on the centre distance, Å.
-    pub fn cutoff_a(&self) -> f64 {
-        match self {
-            VdwLaw::Aniso(p) => p.params.cutoff_a,
-            VdwLaw::Iso(p) => p.cutoff_a,
-        }
-    }
-}
-
-/// vdW contact plus viscous damping between segments of different rows.
-pub struct InterRowLaw {
-    /// vdW law.
-    pub vdw: VdwLaw,
-    /// Dashpot.
-    pub viscous: ViscousParams,
-    /// Ledger slot of the vdW energy.
-    pub slot: usize,
-    /// World axis of every element at the last [`PairLaw::prepare`] (unit);
-    /// one quaternion-to-axis conversion per element instead of one per pair.
-    axes: Vec<Vec3>,
-}
-
-impl InterRowLaw {
-    /// The law with an empty axis cache (filled by [`PairLaw::prepare`]).
-    pub fn new(vdw: VdwLaw, viscous: ViscousParams, slot: usize) -> Self {
-        Self { vdw, viscous, slot, axes: Vec::new() }
-    }
-
-    /// World axis of element k (unit), as a function of k: from the cache
-    /// [`PairLaw::prepare`] filled, or computed when this element set was
-    /// never prepared (the same numbers). The check is made once here,
-    /// not per pair.
-    #[inline]
-    fn axis_fn<'a>(&'a self, el: &'a Elements) -> impl Fn(usize) -> Vec3 + 'a {
-        let cached = self.axes.len() == el.len();
-        move |k| if cached { self.axes[k] } else { body_x_axis(&el.orient[k]) }
-    }
-}
-
-impl PairLaw for InterRowLaw {
-    fn is_candidate(&self, el: &Elements, i: usize, j: usize) -> bool {
-        el.row[i] != el.row[j]
-    }
-
-    fn prepare(&mut self, el: &Elements) {
-        if matches!(self.vdw, VdwLaw::Aniso(_)) {
-            self.axes.clear();
-            self.axes.extend(el.orient.iter().map(body_x_axis));
-        }
-    }
-    fn eval(&self, el: &Elements, i: usize, j: usize, e: &mut Energies, out: &mut PairOut) {
-        let (a, b) = (el.state(i), el.state(j));
-        let (cons, u) = match &self.vdw {
-            VdwLaw::Aniso(p) => p.eval(&a, &b),
-            VdwLaw::Iso(p) => vdw_iso(p, &a, &b),
-        };
-        e[self.slot] += u;
-        out.cons = cons;
-        if self.viscous.c_ev_fs_per_a2 > 0.0 || self.viscous.c_rot_ev_fs > 0.0 {
-            out.diss = viscous(&self.viscous, &a, &b).0;
-        }
-    }
-
-    fn eval_many(&self, el: &Elements, pairs: &[(u32, u32)], e: &mut Energies, out: &mut [PairOut]) {
-        let VdwLaw::Aniso(p) = &self.vdw else {
-            for (&(i, j), o) in pairs.iter().zip(out.iter_mut()) {
-                *o = PairOut::ZERO;
-                self.eval(el, i as usize, j as usize, e, o);
-            }
-            return;
-        };
-        // Groups of LANES through the multi-lane kernel, read straight from
-        // the element arrays; a short last group repeats its final pair and
-        // drops the copies. Energy is added in pair order, as eval would.
-        let damped = self.viscous.c_ev_fs_per_a2 > 0.0 || self.viscous.c_rot_ev_fs > 0.0;
-        let axis = self.axis_fn(el);
-        for (group, outs) in pairs.chunks(LANES).zip(out.chunks_mut(LANES)) {
-            let mut x = Lanes::<LANES>::default();
-            for k in 0..LANES {
-                let (i, j) = group[k.min(group.len() - 1)];
-                let (i, j) = (i as usize, j as usize);
-                x.set(k, &(el.pos[j] - el.pos[i]), &axis(i), &axis(j));
-            }
-            let f = p.eval_soa(&x);
-            for (k, (&(i, j), o)) in group.iter().zip(outs.iter_mut()).enumerate() {
-                e[self.slot] += f.energy_ev[k];
-                o.cons = f.forces(k);
-                o.diss = if damped {
-                    let (i, j) = (i as usize, j as usize);
-                    viscous_relative(&self.viscous, &(el.vel[i] - el.vel[j]), &(el.omega[i] - el.omega[j])).0
-                } else {
-                    PairForces::ZERO
-                };
-            }
-        }
-    }
-
-    fn eval_listed(
-        &self,
-        el: &Elements,
-        pairs: &[(u32, u32)],
-        local: &[(u16, u16)],
-        cut2_a2: f64,
-        e: &mut Energies,
-        sink: &mut PairSink,
-    ) {
-        let VdwLaw::Aniso(p) = &self.vdw else {
-            return eval_listed_in_runs(self, el, pairs, local, cut2_a2, e, sink);
-        };
-        // One pass: each pair within the cutoff goes straight into the next
-        // lane (its offset computed once, for the test and the kernel), and
-        // each lane's forces straight into the sink, with no per-pair record
-        // in between. Same arithmetic in the same order as eval_many, so the
-        // same bits.
-        let (damped, rot_damped) = (self.viscous.c_ev_fs_per_a2 > 0.0, self.viscous.c_rot_ev_fs > 0.0);
-        let axis = self.axis_fn(el);
-        let mut f = LanesOut::<LANES>::default();
-        let mut flush =
-            |x: &Lanes<LANES>, ids: &[(usize, usize)], lids: &[(u16, u16)], e: &mut Energies, sink: &mut PairSink| {
-                p.eval_soa_into(x, &mut f);
-                for (k, (&(i, j), &lij)) in ids.iter().zip(lids).enumerate() {
-                    e[self.slot] += f.energy_ev[k];
-                    if rot_damped {
-                        let diss =
-                            viscous_relative(&self.viscous, &(el.vel[i] - el.vel[j]), &(el.omega[i] - el.omega[j])).0;
-                        sink.add(lij, &PairOut { cons: f.forces(k), diss });
-                    } else {
-                        // viscous_relative's force, without its torques (zero here).
-                        let diss = damped.then(|| -(el.vel[i] - el.vel[j]) * self.viscous.c_ev_fs_per_a2);
-                        sink.add_without_diss_torque(lij, &f.forces(k), diss.as_ref());
-                    }
-                }
-            };
-        // Two lane buffers: a full buffer goes to the kernel only once the
-        // next one is full, so its wide loads do not meet the fill's scalar
-        // stores still in flight (4–6 % off the step). Flushed in fill order,
-        // so the sums get the same terms in the same order.
-        let mut x = [Lanes::<LANES>::default(); 2];
-        let mut ids = [[(0usize, 0usize); LANES]; 2];
-        let mut lids = [[(0u16, 0u16); LANES]; 2];
-        let (mut cur, mut pending) = (0, false);
-        let mut len = 0;
-        // The list runs by i: i's position and axis are read once per run.
-        let (mut last_i, mut pos_i, mut axis_i) = (usize::MAX, Vec3::zeros(), Vec3::zeros());
-        for (&(i, j), &lij) in pairs.iter().zip(local) {
-            let (i, j) = (i as usize, j as usize);
-            if i != last_i {
-                (last_i, pos_i, axis_i) = (i, el.pos[i], axis(i));
-            }
-            let r = el.pos[j] - pos_i;
-            if r.norm_squared() < cut2_a2 {
-                x[cur].set(len, &r, &axis_i, &axis(j));
-                ids[cur][len] = (i, j);
-                lids[cur][len] = lij;
-                len += 1;
-                if len == LANES {
-                    if pending {
-                        flush(&x[1 - cur], &ids[1 - cur], &lids[1 - cur], e, sink);
-                    }
-                    pending = true;
-                    cur = 1 - cur;
-                    len = 0;
-                }
-            }
-        }
-        if pending {
-            flush(&x[1 - cur], &ids[1 - cur], &lids[1 - cur], e, sink);
-        }
-        if len > 0 {
-            // The lanes past the last pair repeat it; their results are dropped.
-            let (i, j) = ids[cur][len - 1];
-            for k in len..LANES {
-                x[cur].set(k, &(el.pos[j] - el.pos[i]), &axis(i), &axis(j));
-            }
-            flush(&x[cur], &ids[cur][..len], &lids[cur][..len], e, sink);
-        }
-    }
 }
 
 /// What the assembly produced, besides the simulation.
@@ -268,12 +75,21 @@ pub struct Layout {
     pub grip_left: Vec<usize>,
     /// Right-grip element ids.
     pub grip_right: Vec<usize>,
+    /// Tube of each element (by element id).
+    pub tube_of: Vec<u32>,
+    /// Index of each element along its tube, 0 at the tube's first segment.
+    pub index_of: Vec<u32>,
 }
 
 impl Layout {
     /// Element id of segment `p` of row `r`.
     pub fn id(&self, r: usize, p: usize) -> usize {
         element_id(self.rows, r, p)
+    }
+
+    /// Row of element `id` (its group in the simulation).
+    pub fn row_of(&self, id: usize) -> usize {
+        id % self.rows
     }
 }
 
@@ -286,17 +102,35 @@ pub fn element_id(rows: usize, r: usize, p: usize) -> usize {
     p * rows + r
 }
 
-/// Bond-set indices in the simulation.
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+/// The bond lists of the bundle in the simulation.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sets {
     /// Intra-tube bonds.
-    pub bonds: usize,
-    /// Weakened intra-tube bonds (cross-linked segments).
-    pub bonds_weak: usize,
+    pub bonds: TubeBonds,
     /// End contacts.
-    pub ends: usize,
+    pub ends: BondSetId<EndContactLaw>,
     /// Cross-links.
-    pub links: usize,
+    pub links: BondSetId<CrosslinkLaw>,
+}
+
+/// The intra-tube bond lists, by bond law: every bond, and apart from them
+/// the weakened bonds of cross-linked segments.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TubeBonds {
+    /// Parallel bonds.
+    Parallel {
+        /// Bonds at full stiffness.
+        normal: BondSetId<ParallelBondLaw>,
+        /// Weakened bonds.
+        weakened: BondSetId<ParallelBondLaw>,
+    },
+    /// EVM bonds.
+    Evm {
+        /// Bonds at full stiffness.
+        normal: BondSetId<EvmBondLaw>,
+        /// Weakened bonds.
+        weakened: BondSetId<EvmBondLaw>,
+    },
 }
 
 /// An assembled bundle.
@@ -305,7 +139,7 @@ pub struct Bundle {
     pub sim: Simulation,
     /// Geometry and counts.
     pub layout: Layout,
-    /// Bond-set indices.
+    /// The bond lists.
     pub sets: Sets,
 }
 
@@ -324,6 +158,90 @@ pub fn hex_rows(n: u32, r0: f64) -> Vec<(f64, f64, u32)> {
     v
 }
 
+/// Rows, tubes and the place of every element, before any law.
+struct Geometry {
+    /// Row axis positions (y, z, hexagon ring).
+    hex: Vec<(f64, f64, u32)>,
+    rows: usize,
+    per_row: usize,
+    tube_of: Vec<u32>,
+    index_of: Vec<u32>,
+    tubes: usize,
+    /// Pairs of rows one spacing apart.
+    adjacent: Vec<(usize, usize)>,
+}
+
+impl Geometry {
+    fn new(cfg: &RunConfig) -> Self {
+        let b = &cfg.bundle;
+        let r0 = b.spacing_a;
+        let hex = hex_rows(b.tubes_per_side, r0);
+        let rows = hex.len();
+        let s = b.segments_per_tube as usize;
+        let per_row = s * b.tubes_per_row as usize;
+        let offsets = row_offsets(cfg, rows);
+        // Tube ids row by row (a row's first tube may be partial when offset).
+        let mut tube_of = vec![0u32; rows * per_row];
+        let mut index_of = vec![0u32; rows * per_row];
+        let mut tubes = 0u32;
+        for (r, &offset) in offsets.iter().enumerate() {
+            let mut last_piece = usize::MAX;
+            for p in 0..per_row {
+                let piece = (p + s - offset) / s; // 0 = a partial first tube when offset > 0
+                if piece != last_piece {
+                    last_piece = piece;
+                    tubes += 1;
+                }
+                tube_of[element_id(rows, r, p)] = tubes - 1;
+                index_of[element_id(rows, r, p)] = ((p + s - offset) % s) as u32;
+            }
+        }
+        let mut adjacent = Vec::new();
+        for i in 0..rows {
+            for j in i + 1..rows {
+                let d = ((hex[i].0 - hex[j].0).powi(2) + (hex[i].1 - hex[j].1).powi(2)).sqrt();
+                if (d - r0).abs() < 1e-6 * r0 {
+                    adjacent.push((i, j));
+                }
+            }
+        }
+        Self { hex, rows, per_row, tube_of, index_of, tubes: tubes as usize, adjacent }
+    }
+
+    fn id(&self, r: usize, p: usize) -> usize {
+        element_id(self.rows, r, p)
+    }
+
+    /// Straight segments at rest along x, pushed in id order (slab by slab);
+    /// each row is a group, so the pair law leaves pairs within a row out.
+    fn elements(&self, params: &ModelParams) -> Elements {
+        let seg = &params.segment;
+        let mut el = Elements::new();
+        for p in 0..self.per_row {
+            for (r, &(y, z, _)) in self.hex.iter().enumerate() {
+                el.push(ElementInit {
+                    pos: Vec3::new(p as f64 * seg.length_a, y, z),
+                    orient: Quat::identity(),
+                    mass: seg.mass,
+                    inertia: seg.inertia(),
+                    group: r as u32,
+                });
+            }
+        }
+        el
+    }
+
+    /// Consecutive segments (i, j) of row `r`, and whether they are of one tube.
+    fn neighbours_in_rows(&self) -> impl Iterator<Item = (usize, usize, bool)> + '_ {
+        (0..self.rows).flat_map(move |r| {
+            (0..self.per_row - 1).map(move |p| {
+                let (i, j) = (self.id(r, p), self.id(r, p + 1));
+                (i, j, self.tube_of[i] == self.tube_of[j])
+            })
+        })
+    }
+}
+
 fn row_offsets(cfg: &RunConfig, rows: usize) -> Vec<usize> {
     let s = cfg.bundle.segments_per_tube as usize;
     match cfg.bundle.stagger {
@@ -337,110 +255,31 @@ fn row_offsets(cfg: &RunConfig, rows: usize) -> Vec<usize> {
     }
 }
 
-/// Bonds between consecutive segments of the same tube, into `weakened`
-/// where `split(i, j)` says so and into `normal` otherwise; returns the count.
-#[allow(clippy::too_many_arguments)]
-fn fill_tube_bonds<L: BondLaw>(
-    sim: &Simulation,
-    tube_of: &[u32],
-    rows: usize,
-    per_row: usize,
-    split: &dyn Fn(usize, usize) -> bool,
-    normal: &mut BondList<L>,
-    weakened: &mut BondList<L>,
-    state: fn(&BodyState, &BodyState) -> L::State,
-) -> usize {
-    let mut n = 0;
-    for r in 0..rows {
-        for p in 0..per_row - 1 {
-            let (i, j) = (element_id(rows, r, p), element_id(rows, r, p + 1));
-            if tube_of[i] == tube_of[j] {
-                let s = state(&sim.elements.state(i), &sim.elements.state(j));
-                if split(i, j) {
-                    weakened.push(i, j, s);
-                } else {
-                    normal.push(i, j, s);
-                }
-                n += 1;
-            }
-        }
-    }
-    n
+/// The counting bases of γ: N_ff (face-to-face pairs) and the paper's N_vdw.
+fn link_bases(cfg: &RunConfig, g: &Geometry) -> (usize, usize) {
+    let n_ff = g.adjacent.len() * g.per_row;
+    let bracket = 3 + 9 * (cfg.bundle.tubes_per_side as usize - 1).pow(2);
+    (n_ff, 4 * g.per_row * bracket)
 }
 
-/// Assembles the bundle and its simulation.
-pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigError> {
-    cfg.validate()?;
-    let b = &cfg.bundle;
-    let seg = &params.segment;
-    let t = seg.length_a;
-    let r0 = b.spacing_a;
-    let hex = hex_rows(b.tubes_per_side, r0);
-    let rows = hex.len();
-    let s = b.segments_per_tube as usize;
-    let per_row = s * b.tubes_per_row as usize;
-    let offsets = row_offsets(cfg, rows);
-    // Tube ids row by row (a row's first tube may be partial when offset);
-    // elements are then pushed in id order, slab by slab.
-    let mut tube_at = vec![0u32; rows * per_row];
-    let mut tube_count = 0u32;
-    for r in 0..rows {
-        let mut last_piece = usize::MAX;
-        for p in 0..per_row {
-            let piece = (p + s - offsets[r]) / s; // 0 = a partial first tube when offset > 0
-            if piece != last_piece {
-                last_piece = piece;
-                tube_count += 1;
-            }
-            tube_at[element_id(rows, r, p)] = tube_count - 1;
-        }
-    }
-    let mut el = Elements::new();
-    for p in 0..per_row {
-        for (r, &(y, z, _)) in hex.iter().enumerate() {
-            el.push(ElementInit {
-                pos: Vec3::new(p as f64 * t, y, z),
-                orient: Quat::identity(),
-                mass: seg.mass,
-                inertia: seg.inertia(),
-                tube: tube_at[element_id(rows, r, p)],
-                row: r as u32,
-                index: ((p + s - offsets[r]) % s) as u32,
-            });
-        }
-    }
-    let tube_of = tube_at;
-    let layout_id = |r: usize, p: usize| element_id(rows, r, p);
-
-    // Adjacent rows and face-to-face candidates.
-    let mut adjacent = Vec::new();
-    for i in 0..rows {
-        for j in i + 1..rows {
-            let d = ((hex[i].0 - hex[j].0).powi(2) + (hex[i].1 - hex[j].1).powi(2)).sqrt();
-            if (d - r0).abs() < 1e-6 * r0 {
-                adjacent.push((i, j));
-            }
-        }
-    }
-    let n_ff = adjacent.len() * per_row;
-    let bracket = 3 + 9 * (b.tubes_per_side as usize - 1).pow(2);
-    let n_vdw = 4 * per_row * bracket;
+/// The face-to-face pairs that get a cross-link: round(γ·basis) of the
+/// admissible ones, drawn with the link seed, sorted.
+fn place_crosslinks(cfg: &RunConfig, g: &Geometry) -> Result<Vec<(usize, usize)>, ConfigError> {
     let c = &cfg.crosslinks;
+    let (n_ff, n_vdw) = link_bases(cfg, g);
     let basis = match c.basis {
         LinkBasis::PaperNvdw => n_vdw,
         LinkBasis::FaceToFace => n_ff,
     };
     let n_links = (c.gamma * basis as f64).round() as usize;
-    let n = b.tubes_per_side as f64;
-    let apothem = r0 * 3f64.sqrt() / 2.0;
+    let n = cfg.bundle.tubes_per_side as f64;
+    let apothem = cfg.bundle.spacing_a * 3f64.sqrt() / 2.0;
     let in_shell =
-        |r: usize| c.profile != LinkProfile::Shell || ((n - 1.0 - hex[r].2 as f64) * apothem) < c.shell_depth_a;
+        |r: usize| c.profile != LinkProfile::Shell || ((n - 1.0 - g.hex[r].2 as f64) * apothem) < c.shell_depth_a;
     let mut candidates: Vec<(usize, usize)> = Vec::new();
-    for &(i, j) in &adjacent {
+    for &(i, j) in &g.adjacent {
         if in_shell(i) && in_shell(j) {
-            for p in 0..per_row {
-                candidates.push((layout_id(i, p), layout_id(j, p)));
-            }
+            candidates.extend((0..g.per_row).map(|p| (g.id(i, p), g.id(j, p))));
         }
     }
     if n_links > candidates.len() {
@@ -459,17 +298,23 @@ pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigErro
     candidates.shuffle(&mut rng);
     let mut chosen: Vec<(usize, usize)> = candidates.into_iter().take(n_links).collect();
     chosen.sort_unstable();
+    Ok(chosen)
+}
 
-    // Simulation.
-    let vdw = match cfg.model.vdw {
+/// The vdW law the config names.
+fn vdw_law(cfg: &RunConfig, params: &ModelParams) -> Result<VdwLaw, ConfigError> {
+    Ok(match cfg.model.vdw {
         VdwChoice::Isotropic => VdwLaw::Iso(params.vdw_isotropic),
         VdwChoice::Fitted => VdwLaw::Aniso(AnisoVdwLaw::new(&params.vdw_fitted.ok_or_else(|| ConfigError {
             key: "model.vdw".into(),
             msg: "'fitted' needs a params file with a fitted vdW set (cnt-calib --out)".into(),
         })?)),
         VdwChoice::Paper => VdwLaw::Aniso(AnisoVdwLaw::new(&params.vdw_paper)),
-    };
-    let step = StepParams {
+    })
+}
+
+fn step_params(cfg: &RunConfig, vdw: &VdwLaw) -> StepParams {
+    StepParams {
         dt_fs: cfg.protocol.dt_fs,
         local_damping: cfg.protocol.local_damping,
         cutoff_a: vdw.cutoff_a(),
@@ -479,109 +324,180 @@ pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigErro
         // overlap costs ~4.5 accumulators per element instead of 6.7 at 1024,
         // at the same speed (4096 measured 15 % slower).
         chunk: 2048,
-    };
-    let mut sim = Simulation::new(el, step);
-    let slots = ModeSlots {
+    }
+}
+
+/// Energy slots of the ledger, registered in report order.
+struct Slots {
+    modes: ModeSlots,
+    link: usize,
+    vdw: usize,
+    end: usize,
+}
+
+fn add_slots(sim: &mut Simulation) -> Slots {
+    let modes = ModeSlots {
         stretch: sim.add_energy_category(slot::STRETCH),
         shear: sim.add_energy_category(slot::SHEAR),
         bend: sim.add_energy_category(slot::BEND),
         twist: sim.add_energy_category(slot::TWIST),
     };
-    let s_link = sim.add_energy_category(slot::CROSSLINK);
-    let s_vdw = sim.add_energy_category(slot::VDW);
-    let s_end = sim.add_energy_category(slot::END);
-    sim.set_pair_law(Box::new(InterRowLaw::new(
-        vdw,
-        ViscousParams { c_ev_fs_per_a2: cfg.model.viscous_c, c_rot_ev_fs: cfg.model.viscous_c_rot },
-        s_vdw,
-    )));
+    let link = sim.add_energy_category(slot::CROSSLINK);
+    let vdw = sim.add_energy_category(slot::VDW);
+    let end = sim.add_energy_category(slot::END);
+    Slots { modes, link, vdw, end }
+}
 
+/// Bonds between consecutive segments of one tube: into the weakened list
+/// when `weak(i, j)`, else the normal one. Returns both lists' handles and the count.
+fn add_bond_pair<L: BondLaw + 'static>(
+    sim: &mut Simulation,
+    g: &Geometry,
+    (normal, weakened): (L, L),
+    weak: &dyn Fn(usize, usize) -> bool,
+    state: fn(&BodyState, &BodyState) -> L::State,
+) -> (BondSetId<L>, BondSetId<L>, usize) {
+    let mut lists = (BondList::new("tubes", normal), BondList::new("tubes_weakened", weakened));
+    let mut n = 0;
+    for (i, j, same_tube) in g.neighbours_in_rows() {
+        if same_tube {
+            let s = state(&sim.elements.state(i), &sim.elements.state(j));
+            if weak(i, j) { &mut lists.1 } else { &mut lists.0 }.push(i, j, s);
+            n += 1;
+        }
+    }
+    (sim.add_bond_set(lists.0), sim.add_bond_set(lists.1), n)
+}
+
+/// The intra-tube bonds of the configured law, weakened next to cross-links
+/// by `crosslinks.bond_weakening`; returns them and their count.
+fn add_tube_bonds(
+    sim: &mut Simulation,
+    cfg: &RunConfig,
+    params: &ModelParams,
+    g: &Geometry,
+    chosen: &[(usize, usize)],
+    slots: ModeSlots,
+) -> (TubeBonds, usize) {
     let mut linked = vec![false; sim.elements.len()];
-    for &(i, j) in &chosen {
+    for &(i, j) in chosen {
         linked[i] = true;
         linked[j] = true;
     }
-    let weak = c.bond_weakening;
-    let n_bonds;
-    let mut n_ends = 0;
-    let st = |sim: &Simulation, k: usize| sim.elements.state(k);
-    let (sets_bonds, sets_weak) = if cfg.model.bond == BondChoice::Evm {
-        let mut normal = BondList::new("tubes", EvmBondLaw { params: params.evm_bond, slots });
-        let mut weakened = BondList::new(
-            "tubes_weakened",
-            EvmBondLaw {
-                params: dem_contacts::EvmParams {
-                    b1_ev_per_a2: params.evm_bond.b1_ev_per_a2 * weak,
-                    b2_ev: params.evm_bond.b2_ev * weak,
-                    b3_ev: params.evm_bond.b3_ev * weak,
-                    b4_ev: params.evm_bond.b4_ev * weak,
-                    ..params.evm_bond
-                },
-                slots,
-            },
-        );
-        let split = |i: usize, j: usize| weak < 1.0 && (linked[i] || linked[j]);
-        n_bonds = fill_tube_bonds(&sim, &tube_of, rows, per_row, &split, &mut normal, &mut weakened, EvmState::new);
-        (sim.add_bond_set(Box::new(normal)), sim.add_bond_set(Box::new(weakened)))
-    } else {
-        let base = params.parallel_bond;
-        let wp = ParallelBondParams {
-            k_axial_ev_per_a2: base.k_axial_ev_per_a2 * weak,
-            k_shear_ev_per_a2: base.k_shear_ev_per_a2 * weak,
-            k_bend_ev_per_rad2: base.k_bend_ev_per_rad2 * weak,
-            k_twist_ev_per_rad2: base.k_twist_ev_per_rad2 * weak,
-            ..base
-        };
-        let mut normal = BondList::new("tubes", ParallelBondLaw { params: base, slots });
-        let mut weakened = BondList::new("tubes_weakened", ParallelBondLaw { params: wp, slots });
-        let split = |i: usize, j: usize| weak < 1.0 && (linked[i] || linked[j]);
-        n_bonds =
-            fill_tube_bonds(&sim, &tube_of, rows, per_row, &split, &mut normal, &mut weakened, ParallelBondState::new);
-        (sim.add_bond_set(Box::new(normal)), sim.add_bond_set(Box::new(weakened)))
-    };
-    let mut ends = BondList::new(
-        "end_contacts",
-        EndContactLaw {
-            params: EndContactParams { k_ev_per_a2: params.parallel_bond.k_axial_ev_per_a2, rest_a: t },
-            slot: s_end,
-        },
-    );
-    for r in 0..rows {
-        for p in 0..per_row - 1 {
-            let (i, j) = (layout_id(r, p), layout_id(r, p + 1));
-            if tube_of[i] != tube_of[j] {
-                ends.push(i, j, ());
-                n_ends += 1;
-            }
+    let w = cfg.crosslinks.bond_weakening;
+    let weak = |i: usize, j: usize| w < 1.0 && (linked[i] || linked[j]);
+    match cfg.model.bond {
+        BondChoice::Evm => {
+            let p = params.evm_bond;
+            let wp = EvmParams {
+                b1_ev_per_a2: p.b1_ev_per_a2 * w,
+                b2_ev: p.b2_ev * w,
+                b3_ev: p.b3_ev * w,
+                b4_ev: p.b4_ev * w,
+                ..p
+            };
+            let laws = (EvmBondLaw { params: p, slots }, EvmBondLaw { params: wp, slots });
+            let (normal, weakened, n) = add_bond_pair(sim, g, laws, &weak, EvmState::new);
+            (TubeBonds::Evm { normal, weakened }, n)
+        }
+        BondChoice::Parallel => {
+            let p = params.parallel_bond;
+            let wp = ParallelBondParams {
+                k_axial_ev_per_a2: p.k_axial_ev_per_a2 * w,
+                k_shear_ev_per_a2: p.k_shear_ev_per_a2 * w,
+                k_bend_ev_per_rad2: p.k_bend_ev_per_rad2 * w,
+                k_twist_ev_per_rad2: p.k_twist_ev_per_rad2 * w,
+                ..p
+            };
+            let laws = (ParallelBondLaw { params: p, slots }, ParallelBondLaw { params: wp, slots });
+            let (normal, weakened, n) = add_bond_pair(sim, g, laws, &weak, ParallelBondState::new);
+            (TubeBonds::Parallel { normal, weakened }, n)
         }
     }
-    let sets_ends = sim.add_bond_set(Box::new(ends));
-    let xl = crosslink_params(cfg, params);
-    let mut links = BondList::new("crosslinks", CrosslinkLaw { params: xl, slot: s_link });
-    for &(i, j) in &chosen {
-        links.push(i, j, CrosslinkState::new(&st(&sim, i), &st(&sim, j), seg.radius_a));
-    }
-    let sets_links = sim.add_bond_set(Box::new(links));
+}
 
-    let layers = cfg.protocol.grip_layers as usize;
-    let grip_left: Vec<usize> = (0..rows).flat_map(|r| (0..layers).map(move |p| layout_id(r, p))).collect();
-    let grip_right: Vec<usize> =
-        (0..rows).flat_map(|r| (per_row - layers..per_row).map(move |p| layout_id(r, p))).collect();
-    let grip = sim.elements.intern_tag("grip");
-    for &g in grip_left.iter().chain(&grip_right) {
-        sim.elements.tag[g] = grip;
+/// Compression-only contacts between the abutting ends of consecutive tubes
+/// in a row; returns them and their count.
+fn add_end_contacts(
+    sim: &mut Simulation,
+    params: &ModelParams,
+    g: &Geometry,
+    slot: usize,
+) -> (BondSetId<EndContactLaw>, usize) {
+    let law = EndContactLaw {
+        params: EndContactParams {
+            k_ev_per_a2: params.parallel_bond.k_axial_ev_per_a2,
+            rest_a: params.segment.length_a,
+        },
+        slot,
+    };
+    let mut ends = BondList::new("end_contacts", law);
+    for (i, j, same_tube) in g.neighbours_in_rows() {
+        if !same_tube {
+            ends.push(i, j, ());
+        }
     }
+    let n = ends.pairs().len();
+    (sim.add_bond_set(ends), n)
+}
+
+/// The cross-links, unstrained in the present state.
+fn add_crosslinks(
+    sim: &mut Simulation,
+    xl: CrosslinkParams,
+    chosen: &[(usize, usize)],
+    radius_a: f64,
+    slot: usize,
+) -> BondSetId<CrosslinkLaw> {
+    let mut links = BondList::new("crosslinks", CrosslinkLaw { params: xl, slot });
+    for &(i, j) in chosen {
+        links.push(i, j, CrosslinkState::new(&sim.elements.state(i), &sim.elements.state(j), radius_a));
+    }
+    sim.add_bond_set(links)
+}
+
+/// The first and last `protocol.grip_layers` segments of every row, tagged
+/// "grip"; returns (left, right) element ids.
+fn set_grips(sim: &mut Simulation, cfg: &RunConfig, g: &Geometry) -> (Vec<usize>, Vec<usize>) {
+    let layers = cfg.protocol.grip_layers as usize;
+    let (rows, per_row) = (g.rows, g.per_row);
+    let left: Vec<usize> = (0..rows).flat_map(|r| (0..layers).map(move |p| element_id(rows, r, p))).collect();
+    let right: Vec<usize> =
+        (0..rows).flat_map(|r| (per_row - layers..per_row).map(move |p| element_id(rows, r, p))).collect();
+    let grip = sim.elements.intern_tag("grip");
+    for &k in left.iter().chain(&right) {
+        sim.elements.tag[k] = grip;
+    }
+    (left, right)
+}
+
+/// Assembles the bundle and its simulation.
+pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigError> {
+    cfg.validate()?;
+    let g = Geometry::new(cfg);
+    let chosen = place_crosslinks(cfg, &g)?;
+    let vdw = vdw_law(cfg, params)?;
+    let mut sim = Simulation::new(g.elements(params), step_params(cfg, &vdw));
+    let slots = add_slots(&mut sim);
+    let dashpot = ViscousParams { c_ev_fs_per_a2: cfg.model.viscous_c, c_rot_ev_fs: cfg.model.viscous_c_rot };
+    sim.set_pair_law(Box::new(VdwDashpotLaw::new(vdw, dashpot, slots.vdw, different_groups)));
+    let (bonds, n_bonds) = add_tube_bonds(&mut sim, cfg, params, &g, &chosen, slots.modes);
+    let (ends, n_ends) = add_end_contacts(&mut sim, params, &g, slots.end);
+    let links = add_crosslinks(&mut sim, crosslink_params(cfg, params), &chosen, params.segment.radius_a, slots.link);
+    let (grip_left, grip_right) = set_grips(&mut sim, cfg, &g);
+    let (n_ff, n_vdw) = link_bases(cfg, &g);
+    let (t, r0) = (params.segment.length_a, cfg.bundle.spacing_a);
     let layout = Layout {
-        tubes_per_side: b.tubes_per_side,
-        rows,
-        per_row,
-        tubes: tube_count as usize,
-        row_yz: hex.iter().map(|h| (h.0, h.1)).collect(),
-        adjacent_rows: adjacent,
+        tubes_per_side: cfg.bundle.tubes_per_side,
+        rows: g.rows,
+        per_row: g.per_row,
+        tubes: g.tubes,
+        row_yz: g.hex.iter().map(|h| (h.0, h.1)).collect(),
+        adjacent_rows: g.adjacent.clone(),
         segment_length_a: t,
-        radius_a: seg.radius_a,
-        stress_area_a2: 0.75 * 3f64.sqrt() * rows as f64 * r0 * r0,
-        nominal_length_a: per_row as f64 * t,
+        radius_a: params.segment.radius_a,
+        stress_area_a2: 0.75 * 3f64.sqrt() * g.rows as f64 * r0 * r0,
+        nominal_length_a: g.per_row as f64 * t,
         n_face_to_face: n_ff,
         n_vdw_paper: n_vdw,
         crosslinks: chosen.len(),
@@ -590,12 +506,10 @@ pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigErro
         total_mass: sim.elements.total_mass(),
         grip_left,
         grip_right,
+        tube_of: g.tube_of,
+        index_of: g.index_of,
     };
-    Ok(Bundle {
-        sim,
-        layout,
-        sets: Sets { bonds: sets_bonds, bonds_weak: sets_weak, ends: sets_ends, links: sets_links },
-    })
+    Ok(Bundle { sim, layout, sets: Sets { bonds, ends, links } })
 }
 
 /// The links' law parameters: the calibrated k_s and f_c with the run's α,

@@ -18,9 +18,8 @@
 use std::time::Instant;
 
 use cnt_calib::ModelParams;
-use dem_contacts::adapters::CrosslinkLaw;
 use dem_contacts::crosslink::{crosslink, CrosslinkParams};
-use dem_core::interaction::{BondList, BondSet};
+use dem_core::interaction::BondSet;
 
 use crate::config::RunConfig;
 use crate::run::{ProtocolState, RunError, Stage, TensileTest};
@@ -190,8 +189,7 @@ impl TensileTest {
     /// Largest shear force of the intact cross-links in the current state,
     /// eV/Å, computed exactly as the law computes it in the step.
     fn intact_link_peak(&self) -> f64 {
-        let set = self.bundle.sim.bond_set(self.bundle.sets.links);
-        let list = set.as_any().downcast_ref::<BondList<CrosslinkLaw>>().expect("the link set holds cross-links");
+        let list = self.bundle.sim.bonds(self.bundle.sets.links);
         let el = &self.bundle.sim.elements;
         list.pairs()
             .iter()

@@ -5,11 +5,11 @@
 use std::fmt::Write;
 use std::path::Path;
 
-use dem_contacts::adapters::{CrosslinkLaw, ParallelBondLaw};
-use dem_contacts::{crosslink, parallel_bond, CrosslinkParams, CrosslinkState};
+use dem_contacts::{crosslink, parallel_bond};
 use dem_core::io::atomic_write;
-use dem_core::BondList;
+use dem_core::BondSet;
 
+use crate::assembly::TubeBonds;
 use crate::run::{nn, RunError, Summary, TensileTest};
 use crate::svg::{line_plot, Series};
 
@@ -63,14 +63,15 @@ pub fn write_results(t: &TensileTest, dir: &Path, summary: &Summary) -> Result<(
     write(dir, "energy.csv", &en)?;
     if let Some(slip) = t.slip() {
         let el = &t.bundle.sim.elements;
+        let l = &t.bundle.layout;
         let mut sl = String::from("element,tube,row,index,x_A,slip_x_A,slip_y_A,slip_z_A,slip_A\n");
         for (i, d) in slip.iter().enumerate() {
             let _ = writeln!(
                 sl,
                 "{i},{},{},{},{:.4},{:.5},{:.5},{:.5},{:.5}",
-                el.tube[i],
-                el.row[i],
-                el.index[i],
+                l.tube_of[i],
+                l.row_of(i),
+                l.index_of[i],
                 el.pos[i].x,
                 d.x,
                 d.y,
@@ -99,17 +100,20 @@ fn bond_axial_forces(t: &TensileTest) -> Vec<(usize, usize, Option<f64>)> {
     let sim = &t.bundle.sim;
     let el = &sim.elements;
     let mut out = Vec::new();
-    for set in [t.bundle.sets.bonds, t.bundle.sets.bonds_weak] {
-        let bs = sim.bond_set(set);
-        match bs.as_any().downcast_ref::<BondList<ParallelBondLaw>>() {
-            Some(list) => {
-                for (&(i, j), st) in bs.pairs().iter().zip(list.states()) {
+    match t.bundle.sets.bonds {
+        TubeBonds::Parallel { normal, weakened } => {
+            for list in [sim.bonds(normal), sim.bonds(weakened)] {
+                for (&(i, j), st) in list.pairs().iter().zip(list.states()) {
                     let (i, j) = (i as usize, j as usize);
                     let o = parallel_bond(&list.law.params, st, &el.state(i), &el.state(j));
                     out.push((i, j, Some(o.forces.force_i.dot(&(el.orient[i] * dem_core::Vec3::x())))));
                 }
             }
-            None => out.extend(bs.pairs().iter().map(|&(i, j)| (i as usize, j as usize, None))),
+        }
+        TubeBonds::Evm { normal, weakened } => {
+            for list in [sim.bonds(normal).pairs(), sim.bonds(weakened).pairs()] {
+                out.extend(list.iter().map(|&(i, j)| (i as usize, j as usize, None)));
+            }
         }
     }
     out
@@ -159,7 +163,7 @@ pub fn write_vtk(t: &TensileTest, dir: &Path, tag: &str) -> Result<(), RunError>
     let el = &sim.elements;
     let n = el.len();
     let slip = t.slip().unwrap_or_else(|| vec![dem_core::Vec3::zeros(); n]);
-    let links = sim.bond_set(t.bundle.sets.links);
+    let links = sim.bonds(t.bundle.sets.links);
     let mut linked = vec![0u8; n];
     for &(i, j) in links.pairs() {
         linked[i as usize] = 1;
@@ -184,7 +188,7 @@ pub fn write_vtk(t: &TensileTest, dir: &Path, tag: &str) -> Result<(), RunError>
         let _ = writeln!(s, "{:.5}", d.norm());
     }
     let _ = writeln!(s, "SCALARS tube int 1\nLOOKUP_TABLE default");
-    for k in &el.tube {
+    for k in &t.bundle.layout.tube_of {
         let _ = writeln!(s, "{k}");
     }
     let _ = writeln!(s, "SCALARS crosslinked int 1\nLOOKUP_TABLE default");
@@ -196,13 +200,9 @@ pub fn write_vtk(t: &TensileTest, dir: &Path, tag: &str) -> Result<(), RunError>
     // Force chains: bonds (axial force; 0 where the bond model has none here), links, broken links.
     let mut lines: Vec<(usize, usize, f64, u8)> =
         bond_axial_forces(t).into_iter().map(|(i, j, f)| (i, j, f.unwrap_or(0.0), 0)).collect();
-    if let Some(list) = links.as_any().downcast_ref::<BondList<CrosslinkLaw>>() {
-        let xp: CrosslinkParams = list.law.params;
-        for (&(i, j), st) in links.pairs().iter().zip(list.states()) {
-            let st: &CrosslinkState = st;
-            let o = crosslink(&xp, st, &el.state(i as usize), &el.state(j as usize));
-            lines.push((i as usize, j as usize, o.shear_force, 1));
-        }
+    for (&(i, j), st) in links.pairs().iter().zip(links.states()) {
+        let o = crosslink(&links.law.params, st, &el.state(i as usize), &el.state(j as usize));
+        lines.push((i as usize, j as usize, o.shear_force, 1));
     }
     for b in links.broken() {
         lines.push((b.i as usize, b.j as usize, 0.0, 2));

@@ -49,13 +49,13 @@ pub fn pullout(
             (ya * ya + za * za).total_cmp(&(yc * yc + zc * zc))
         })
         .expect("rows");
+    let moving: Vec<usize> = (0..b.sim.elements.len()).filter(|&i| b.layout.row_of(i) == centre).collect();
     let sim = &mut b.sim;
     // Let the cross-section settle first.
     for _ in 0..1000 {
         let _ = sim.step();
     }
     let n = sim.elements.len();
-    let moving: Vec<usize> = (0..n).filter(|&i| sim.elements.row[i] as usize == centre).collect();
     for i in 0..n {
         sim.elements.trans_dof[i][0] = Dof::Fixed;
         sim.elements.vel[i].x = 0.0;

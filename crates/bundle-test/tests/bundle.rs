@@ -243,7 +243,7 @@ fn evm_bond_option_runs_and_is_slightly_stiffer() {
 /// with and without the cache, on a bundle whose segments have turned.
 #[test]
 fn inter_row_law_many_equals_one_by_one() {
-    use bundle_test::assembly::{InterRowLaw, VdwLaw};
+    use dem_contacts::{different_groups, VdwDashpotLaw, VdwLaw};
     use dem_contacts::{vdw_aniso::AnisoVdwLaw, viscous::ViscousParams};
     use dem_core::{PairLaw, PairOut, MAX_ENERGY_SLOTS};
 
@@ -251,12 +251,18 @@ fn inter_row_law_many_equals_one_by_one() {
     b.sim.run(300).expect("steps");
     let el = &b.sim.elements;
     let viscous = ViscousParams { c_ev_fs_per_a2: 12.0, c_rot_ev_fs: 3.0 };
-    let law =
-        || InterRowLaw::new(VdwLaw::Aniso(AnisoVdwLaw::new(&ModelParams::paper_defaults().vdw_paper)), viscous, 0);
+    let law = || {
+        VdwDashpotLaw::new(
+            VdwLaw::Aniso(AnisoVdwLaw::new(&ModelParams::paper_defaults().vdw_paper)),
+            viscous,
+            0,
+            different_groups,
+        )
+    };
     let cut2 = 54.24f64.powi(2);
     let pairs: Vec<(u32, u32)> = b
         .sim
-        .neighbours
+        .neighbours()
         .pairs
         .iter()
         .copied()
@@ -287,7 +293,7 @@ fn inter_row_law_many_equals_one_by_one() {
     }
 }
 
-/// The fused one-pass evaluation of a list chunk (`InterRowLaw::eval_listed`:
+/// The fused one-pass evaluation of a list chunk (`VdwDashpotLaw::eval_listed`:
 /// distance test, kernel and additions together) gives, bit for bit, the
 /// sums and energy of the generic path (runs of 32 through `eval_many`), on
 /// listed pairs inside and beyond the cutoff, with both dashpots, with the
@@ -296,7 +302,7 @@ fn inter_row_law_many_equals_one_by_one() {
 /// and for a count that is no multiple of the lane count.
 #[test]
 fn inter_row_law_fused_chunk_equals_runs() {
-    use bundle_test::assembly::{InterRowLaw, VdwLaw};
+    use dem_contacts::{different_groups, VdwDashpotLaw, VdwLaw};
     use dem_contacts::{vdw_aniso::AnisoVdwLaw, viscous::ViscousParams};
     use dem_core::interaction::eval_listed_in_runs;
     use dem_core::{ForceSums, PairLaw, PairSink, MAX_ENERGY_SLOTS};
@@ -305,13 +311,19 @@ fn inter_row_law_fused_chunk_equals_runs() {
     b.sim.run(300).expect("steps");
     let el = &b.sim.elements;
     let cut2 = 54.24f64.powi(2);
-    let all = &b.sim.neighbours.pairs;
+    let all = &b.sim.neighbours().pairs;
     let beyond = all.iter().filter(|&&(i, j)| (el.pos[j as usize] - el.pos[i as usize]).norm_squared() >= cut2).count();
     assert!(beyond > 0 && beyond < all.len(), "{beyond} of {} listed pairs beyond the cutoff", all.len());
     for (c, c_rot) in [(12.0, 3.0), (12.0, 0.0), (0.0, 0.0)] {
         let viscous = ViscousParams { c_ev_fs_per_a2: c, c_rot_ev_fs: c_rot };
-        let law =
-            || InterRowLaw::new(VdwLaw::Aniso(AnisoVdwLaw::new(&ModelParams::paper_defaults().vdw_paper)), viscous, 2);
+        let law = || {
+            VdwDashpotLaw::new(
+                VdwLaw::Aniso(AnisoVdwLaw::new(&ModelParams::paper_defaults().vdw_paper)),
+                viscous,
+                2,
+                different_groups,
+            )
+        };
         let mut prepared = law();
         prepared.prepare(el);
         for (name, l) in [("prepared", &prepared), ("unprepared", &law())] {
@@ -385,7 +397,7 @@ fn undamped_energy_band(dt_fs: f64) -> Option<f64> {
     cfg.protocol.local_damping = 0.0;
     cfg.model.viscous_c = 0.0;
     let mut b = build(&cfg, &ModelParams::paper_defaults()).unwrap();
-    b.sim.params.dt_fs = dt_fs;
+    b.sim.set_params(dem_core::StepParams { dt_fs, ..b.sim.params().clone() });
     let el = &mut b.sim.elements;
     let wobble = |k: usize| (k as f64 * 12.9898).sin() * 43_758.545 % 1.0; // in (−1, 1)
     for i in 0..el.len() {

@@ -10,7 +10,8 @@
 //! * [`vdw_iso`]: isotropic vdW contact;
 //! * [`viscous`]: pair dashpot, with its dissipated power;
 //! * [`crosslink`]: breakable shear-spring contact bond between tubes;
-//! * [`end_contact`]: compression-only contact of abutting tube ends.
+//! * [`end_contact`]: compression-only contact of abutting tube ends;
+//! * [`vdw_pair`]: a vdW law plus the dashpot as one pair law, for the pairs a filter admits.
 //!
 //! [`adapters`] wraps the bond laws as [`dem_core::BondLaw`]s.
 //! Units: Å, eV, fs, rad; stresses eV/Å³ unless named `_gpa`.
@@ -24,6 +25,7 @@ pub mod simd;
 pub mod so3;
 pub mod vdw_aniso;
 pub mod vdw_iso;
+pub mod vdw_pair;
 pub mod viscous;
 
 pub use dem_core::units;
@@ -36,4 +38,5 @@ pub use parallel_bond::{
 };
 pub use vdw_aniso::{vdw_aniso, AnisoVdwLaw, AnisoVdwParams};
 pub use vdw_iso::{vdw_iso, IsoVdwParams};
+pub use vdw_pair::{different_groups, PairFilter, VdwDashpotLaw, VdwLaw};
 pub use viscous::{viscous, viscous_relative, ViscousParams};

@@ -38,9 +38,7 @@ fn lattice(n: usize) -> Elements {
             orient: Quat::identity(),
             mass: 1.0,
             inertia: Vec3::new(2.0, 1.0, 1.0),
-            tube: 0,
-            row: 0,
-            index: k as u32,
+            group: 0,
         });
     }
     el

@@ -39,12 +39,9 @@ pub struct ElementInit {
     pub mass: f64,
     /// Principal moments of inertia about body x, y, z, eV·fs².
     pub inertia: Vec3,
-    /// Tube identifier.
-    pub tube: u32,
-    /// Row identifier (tubes laid end to end share a row).
-    pub row: u32,
-    /// Index of the segment along its tube.
-    pub index: u32,
+    /// Group id, the caller's to define: a pair law may use it to leave
+    /// pairs of one group out (for example the segments of one chain).
+    pub group: u32,
 }
 
 /// The state of one element as a force law sees it.
@@ -126,12 +123,8 @@ pub struct Elements {
     pub reaction_force: Vec<Vec3>,
     /// Mean constraint torque over the last step on constrained DOFs, eV.
     pub reaction_torque: Vec<Vec3>,
-    /// Tube identifier.
-    pub tube: Vec<u32>,
-    /// Row identifier.
-    pub row: Vec<u32>,
-    /// Index along the tube.
-    pub index: Vec<u32>,
+    /// Group id of each element ([`ElementInit::group`]).
+    pub group: Vec<u32>,
     /// Tag id (into `tag_names`); 0 is the empty tag.
     pub tag: Vec<u16>,
     /// Names of tags; entry 0 is "".
@@ -181,9 +174,7 @@ impl Elements {
         self.inertia.push(e.inertia);
         self.trans_dof.push([Dof::Free; 3]);
         self.rot_dof.push([Dof::Free; 3]);
-        self.tube.push(e.tube);
-        self.row.push(e.row);
-        self.index.push(e.index);
+        self.group.push(e.group);
         self.tag.push(0);
         self.len() - 1
     }

@@ -324,7 +324,8 @@ pub trait BondSet: Send + Sync {
     fn save_state(&self) -> Result<Vec<u8>, String>;
     /// Restores what [`BondSet::save_state`] wrote.
     fn load_state(&mut self, bytes: &[u8]) -> Result<(), String>;
-    /// For downcasting to the concrete [`BondList`].
+    /// The concrete [`BondList`], for [`crate::Simulation::bonds`] (callers
+    /// hold a typed [`crate::BondSetId`] instead of downcasting).
     fn as_any(&self) -> &dyn Any;
 }
 

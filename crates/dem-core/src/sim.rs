@@ -19,6 +19,8 @@
 //!    are booked in the kicks as F·v̄·h with v̄ the mean velocity of the kick,
 //!    which is exactly the kinetic energy that force added.
 
+use std::marker::PhantomData;
+
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -26,7 +28,7 @@ use crate::integrate::{
     all_free, kick_free_rotation_lanes, kick_rotation, kick_translation, rk4_free_rotation_lanes, rk4_rotation,
     RotLanes, ROT_LANES,
 };
-use crate::interaction::{BondSet, Energies, ForceSums as Acc, PairLaw, PairOut, PairSink, RUN};
+use crate::interaction::{BondLaw, BondList, BondSet, Energies, ForceSums as Acc, PairLaw, PairOut, PairSink, RUN};
 use crate::simd::{self, Isa};
 use crate::{checkpoint, io, Dof, Elements, Ledger, Quat, Vec3, VerletList, MAX_ENERGY_SLOTS};
 
@@ -104,14 +106,40 @@ pub enum SimError {
     },
 }
 
+/// Handle of a bond list in a [`Simulation`], typed by its law.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct BondSetId<L> {
+    index: usize,
+    #[serde(skip)]
+    law: PhantomData<fn() -> L>,
+}
+
+impl<L> Clone for BondSetId<L> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<L> Copy for BondSetId<L> {}
+impl<L> PartialEq for BondSetId<L> {
+    fn eq(&self, other: &Self) -> bool {
+        self.index == other.index
+    }
+}
+impl<L> From<BondSetId<L>> for usize {
+    fn from(id: BondSetId<L>) -> usize {
+        id.index
+    }
+}
+
 /// A DEM simulation: elements, interactions, ledger.
 pub struct Simulation {
     /// The elements.
     pub elements: Elements,
-    /// Numerical parameters.
-    pub params: StepParams,
-    /// Verlet list.
-    pub neighbours: VerletList,
+    /// Numerical parameters (read with [`Simulation::params`], changed with
+    /// [`Simulation::set_params`] so the pair list follows).
+    params: StepParams,
+    neighbours: VerletList,
     /// Energy accounts.
     pub ledger: Ledger,
     /// Steps done.
@@ -192,11 +220,42 @@ impl Simulation {
         self.invalidate();
     }
 
-    /// Adds a bond list; returns its index.
-    pub fn add_bond_set(&mut self, set: Box<dyn BondSet>) -> usize {
-        self.bonds.push(set);
+    /// Adds a bond list; returns its handle, which gives the list back
+    /// with its law's type ([`Simulation::bonds`]).
+    pub fn add_bond_set<L: BondLaw + 'static>(&mut self, list: BondList<L>) -> BondSetId<L> {
+        self.bonds.push(Box::new(list));
         self.invalidate();
-        self.bonds.len() - 1
+        BondSetId { index: self.bonds.len() - 1, law: PhantomData }
+    }
+
+    /// The bond list behind `id`, with its law's type.
+    ///
+    /// # Panics
+    /// If `id` came from a simulation with other bond lists (a handle is
+    /// only valid for the simulation that made it and its checkpoints).
+    pub fn bonds<L: BondLaw + 'static>(&self, id: BondSetId<L>) -> &BondList<L> {
+        self.bonds[id.index].as_any().downcast_ref().expect("a bond-set handle from this simulation")
+    }
+
+    /// Numerical parameters.
+    pub fn params(&self) -> &StepParams {
+        &self.params
+    }
+
+    /// Replaces the numerical parameters; a new cutoff, skin or chunk size
+    /// rebuilds the pair list at the next step.
+    pub fn set_params(&mut self, params: StepParams) {
+        let relist = (params.cutoff_a, params.skin_a, params.chunk)
+            != (self.params.cutoff_a, self.params.skin_a, self.params.chunk);
+        self.params = params;
+        if relist {
+            self.invalidate();
+        }
+    }
+
+    /// The Verlet list of the pair law.
+    pub fn neighbours(&self) -> &VerletList {
+        &self.neighbours
     }
 
     /// Interactions per work chunk, as used: `StepParams::chunk` in 1..=[`MAX_CHUNK`].
@@ -210,9 +269,9 @@ impl Simulation {
         self.acc.len()
     }
 
-    /// Bond list `k`.
-    pub fn bond_set(&self, k: usize) -> &dyn BondSet {
-        self.bonds[k].as_ref()
+    /// Bond list `k` (in the order added), whatever its law.
+    pub fn bond_set(&self, k: impl Into<usize>) -> &dyn BondSet {
+        self.bonds[k.into()].as_ref()
     }
 
     /// Number of bond lists.

@@ -5,7 +5,7 @@ use dem_core::{integrate::rk4_rotation, Dof, ElementInit, Elements, Quat, Simula
 
 fn one_body(inertia: Vec3, omega_w: Vec3, q: Quat) -> Simulation {
     let mut el = Elements::new();
-    el.push(ElementInit { pos: Vec3::zeros(), orient: q, mass: 1.0, inertia, tube: 0, row: 0, index: 0 });
+    el.push(ElementInit { pos: Vec3::zeros(), orient: q, mass: 1.0, inertia, group: 0 });
     el.omega[0] = omega_w;
     Simulation::new(el, StepParams { dt_fs: 1.0, ..StepParams::default() })
 }
@@ -18,7 +18,7 @@ fn symmetric_top_precession_rate_and_conservation() {
     let q0 = Quat::from_euler_angles(0.2, 0.4, -0.3);
     let wb = Vec3::new(0.02, 0.01, 0.0);
     let mut sim = one_body(inertia, q0 * wb, q0);
-    sim.params.dt_fs = 2.0;
+    sim.set_params(dem_core::StepParams { dt_fs: 2.0, ..sim.params().clone() });
     sim.refresh();
     let l0 = sim.elements.spin_angular_momentum(0);
     let e0 = sim.ledger.kinetic();
@@ -40,7 +40,7 @@ fn symmetric_top_precession_rate_and_conservation() {
         max_de = max_de.max((sim.ledger.kinetic() - e0).abs() / e0);
         max_dl = max_dl.max((sim.elements.spin_angular_momentum(0) - l0).norm() / l0.norm());
     }
-    let rate = angle / (steps as f64 * sim.params.dt_fs);
+    let rate = angle / (steps as f64 * sim.params().dt_fs);
     let rel = (rate - omega_prec).abs() / omega_prec;
     println!("precession {rate:.8e} vs {omega_prec:.8e} rad/fs (rel {rel:.2e}); max dE/E {max_de:.2e}, max dL/L {max_dl:.2e}");
     assert!(rel < 1e-6, "precession rate off by {rel}");

@@ -14,9 +14,7 @@ fn oscillator(dt: f64) -> Simulation {
             orient: Quat::identity(),
             mass: 1.0,
             inertia: Vec3::repeat(1.0),
-            tube: 0,
-            row: 0,
-            index: 0,
+            group: 0,
         });
     }
     el.trans_dof[0] = [Dof::Fixed; 3];
@@ -25,7 +23,7 @@ fn oscillator(dt: f64) -> Simulation {
     let slot = sim.add_energy_category("spring");
     let mut bonds = BondList::new("spring", Spring { k: 1.0, slot });
     bonds.push(0, 1, 2.0);
-    sim.add_bond_set(Box::new(bonds));
+    sim.add_bond_set(bonds);
     sim
 }
 
@@ -56,7 +54,7 @@ fn harmonic_oscillator_energy_error_scales_as_dt2() {
 #[test]
 fn local_damping_dissipation_is_booked() {
     let mut sim = oscillator(0.1);
-    sim.params.local_damping = 0.3;
+    sim.set_params(dem_core::StepParams { local_damping: 0.3, ..sim.params().clone() });
     sim.refresh();
     let e0 = sim.ledger.mechanical();
     sim.run(3000).unwrap();
@@ -81,7 +79,7 @@ fn local_damping_per_unit_time_is_independent_of_dt() {
         .iter()
         .map(|&dt| {
             let mut sim = oscillator(dt);
-            sim.params.local_damping = 0.2;
+            sim.set_params(dem_core::StepParams { local_damping: 0.2, ..sim.params().clone() });
             sim.refresh();
             let e0 = sim.ledger.mechanical();
             let n = (30.0 / dt).round() as u64;
@@ -111,7 +109,7 @@ fn driven_dof_external_work() {
     let mut work = 0.0;
     for _ in 0..2000 {
         sim.step().unwrap();
-        work += sim.elements.reaction_force[1].x * v * sim.params.dt_fs;
+        work += sim.elements.reaction_force[1].x * v * sim.params().dt_fs;
     }
     let stored = sim.ledger.mechanical() - e0;
     // Spring stretched by 2.0 Å: stored 2.0 eV.
@@ -221,7 +219,7 @@ fn deterministic_across_thread_counts() {
         pool.install(|| {
             let mut sim = many_body(2000, RotationScheme::SplitRk4, 0.05, 0.1);
             sim.run(300).unwrap();
-            assert!(sim.neighbours.builds > 1);
+            assert!(sim.neighbours().builds > 1);
             fingerprint(&sim)
         })
     };
@@ -241,7 +239,7 @@ fn checkpoint_resume_is_bit_identical() {
         for i in 0..50 {
             b.push(2 * i, 2 * i + 1, 3.0);
         }
-        sim.add_bond_set(Box::new(b));
+        sim.add_bond_set(b);
     };
     let mut a = many_body(400, RotationScheme::SplitRk4, 0.05, 0.1);
     with_bonds(&mut a);

@@ -86,9 +86,7 @@ pub fn random_elements(n: usize, a: f64, seed: u64) -> Elements {
             orient: random_quat(&mut rng),
             mass: 1.0 + rng.gen::<f64>(),
             inertia: Vec3::new(2.0, 1.0, 1.5),
-            tube: k as u32,
-            row: 0,
-            index: 0,
+            group: k as u32,
         });
         el.vel[i] = Vec3::new(rng.gen::<f64>() - 0.5, rng.gen::<f64>() - 0.5, rng.gen::<f64>() - 0.5) * 0.01;
         el.omega[i] = Vec3::new(rng.gen::<f64>() - 0.5, rng.gen::<f64>() - 0.5, rng.gen::<f64>() - 0.5) * 0.01;

@@ -1,0 +1,211 @@
+//! The vdW contact plus a viscous dashpot as one pair law over an element
+//! set: the anisotropic law (through its multi-lane kernel) or the
+//! isotropic one, with a caller-given rule for which pairs interact.
+
+use dem_core::interaction::eval_listed_in_runs;
+use dem_core::{body_x_axis, Elements, Energies, PairForces, PairLaw, PairOut, PairSink, Vec3};
+
+use crate::vdw_aniso::{Lanes, LanesOut, LANES};
+use crate::{vdw_iso, viscous, viscous_relative, AnisoVdwLaw, IsoVdwParams, ViscousParams};
+
+/// Which pairs of elements the law acts on; called only when the neighbour
+/// list is built.
+pub type PairFilter = fn(&Elements, usize, usize) -> bool;
+
+/// Pairs of elements in different groups ([`Elements::group`]).
+pub fn different_groups(el: &Elements, i: usize, j: usize) -> bool {
+    el.group[i] != el.group[j]
+}
+
+/// The vdW law of a pair.
+// One per simulation: a box would only add a pointer to follow per kernel call.
+#[allow(clippy::large_enum_variant)]
+#[derive(Clone, Copy, Debug)]
+pub enum VdwLaw {
+    /// Anisotropic (paper or fitted set), prepared.
+    Aniso(AnisoVdwLaw),
+    /// Isotropic.
+    Iso(IsoVdwParams),
+}
+
+impl VdwLaw {
+    /// Cutoff on the centre distance, Å.
+    pub fn cutoff_a(&self) -> f64 {
+        match self {
+            VdwLaw::Aniso(p) => p.params.cutoff_a,
+            VdwLaw::Iso(p) => p.cutoff_a,
+        }
+    }
+}
+
+/// vdW contact plus viscous damping between the pairs `filter` admits.
+pub struct VdwDashpotLaw {
+    /// vdW law.
+    pub vdw: VdwLaw,
+    /// Dashpot.
+    pub viscous: ViscousParams,
+    /// Ledger slot of the vdW energy.
+    pub slot: usize,
+    /// Which pairs interact.
+    pub filter: PairFilter,
+    /// World axis of every element at the last [`PairLaw::prepare`] (unit);
+    /// one quaternion-to-axis conversion per element instead of one per pair.
+    axes: Vec<Vec3>,
+}
+
+impl VdwDashpotLaw {
+    /// The law with an empty axis cache (filled by [`PairLaw::prepare`]).
+    pub fn new(vdw: VdwLaw, viscous: ViscousParams, slot: usize, filter: PairFilter) -> Self {
+        Self { vdw, viscous, slot, filter, axes: Vec::new() }
+    }
+
+    /// World axis of element k (unit), as a function of k: from the cache
+    /// [`PairLaw::prepare`] filled, or computed when this element set was
+    /// never prepared (the same numbers). The check is made once here,
+    /// not per pair.
+    #[inline]
+    fn axis_fn<'a>(&'a self, el: &'a Elements) -> impl Fn(usize) -> Vec3 + 'a {
+        let cached = self.axes.len() == el.len();
+        move |k| if cached { self.axes[k] } else { body_x_axis(&el.orient[k]) }
+    }
+}
+
+impl PairLaw for VdwDashpotLaw {
+    fn is_candidate(&self, el: &Elements, i: usize, j: usize) -> bool {
+        (self.filter)(el, i, j)
+    }
+
+    fn prepare(&mut self, el: &Elements) {
+        if matches!(self.vdw, VdwLaw::Aniso(_)) {
+            self.axes.clear();
+            self.axes.extend(el.orient.iter().map(body_x_axis));
+        }
+    }
+    fn eval(&self, el: &Elements, i: usize, j: usize, e: &mut Energies, out: &mut PairOut) {
+        let (a, b) = (el.state(i), el.state(j));
+        let (cons, u) = match &self.vdw {
+            VdwLaw::Aniso(p) => p.eval(&a, &b),
+            VdwLaw::Iso(p) => vdw_iso(p, &a, &b),
+        };
+        e[self.slot] += u;
+        out.cons = cons;
+        if self.viscous.c_ev_fs_per_a2 > 0.0 || self.viscous.c_rot_ev_fs > 0.0 {
+            out.diss = viscous(&self.viscous, &a, &b).0;
+        }
+    }
+
+    fn eval_many(&self, el: &Elements, pairs: &[(u32, u32)], e: &mut Energies, out: &mut [PairOut]) {
+        let VdwLaw::Aniso(p) = &self.vdw else {
+            for (&(i, j), o) in pairs.iter().zip(out.iter_mut()) {
+                *o = PairOut::ZERO;
+                self.eval(el, i as usize, j as usize, e, o);
+            }
+            return;
+        };
+        // Groups of LANES through the multi-lane kernel, read straight from
+        // the element arrays; a short last group repeats its final pair and
+        // drops the copies. Energy is added in pair order, as eval would.
+        let damped = self.viscous.c_ev_fs_per_a2 > 0.0 || self.viscous.c_rot_ev_fs > 0.0;
+        let axis = self.axis_fn(el);
+        for (group, outs) in pairs.chunks(LANES).zip(out.chunks_mut(LANES)) {
+            let mut x = Lanes::<LANES>::default();
+            for k in 0..LANES {
+                let (i, j) = group[k.min(group.len() - 1)];
+                let (i, j) = (i as usize, j as usize);
+                x.set(k, &(el.pos[j] - el.pos[i]), &axis(i), &axis(j));
+            }
+            let f = p.eval_soa(&x);
+            for (k, (&(i, j), o)) in group.iter().zip(outs.iter_mut()).enumerate() {
+                e[self.slot] += f.energy_ev[k];
+                o.cons = f.forces(k);
+                o.diss = if damped {
+                    let (i, j) = (i as usize, j as usize);
+                    viscous_relative(&self.viscous, &(el.vel[i] - el.vel[j]), &(el.omega[i] - el.omega[j])).0
+                } else {
+                    PairForces::ZERO
+                };
+            }
+        }
+    }
+
+    fn eval_listed(
+        &self,
+        el: &Elements,
+        pairs: &[(u32, u32)],
+        local: &[(u16, u16)],
+        cut2_a2: f64,
+        e: &mut Energies,
+        sink: &mut PairSink,
+    ) {
+        let VdwLaw::Aniso(p) = &self.vdw else {
+            return eval_listed_in_runs(self, el, pairs, local, cut2_a2, e, sink);
+        };
+        // One pass: each pair within the cutoff goes straight into the next
+        // lane (its offset computed once, for the test and the kernel), and
+        // each lane's forces straight into the sink, with no per-pair record
+        // in between. Same arithmetic in the same order as eval_many, so the
+        // same bits.
+        let (damped, rot_damped) = (self.viscous.c_ev_fs_per_a2 > 0.0, self.viscous.c_rot_ev_fs > 0.0);
+        let axis = self.axis_fn(el);
+        let mut f = LanesOut::<LANES>::default();
+        let mut flush =
+            |x: &Lanes<LANES>, ids: &[(usize, usize)], lids: &[(u16, u16)], e: &mut Energies, sink: &mut PairSink| {
+                p.eval_soa_into(x, &mut f);
+                for (k, (&(i, j), &lij)) in ids.iter().zip(lids).enumerate() {
+                    e[self.slot] += f.energy_ev[k];
+                    if rot_damped {
+                        let diss =
+                            viscous_relative(&self.viscous, &(el.vel[i] - el.vel[j]), &(el.omega[i] - el.omega[j])).0;
+                        sink.add(lij, &PairOut { cons: f.forces(k), diss });
+                    } else {
+                        // viscous_relative's force, without its torques (zero here).
+                        let diss = damped.then(|| -(el.vel[i] - el.vel[j]) * self.viscous.c_ev_fs_per_a2);
+                        sink.add_without_diss_torque(lij, &f.forces(k), diss.as_ref());
+                    }
+                }
+            };
+        // Two lane buffers: a full buffer goes to the kernel only once the
+        // next one is full, so its wide loads do not meet the fill's scalar
+        // stores still in flight (4–6 % off the step). Flushed in fill order,
+        // so the sums get the same terms in the same order.
+        let mut x = [Lanes::<LANES>::default(); 2];
+        let mut ids = [[(0usize, 0usize); LANES]; 2];
+        let mut lids = [[(0u16, 0u16); LANES]; 2];
+        let (mut cur, mut pending) = (0, false);
+        let mut len = 0;
+        // The list runs by i: i's position and axis are read once per run.
+        let (mut last_i, mut pos_i, mut axis_i) = (usize::MAX, Vec3::zeros(), Vec3::zeros());
+        for (&(i, j), &lij) in pairs.iter().zip(local) {
+            let (i, j) = (i as usize, j as usize);
+            if i != last_i {
+                (last_i, pos_i, axis_i) = (i, el.pos[i], axis(i));
+            }
+            let r = el.pos[j] - pos_i;
+            if r.norm_squared() < cut2_a2 {
+                x[cur].set(len, &r, &axis_i, &axis(j));
+                ids[cur][len] = (i, j);
+                lids[cur][len] = lij;
+                len += 1;
+                if len == LANES {
+                    if pending {
+                        flush(&x[1 - cur], &ids[1 - cur], &lids[1 - cur], e, sink);
+                    }
+                    pending = true;
+                    cur = 1 - cur;
+                    len = 0;
+                }
+            }
+        }
+        if pending {
+            flush(&x[1 - cur], &ids[1 - cur], &lids[1 - cur], e, sink);
+        }
+        if len > 0 {
+            // The lanes past the last pair repeat it; their results are dropped.
+            let (i, j) = ids[cur][len - 1];
+            for k in len..LANES {
+                x[cur].set(k, &(el.pos[j] - el.pos[i]), &axis(i), &axis(j));
+            }
+            flush(&x[cur], &ids[cur][..len], &lids[cur][..len], e, sink);
+        }
+    }
+}
