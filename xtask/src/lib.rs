@@ -15,7 +15,7 @@ use std::sync::{Arc, Condvar, Mutex};
 use std::time::Instant;
 
 use bundle_test::config::{LinkBasis, Stagger, VdwChoice};
-use bundle_test::fork::{comparable, latest_admitted};
+use bundle_test::fork::{comparable, latest_admitted, ForkRecorder};
 use bundle_test::output::{chains_projection, energy_plot, slip_map, write_results};
 use bundle_test::pullout::{pullout, Pullout};
 use bundle_test::svg::{line_plot, Series};
@@ -501,20 +501,22 @@ fn run_case(
         Some(f) => TensileTest::from_fork(case.cfg.clone(), params.clone(), f),
         None => TensileTest::new(case.cfg.clone(), params.clone()),
     }
-    .and_then(|mut t| {
-        if let Some(runs) = record {
-            t.record_forks(FORK_EVERY)?;
-            t.keep_forks_only_for(runs)?;
-        }
-        Ok(t)
-    })
     .and_then(|t| t.with_output(&dir))
-    .and_then(|mut t| t.run().map(|summary| (t, summary)));
-    let (mut t, summary) = match result {
+    .and_then(|mut t| {
+        let mut recorder = match record {
+            Some(runs) => Some(ForkRecorder::new(&t, FORK_EVERY)?.keep_only_for(runs)),
+            None => None,
+        };
+        let summary = match recorder.as_mut() {
+            Some(r) => t.run_plus(&mut [r])?,
+            None => t.run()?,
+        };
+        Ok((t, summary, recorder.map_or_else(Vec::new, ForkRecorder::into_forks)))
+    });
+    let (t, summary, forks) = match result {
         Ok(x) => x,
         Err(e) => return Ok((Err(e.to_string()), Vec::new())),
     };
-    let forks = t.take_forks();
     write_results(&t, &dir, &summary).map_err(|e| format!("{}: {e}", case.id))?;
     let d = Done {
         case: case.clone(),

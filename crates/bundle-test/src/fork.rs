@@ -15,14 +15,12 @@
 //! loading of the α sweep, the grip-speed run and the MD case's γ = 0.5
 //! partner.
 
-use std::time::Instant;
-
 use cnt_calib::ModelParams;
 use dem_contacts::crosslink::{crosslink, CrosslinkParams};
 use dem_core::interaction::BondSet;
 
 use crate::config::RunConfig;
-use crate::run::{ProtocolState, RunError, Stage, TensileTest};
+use crate::run::{Observer, ProtocolState, RunError, Stage, TensileTest};
 
 /// The full state of a run at one step, and what another run must share
 /// with it to continue from there.
@@ -45,15 +43,14 @@ pub struct Fork {
     image: Vec<u8>,
 }
 
-/// The forks a run records, and the running peak link force.
-pub(crate) struct ForkLog {
+/// Records the forks of a run as it goes: an [`Observer`] of the run
+/// ([`TensileTest::run_plus`]), holding the running peak link force.
+pub struct ForkRecorder {
     every: u64,
     peak_ev_per_a: f64,
     saved: Vec<Fork>,
     /// If set, only the latest fork admitting each of these is kept.
     keep_for: Option<Vec<RunConfig>>,
-    started: Instant,
-    wall0: f64,
 }
 
 fn link_params(cfg: &RunConfig, params: &ModelParams) -> CrosslinkParams {
@@ -126,50 +123,78 @@ pub fn keep_latest_admitted(forks: &mut Vec<Fork>, runs: &[RunConfig], params: &
     forks.retain(|f| keep.contains(&f.step));
 }
 
-impl TensileTest {
-    /// Records forks from now on: at the end of the equilibration and every
+impl ForkRecorder {
+    /// Records the forks of `t` at the end of its equilibration and every
     /// `every` steps of loading (ramp and pull). Only from the first step,
     /// since the peak link force must cover every step.
-    pub fn record_forks(&mut self, every: u64) -> Result<(), RunError> {
-        if self.bundle.sim.step != 0 || self.state.stage != Stage::Relax {
+    pub fn new(t: &TensileTest, every: u64) -> Result<Self, RunError> {
+        if t.bundle.sim.step != 0 || t.state.stage != Stage::Relax {
             return Err(RunError::Input("forks can only be recorded from the first step of a run".into()));
         }
         if every == 0 {
             return Err(RunError::Input("fork interval: must be at least 1 step".into()));
         }
-        self.forks = Some(ForkLog {
-            every,
-            peak_ev_per_a: self.intact_link_peak(),
-            saved: Vec::new(),
-            keep_for: None,
-            started: Instant::now(),
-            wall0: self.state.wall_seconds,
-        });
-        Ok(())
+        Ok(Self { every, peak_ev_per_a: t.intact_link_peak(), saved: Vec::new(), keep_for: None })
     }
 
     /// Keeps, of the forks recorded from now on, only the latest that
-    /// admits each of `runs` (with this test's parameters), so that memory
+    /// admits each of `runs` (with the test's parameters), so that memory
     /// holds at most one saved state per run instead of one per `every`
-    /// steps (3.35 MB each on the paper bundle). Needs
-    /// [`TensileTest::record_forks`] first.
-    pub fn keep_forks_only_for(&mut self, runs: Vec<RunConfig>) -> Result<(), RunError> {
-        let log =
-            self.forks.as_mut().ok_or_else(|| RunError::Input("keep_forks_only_for: no forks recorded".into()))?;
-        log.keep_for = Some(runs);
-        Ok(())
+    /// steps (3.35 MB each on the paper bundle).
+    pub fn keep_only_for(mut self, runs: Vec<RunConfig>) -> Self {
+        self.keep_for = Some(runs);
+        self
     }
 
     /// The forks recorded so far, in step order.
     pub fn forks(&self) -> &[Fork] {
-        self.forks.as_ref().map_or(&[], |l| &l.saved)
+        &self.saved
     }
 
-    /// Takes the recorded forks out of the run.
-    pub fn take_forks(&mut self) -> Vec<Fork> {
-        self.forks.take().map_or_else(Vec::new, |l| l.saved)
+    /// The recorded forks.
+    pub fn into_forks(self) -> Vec<Fork> {
+        self.saved
     }
 
+    /// The fork of `t`'s present state with link peak `peak`, if one is due.
+    fn due(&self, t: &TensileTest, peak: f64) -> Result<Option<Fork>, RunError> {
+        let s = &t.state;
+        let before_loading = s.stage == Stage::Equilibrate && s.stage_step == t.cfg.protocol.steps().equilibrate;
+        if !(before_loading || (t.loading() && t.bundle.sim.step.is_multiple_of(self.every))) {
+            return Ok(None);
+        }
+        let user = bincode::serde::encode_to_vec(&t.state, bincode::config::standard())
+            .map_err(|e| RunError::Input(format!("encoding protocol state: {e}")))?;
+        Ok(Some(Fork {
+            cfg: t.cfg.clone(),
+            params: t.params.clone(),
+            step: t.bundle.sim.step,
+            before_loading,
+            peak_intact_link_shear_ev_per_a: peak,
+            links_broken: t.bundle.sim.bonds(t.bundle.sets.links).broken().len(),
+            image: t.bundle.sim.state_bytes(&user).map_err(RunError::Input)?,
+        }))
+    }
+}
+
+impl Observer for ForkRecorder {
+    /// Updates the peak and saves a fork where one is due: the state as the
+    /// step left it, sample included.
+    fn after_step(&mut self, t: &TensileTest, _last: bool) -> Result<(), RunError> {
+        let peak = self.peak_ev_per_a.max(t.intact_link_peak());
+        let fork = self.due(t, peak)?;
+        self.peak_ev_per_a = peak;
+        if let Some(fork) = fork {
+            self.saved.push(fork);
+            if let Some(runs) = &self.keep_for {
+                keep_latest_admitted(&mut self.saved, runs, &t.params);
+            }
+        }
+        Ok(())
+    }
+}
+
+impl TensileTest {
     /// A test with `cfg` and `params` continuing from `fork` (which must
     /// admit them, [`Fork::admits`]); its summary counts the fork's steps
     /// and wall time as inherited.
@@ -188,7 +213,7 @@ impl TensileTest {
 
     /// Largest shear force of the intact cross-links in the current state,
     /// eV/Å, computed exactly as the law computes it in the step.
-    fn intact_link_peak(&self) -> f64 {
+    pub(crate) fn intact_link_peak(&self) -> f64 {
         let list = self.bundle.sim.bonds(self.bundle.sets.links);
         let el = &self.bundle.sim.elements;
         list.pairs()
@@ -198,42 +223,5 @@ impl TensileTest {
                 crosslink(&list.law.params, s, &el.state(i as usize), &el.state(j as usize)).shear_force
             })
             .fold(f64::NEG_INFINITY, f64::max)
-    }
-
-    /// After a step: updates the peak and saves a fork where one is due.
-    pub(crate) fn note_fork_point(&mut self) -> Result<(), RunError> {
-        let Some(log) = self.forks.as_ref() else { return Ok(()) };
-        let peak = log.peak_ev_per_a.max(self.intact_link_peak());
-        let p = &self.cfg.protocol;
-        let s = &self.state;
-        let before_loading = s.stage == Stage::Equilibrate && s.stage_step == p.steps().equilibrate;
-        let loading = matches!(s.stage, Stage::Ramp | Stage::Pull);
-        let due = before_loading || (loading && self.bundle.sim.step.is_multiple_of(log.every));
-        let fork = if due {
-            let mut state = self.state.clone();
-            state.wall_seconds = log.wall0 + log.started.elapsed().as_secs_f64();
-            let user = bincode::serde::encode_to_vec(&state, bincode::config::standard())
-                .map_err(|e| RunError::Input(format!("encoding protocol state: {e}")))?;
-            Some(Fork {
-                cfg: self.cfg.clone(),
-                params: self.params.clone(),
-                step: self.bundle.sim.step,
-                before_loading,
-                peak_intact_link_shear_ev_per_a: peak,
-                links_broken: self.bundle.sim.bond_set(self.bundle.sets.links).broken().len(),
-                image: self.bundle.sim.state_bytes(&user).map_err(RunError::Input)?,
-            })
-        } else {
-            None
-        };
-        let log = self.forks.as_mut().expect("checked above");
-        log.peak_ev_per_a = peak;
-        if let Some(fork) = fork {
-            log.saved.push(fork);
-            if let Some(runs) = &log.keep_for {
-                keep_latest_admitted(&mut log.saved, runs, &self.params);
-            }
-        }
-        Ok(())
     }
 }

@@ -10,7 +10,7 @@ use dem_core::io::atomic_write;
 use dem_core::BondSet;
 
 use crate::assembly::TubeBonds;
-use crate::run::{nn, RunError, Summary, TensileTest};
+use crate::run::{nn, Observer, RunError, Summary, TensileTest};
 use crate::svg::{line_plot, Series};
 
 fn write(dir: &Path, name: &str, text: &str) -> Result<(), RunError> {
@@ -117,6 +117,29 @@ fn bond_axial_forces(t: &TensileTest) -> Vec<(usize, usize, Option<f64>)> {
         }
     }
     out
+}
+
+/// Writes the VTK files of a loading step every `protocol.vtk_every_ps`
+/// (none when 0) into `vtk/` of the output folder, named by step.
+pub struct VtkFrames {
+    every_steps: u64,
+}
+
+impl VtkFrames {
+    /// The frames of `t`'s protocol.
+    pub fn new(t: &TensileTest) -> Self {
+        Self { every_steps: t.cfg.protocol.steps().vtk_every }
+    }
+}
+
+impl Observer for VtkFrames {
+    fn after_step(&mut self, t: &TensileTest, _last: bool) -> Result<(), RunError> {
+        let due = self.every_steps > 0 && t.loading() && t.state.stage_step.is_multiple_of(self.every_steps);
+        match t.out_dir() {
+            Some(dir) if due => write_vtk(t, &dir.join("vtk"), &format!("{:09}", t.bundle.sim.step)),
+            _ => Ok(()),
+        }
+    }
 }
 
 /// Legacy-VTK POLYDATA header with the element centres as points.

@@ -6,7 +6,6 @@
 //! are measured from the start of the ramp, where the ledger is rebased and
 //! the slip-vector reference is taken.
 
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -17,7 +16,6 @@ use serde::{Deserialize, Serialize};
 
 use crate::assembly::{build, slot, Bundle};
 use crate::config::{ConfigError, RunConfig};
-use crate::fork::ForkLog;
 use crate::observables::{modulus, peak, temperature_rise_k, SlipReference};
 
 /// Protocol stage.
@@ -217,9 +215,20 @@ pub struct TensileTest {
     /// Protocol state.
     pub state: ProtocolState,
     out_dir: Option<PathBuf>,
-    /// Print progress to stderr.
+    /// Print progress to stderr (read by [`TensileTest::run`]).
     pub progress: bool,
-    pub(crate) forks: Option<ForkLog>,
+}
+
+/// Something that follows a run step by step (checkpoints, frames, forks,
+/// progress); the run loop calls it without knowing what it does.
+pub trait Observer {
+    /// After every step, with the test as the step left it; `last` on the
+    /// step that ended the test.
+    fn after_step(&mut self, t: &TensileTest, last: bool) -> Result<(), RunError>;
+    /// Once after the last step.
+    fn at_end(&mut self, _t: &TensileTest) -> Result<(), RunError> {
+        Ok(())
+    }
 }
 
 /// Mean x of a set of elements, Å.
@@ -262,7 +271,6 @@ impl TensileTest {
             },
             out_dir: None,
             progress: false,
-            forks: None,
         })
     }
 
@@ -456,8 +464,6 @@ impl TensileTest {
                 self.state.stage = Stage::Done;
             }
         }
-        // Last: a fork holds the state as the step leaves it, sample included.
-        self.note_fork_point()?;
         Ok(self.state.stage != Stage::Done)
     }
 
@@ -471,62 +477,25 @@ impl TensileTest {
         sig_c > 0.0 && s.strain_percent > 1.5 * eps_c && s.stress_gpa < self.cfg.protocol.stop_fraction * sig_c
     }
 
-    /// Runs to the end, checkpointing and reporting progress.
-    pub fn run(&mut self) -> Result<Summary, RunError> {
+    /// Runs to the end, calling every observer after each step (in the
+    /// order given) and once more at the end. The wall time in the state is
+    /// brought up to date before each call.
+    pub fn run_with(&mut self, observers: &mut [&mut dyn Observer]) -> Result<Summary, RunError> {
         let t0 = Instant::now();
         let wall0 = self.state.wall_seconds;
-        let total = self.estimated_steps().max(1);
-        let tty = std::io::stderr().is_terminal();
-        let mut last_report = Instant::now();
-        let mut last_pct = -1i64;
-        let step0 = self.bundle.sim.step;
-        let n = self.cfg.protocol.steps();
-        let ck = n.checkpoint_every;
         loop {
             let more = self.advance()?;
-            let step = self.bundle.sim.step;
-            if step.is_multiple_of(ck) || !more {
-                self.state.wall_seconds = wall0 + t0.elapsed().as_secs_f64();
-                self.checkpoint()?;
-            }
-            let every = n.vtk_every;
-            let loading = matches!(self.state.stage, Stage::Ramp | Stage::Pull);
-            if every > 0 && loading && self.state.stage_step.is_multiple_of(every) {
-                if let Some(dir) = &self.out_dir {
-                    crate::output::write_vtk(self, &dir.join("vtk"), &format!("{step:09}"))?;
-                }
-            }
-            if self.progress {
-                let frac = (step as f64 / total as f64).min(1.0);
-                let pct = (frac * 100.0) as i64;
-                let done = step - step0;
-                let rate = t0.elapsed().as_secs_f64() / done.max(1) as f64;
-                let eta = rate * total.saturating_sub(step) as f64;
-                let (e, s) = self.state.samples.last().map_or((0.0, 0.0), |s| (s.strain_percent, s.stress_gpa));
-                let line = format!(
-                    "{:>3}% step {step}/{total} {:?} strain {e:.3} % stress {s:.3} GPa, {:.2} ms/step, ETA {}",
-                    pct,
-                    self.state.stage,
-                    rate * 1e3,
-                    fmt_eta(eta)
-                );
-                if tty && last_report.elapsed().as_millis() > 250 {
-                    let bar = "#".repeat((frac * 30.0) as usize);
-                    eprint!("\r[{bar:<30}] {line}   ");
-                    last_report = Instant::now();
-                } else if !tty && (pct / 5 > last_pct / 5 || !more) {
-                    eprintln!("bundle-test: {line}");
-                    last_pct = pct;
-                }
+            self.state.wall_seconds = wall0 + t0.elapsed().as_secs_f64();
+            for o in observers.iter_mut() {
+                o.after_step(self, !more)?;
             }
             if !more {
                 break;
             }
         }
-        if self.progress && tty {
-            eprintln!();
+        for o in observers.iter_mut() {
+            o.at_end(self)?;
         }
-        self.state.wall_seconds = wall0 + t0.elapsed().as_secs_f64();
         Ok(self.summary())
     }
 
@@ -579,6 +548,11 @@ impl TensileTest {
         self.state.load.as_ref().map(|l| l.slip.slip(&self.bundle.sim.elements.pos))
     }
 
+    /// True while the grips move (ramp and pull).
+    pub fn loading(&self) -> bool {
+        matches!(self.state.stage, Stage::Ramp | Stage::Pull)
+    }
+
     /// The output folder, if any.
     pub fn out_dir(&self) -> Option<&Path> {
         self.out_dir.as_deref()
@@ -588,16 +562,4 @@ impl TensileTest {
 /// Force in nN from eV/Å.
 pub fn nn(f_ev_per_a: f64) -> f64 {
     f_ev_per_a * EV_PER_A_IN_NN
-}
-
-fn fmt_eta(s: f64) -> String {
-    if !s.is_finite() {
-        return "?".into();
-    }
-    let s = s as u64;
-    if s >= 3600 {
-        format!("{}h{:02}m", s / 3600, (s % 3600) / 60)
-    } else {
-        format!("{}m{:02}s", s / 60, s % 60)
-    }
 }

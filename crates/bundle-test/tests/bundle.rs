@@ -113,7 +113,7 @@ fn fingerprint(s: &bundle_test::Summary) -> String {
 /// rule refuses forks the run would not have passed through.
 #[test]
 fn forked_runs_equal_their_own_runs() {
-    use bundle_test::fork::latest_admitted;
+    use bundle_test::fork::{latest_admitted, ForkRecorder};
     let p = ModelParams::paper_defaults();
     // Contact-stiffness links: on the small bundle they load up to α f_c
     // before 4 % strain, so the later forks must be refused; series links,
@@ -131,9 +131,9 @@ fn forked_runs_equal_their_own_runs() {
         (fingerprint(&s), t.state.samples.clone(), t.slip())
     };
     let mut base = TensileTest::new(with(4.0, 1.0), p.clone()).unwrap();
-    base.record_forks(100).unwrap();
-    let sb = base.run().unwrap();
-    let forks = base.take_forks();
+    let mut recorder = ForkRecorder::new(&base, 100).unwrap();
+    let sb = base.run_plus(&mut [&mut recorder]).unwrap();
+    let forks = recorder.into_forks();
     let n = base.cfg.protocol.steps();
     let pre = (n.relax + n.equilibrate) as usize;
     assert!(forks[0].before_loading && forks[0].step as usize == pre && forks[1..].iter().all(|f| !f.before_loading));
@@ -167,13 +167,12 @@ fn forked_runs_equal_their_own_runs() {
     // forks, and the same bits.
     let runs: Vec<RunConfig> = [(1.0, 1.0), (0.5, 1.0), (2.0, 1.0), (1.0, 0.5)].map(|(a, v)| with(a, v)).into();
     let mut lean = TensileTest::new(with(4.0, 1.0), p.clone()).unwrap();
-    lean.record_forks(100).unwrap();
-    lean.keep_forks_only_for(runs.clone()).unwrap();
-    assert_eq!(fingerprint(&lean.run().unwrap()), fingerprint(&sb));
+    let mut lean_recorder = ForkRecorder::new(&lean, 100).unwrap().keep_only_for(runs.clone());
+    assert_eq!(fingerprint(&lean.run_plus(&mut [&mut lean_recorder]).unwrap()), fingerprint(&sb));
     let mut want: Vec<u64> = runs.iter().map(|c| latest_admitted(&forks, c, &p).unwrap().step).collect();
     want.sort_unstable();
     want.dedup();
-    let kept: Vec<u64> = lean.forks().iter().map(|f| f.step).collect();
+    let kept: Vec<u64> = lean_recorder.forks().iter().map(|f| f.step).collect();
     println!("kept {kept:?} of {} forks", forks.len());
     assert_eq!(kept, want);
     // Anything else that differs is refused, naming what.
@@ -185,9 +184,9 @@ fn forked_runs_equal_their_own_runs() {
     assert!(e.contains("cannot continue from the fork"), "{e}");
     // A stronger run cannot follow a base once it has broken links.
     let mut weak = TensileTest::new(with(1.0, 1.0), p.clone()).unwrap();
-    weak.record_forks(100).unwrap();
-    assert!(weak.run().unwrap().crosslinks_broken > 0);
-    let (ok, refused): (Vec<_>, Vec<_>) = weak.forks().iter().partition(|f| f.links_broken == 0);
+    let mut weak_recorder = ForkRecorder::new(&weak, 100).unwrap();
+    assert!(weak.run_plus(&mut [&mut weak_recorder]).unwrap().crosslinks_broken > 0);
+    let (ok, refused): (Vec<_>, Vec<_>) = weak_recorder.forks().iter().partition(|f| f.links_broken == 0);
     assert!(ok.iter().all(|f| f.admits(&with(4.0, 1.0), &p).is_ok()) && !refused.is_empty());
     for f in refused {
         let why = f.admits(&with(4.0, 1.0), &p).unwrap_err();
