@@ -24,9 +24,10 @@ use std::path::PathBuf;
 use bundle_test::RunConfig;
 use serde::Deserialize;
 
-use crate::{
-    fork_bases, load_done, paper_table, run_cases, suite_params, workspace_root, write, Case, Done, Table1Score,
-};
+use crate::cases::{Case, Kind};
+use crate::report::{paper_table, Table1Score};
+use crate::schedule::{fork_bases, load_done, run_cases, Done};
+use crate::{suite_params, workspace_root, write};
 
 /// Options of `cargo xtask study`.
 #[derive(Clone, Debug, Default)]
@@ -97,7 +98,7 @@ fn parse(text: &str, origin: &str) -> Result<Study, String> {
         cfg.validate().map_err(|e| format!("{origin}: case {}: {e}", c.id))?;
         let mut groups = vec![c.group.unwrap_or_else(|| c.id.clone())];
         groups.extend(c.also_in);
-        cases.push((Case { id: c.id, group: "study", cfg }, groups));
+        cases.push((Case { id: c.id, kind: Kind::Study, cfg }, groups));
     }
     if cases.is_empty() {
         return Err(format!("{origin}: no [[case]]"));
