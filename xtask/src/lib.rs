@@ -23,7 +23,7 @@ mod schedule;
 pub mod study;
 pub use study::{study, StudyOptions};
 
-use cases::cases;
+use cases::{cases, Case};
 use report::{paper_table, report, Exec, Outcome, RunInfo};
 use schedule::{fork_bases, load_done, run_cases, CaseResult, Done};
 
@@ -91,12 +91,48 @@ pub fn reproduce(opts: &Options) -> Result<PathBuf, String> {
     let base = if opts.quick { RunConfig::small() } else { RunConfig::paper() };
     let list = cases(&base);
     let pulls = pullouts(&out, &base, &params, opts)?;
-    // A case already finished in this folder (same configuration) is read
-    // back instead of run again, so an interrupted suite resumes.
-    let mut slots: Vec<Option<CaseResult>> = list
+    let mut slots = read_back(&list, &out, opts);
+    let pending: Vec<usize> = (0..list.len()).filter(|&k| slots[k].is_none()).collect();
+    // RAYON_NUM_THREADS or the core count: the threads the cases share out.
+    let threads = rayon::current_num_threads();
+    // By default one case per thread: two one-thread cases at once took 6–31 %
+    // less machine time per step than one two-thread case (docs/performance.md).
+    let jobs = if opts.jobs == 0 { threads } else { opts.jobs };
+    let jobs = jobs.clamp(1, pending.len().max(1));
+    let per_job = (threads / jobs).max(1);
+    eprintln!(
+        "reproduce: {} cases to run, {jobs} at a time with {per_job} thread(s) each (--jobs sets the cases, RAYON_NUM_THREADS the threads)",
+        pending.len(),
+    );
+    let bases = if opts.no_share { vec![None; list.len()] } else { fork_bases(&list) };
+    let ran = run_cases(&list, &bases, &pending, &out, &params, (jobs, per_job))?;
+    let steal = steal_fraction(cpu0, cpu_jiffies());
+    let exec = (!pending.is_empty()).then_some(Exec { jobs, threads: per_job, steal });
+    for (k, r) in ran {
+        slots[k] = Some(r);
+    }
+    let (done, failed) = sort_out(&list, slots);
+    if done.is_empty() {
+        return Err("no case finished".into());
+    }
+    let suite_seconds = if opts.report_only {
+        done.iter().map(|d| d.summary.wall_seconds).sum::<f64>()
+    } else {
+        t_suite.elapsed().as_secs_f64()
+    };
+    let info = RunInfo { opts, calib: &calib, suite_seconds, exec };
+    report(&out, &paper, Outcome { done: &done, failed: &failed, pulls: &pulls }, info)?;
+    Ok(out)
+}
+
+/// Each case of `list` already finished in `out` (same configuration),
+/// read back so an interrupted suite resumes (with --resume or
+/// --report-only); with --report-only the others are marked not run.
+fn read_back(list: &[Case], out: &Path, opts: &Options) -> Vec<Option<CaseResult>> {
+    let slots: Vec<Option<CaseResult>> = list
         .iter()
         .map(|case| {
-            let d = (opts.resume || opts.report_only).then(|| load_done(&out, case).ok()).flatten();
+            let d = (opts.resume || opts.report_only).then(|| load_done(out, case).ok()).flatten();
             match d {
                 Some(d) => Some(Ok(d)),
                 None if opts.report_only => Some(Err(
@@ -117,25 +153,11 @@ pub fn reproduce(opts: &Options) -> Result<PathBuf, String> {
             );
         }
     }
-    let pending: Vec<usize> = (0..list.len()).filter(|&k| slots[k].is_none()).collect();
-    // RAYON_NUM_THREADS or the core count: the threads the cases share out.
-    let threads = rayon::current_num_threads();
-    // By default one case per thread: two one-thread cases at once took 6–31 %
-    // less machine time per step than one two-thread case (docs/performance.md).
-    let jobs = if opts.jobs == 0 { threads } else { opts.jobs };
-    let jobs = jobs.clamp(1, pending.len().max(1));
-    let per_job = (threads / jobs).max(1);
-    eprintln!(
-        "reproduce: {} cases to run, {jobs} at a time with {per_job} thread(s) each (--jobs sets the cases, RAYON_NUM_THREADS the threads)",
-        pending.len(),
-    );
-    let bases = if opts.no_share { vec![None; list.len()] } else { fork_bases(&list) };
-    let ran = run_cases(&list, &bases, &pending, &out, &params, (jobs, per_job))?;
-    let steal = steal_fraction(cpu0, cpu_jiffies());
-    let exec = (!pending.is_empty()).then_some(Exec { jobs, threads: per_job, steal });
-    for (k, r) in ran {
-        slots[k] = Some(r);
-    }
+    slots
+}
+
+/// The finished cases, and the others with why they are missing.
+fn sort_out(list: &[Case], slots: Vec<Option<CaseResult>>) -> (Vec<Done>, Vec<(String, String)>) {
     let mut done: Vec<Done> = Vec::new();
     let mut failed: Vec<(String, String)> = Vec::new();
     for (case, slot) in list.iter().zip(slots) {
@@ -145,17 +167,7 @@ pub fn reproduce(opts: &Options) -> Result<PathBuf, String> {
             None => failed.push((case.id.clone(), "not run: the suite stopped on an earlier error".into())),
         }
     }
-    if done.is_empty() {
-        return Err("no case finished".into());
-    }
-    let suite_seconds = if opts.report_only {
-        done.iter().map(|d| d.summary.wall_seconds).sum::<f64>()
-    } else {
-        t_suite.elapsed().as_secs_f64()
-    };
-    let info = RunInfo { opts, calib: &calib, suite_seconds, exec };
-    report(&out, &paper, Outcome { done: &done, failed: &failed, pulls: &pulls }, info)?;
-    Ok(out)
+    (done, failed)
 }
 
 /// The one parameter set of every case: the paper's values for

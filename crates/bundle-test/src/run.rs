@@ -385,54 +385,12 @@ impl TensileTest {
 
     /// Advances one step of the protocol. Returns false when done.
     pub fn advance(&mut self) -> Result<bool, RunError> {
-        let p = self.cfg.protocol.clone();
-        let n = p.steps();
-        loop {
-            match self.state.stage {
-                Stage::Relax if self.state.stage_step == 0 && self.state.relax_start.is_none() => {
-                    self.bundle.sim.refresh();
-                    let e = energies(&self.bundle);
-                    self.state.relax_start =
-                        Some((bundle_length(&self.bundle), e[0], self.bundle.sim.ledger.potential_total()));
-                    continue;
-                }
-                Stage::Relax if self.state.stage_step >= n.relax => {
-                    let (l0, s0, u0) = self.state.relax_start.expect("relax start recorded");
-                    let e = energies(&self.bundle);
-                    let m = self.bundle.layout.total_mass;
-                    let l1 = bundle_length(&self.bundle);
-                    self.state.relax = Some(RelaxReport {
-                        length_before_a: l0,
-                        length_after_a: l1,
-                        length_change_percent: 100.0 * (l1 - l0) / l0,
-                        strain_energy_change_kj_per_kg: ev_per_mass_unit_to_kj_per_kg(e[0] - s0, m),
-                        potential_change_kj_per_kg: ev_per_mass_unit_to_kj_per_kg(
-                            self.bundle.sim.ledger.potential_total() - u0,
-                            m,
-                        ),
-                    });
-                    self.state.stage = Stage::Equilibrate;
-                    self.state.stage_step = 0;
-                    self.set_grip_speed(0.0);
-                    continue;
-                }
-                Stage::Equilibrate if self.state.stage_step >= n.equilibrate => {
-                    self.state.stage = Stage::Ramp;
-                    self.state.stage_step = 0;
-                    self.begin_loading();
-                    self.state.samples.push(self.sample());
-                    continue;
-                }
-                Stage::Ramp if self.state.stage_step >= n.ramp => {
-                    self.state.stage = Stage::Pull;
-                    self.state.stage_step = 0;
-                    continue;
-                }
-                Stage::Done => return Ok(false),
-                _ => {}
-            }
-            break;
+        while self.next_stage_if_due() {}
+        if self.state.stage == Stage::Done {
+            return Ok(false);
         }
+        let p = &self.cfg.protocol;
+        let n = p.steps();
         match self.state.stage {
             Stage::Ramp => {
                 self.set_grip_speed(p.grip_speed_a_per_fs * (self.state.stage_step + 1) as f64 / n.ramp as f64)
@@ -442,29 +400,84 @@ impl TensileTest {
         }
         self.bundle.sim.step().map_err(|e| RunError::Diverged(e.to_string()))?;
         self.state.stage_step += 1;
-        let loading = matches!(self.state.stage, Stage::Ramp | Stage::Pull);
-        if loading && self.state.stage_step.is_multiple_of(n.sample_every) {
-            let s = self.sample();
-            let ledger = &self.bundle.sim.ledger;
-            let ke_per_element = ledger.kinetic() / self.bundle.sim.elements.len() as f64;
-            let balance = ledger.relative_balance_error();
-            // A brittle failure can turn eV per element of stored strain
-            // energy into motion; only a ledger that stops balancing, or a
-            // kinetic energy far above any stored energy, means the
-            // integration broke down.
-            if (ke_per_element > 1.0 && balance > 0.05) || ke_per_element > 50.0 {
-                return Err(RunError::Diverged(format!(
-                    "exploding energy at step {}: kinetic energy {ke_per_element:.3} eV per element, energy balance error {:.1} %",
-                    s.step,
-                    100.0 * balance
-                )));
-            }
-            self.state.samples.push(s);
-            if self.state.stage == Stage::Pull && self.should_stop() {
-                self.state.stage = Stage::Done;
-            }
+        if self.loading() && self.state.stage_step.is_multiple_of(n.sample_every) {
+            self.take_sample()?;
         }
         Ok(self.state.stage != Stage::Done)
+    }
+
+    /// Makes the transition due before the next step, if any (recording
+    /// the relaxation's start and end, fixing the grips, starting the
+    /// loading); true if one was made.
+    fn next_stage_if_due(&mut self) -> bool {
+        let n = self.cfg.protocol.steps();
+        let s = &self.state;
+        match s.stage {
+            Stage::Relax if s.stage_step == 0 && s.relax_start.is_none() => {
+                self.bundle.sim.refresh();
+                let e = energies(&self.bundle);
+                self.state.relax_start =
+                    Some((bundle_length(&self.bundle), e[0], self.bundle.sim.ledger.potential_total()));
+            }
+            Stage::Relax if s.stage_step >= n.relax => {
+                self.state.relax = Some(self.relax_report());
+                self.enter(Stage::Equilibrate);
+                self.set_grip_speed(0.0);
+            }
+            Stage::Equilibrate if s.stage_step >= n.equilibrate => {
+                self.enter(Stage::Ramp);
+                self.begin_loading();
+                self.state.samples.push(self.sample());
+            }
+            Stage::Ramp if s.stage_step >= n.ramp => self.enter(Stage::Pull),
+            _ => return false,
+        }
+        true
+    }
+
+    fn enter(&mut self, stage: Stage) {
+        self.state.stage = stage;
+        self.state.stage_step = 0;
+    }
+
+    /// What the relaxation changed, from its recorded start to now.
+    fn relax_report(&self) -> RelaxReport {
+        let (l0, s0, u0) = self.state.relax_start.expect("relax start recorded");
+        let e = energies(&self.bundle);
+        let m = self.bundle.layout.total_mass;
+        let l1 = bundle_length(&self.bundle);
+        RelaxReport {
+            length_before_a: l0,
+            length_after_a: l1,
+            length_change_percent: 100.0 * (l1 - l0) / l0,
+            strain_energy_change_kj_per_kg: ev_per_mass_unit_to_kj_per_kg(e[0] - s0, m),
+            potential_change_kj_per_kg: ev_per_mass_unit_to_kj_per_kg(self.bundle.sim.ledger.potential_total() - u0, m),
+        }
+    }
+
+    /// Samples the present step, refusing a state whose energy has run
+    /// away, and ends the test when the stop rule says so.
+    fn take_sample(&mut self) -> Result<(), RunError> {
+        let s = self.sample();
+        let ledger = &self.bundle.sim.ledger;
+        let ke_per_element = ledger.kinetic() / self.bundle.sim.elements.len() as f64;
+        let balance = ledger.relative_balance_error();
+        // A brittle failure can turn eV per element of stored strain
+        // energy into motion; only a ledger that stops balancing, or a
+        // kinetic energy far above any stored energy, means the
+        // integration broke down.
+        if (ke_per_element > 1.0 && balance > 0.05) || ke_per_element > 50.0 {
+            return Err(RunError::Diverged(format!(
+                "exploding energy at step {}: kinetic energy {ke_per_element:.3} eV per element, energy balance error {:.1} %",
+                s.step,
+                100.0 * balance
+            )));
+        }
+        self.state.samples.push(s);
+        if self.state.stage == Stage::Pull && self.should_stop() {
+            self.state.stage = Stage::Done;
+        }
+        Ok(())
     }
 
     fn should_stop(&self) -> bool {

@@ -30,101 +30,141 @@ pub fn svg_open(w: f64, h: f64) -> String {
 
 /// A line plot of `series` with axis labels and a legend.
 pub fn line_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> String {
-    let (w, h, ml, mr, mt, mb) = (720.0, 440.0, 80.0, 180.0, 40.0, 60.0);
-    let pts = series.iter().flat_map(|s| s.points.iter()).filter(|p| p.0.is_finite() && p.1.is_finite());
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-    for p in pts {
-        x0 = x0.min(p.0);
-        x1 = x1.max(p.0);
-        y0 = y0.min(p.1);
-        y1 = y1.max(p.1);
-    }
-    if x0 > x1 {
-        (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
-    }
-    if y0 > 0.0 {
-        y0 = 0.0;
-    }
-    if x1 == x0 {
-        x1 = x0 + 1.0;
-    }
-    if y1 == y0 {
-        y1 = y0 + 1.0;
-    }
-    let pad = 0.05 * (y1 - y0);
-    y1 += pad;
-    let sx = |x: f64| ml + (x - x0) / (x1 - x0) * (w - ml - mr);
-    let sy = |y: f64| h - mb - (y - y0) / (y1 - y0) * (h - mt - mb);
-    let mut s = svg_open(w, h);
-    let _ = writeln!(
-        s,
-        r#"<text x="{}" y="22" font-size="15" text-anchor="middle">{}</text>"#,
-        (ml + w - mr) / 2.0,
-        esc(title)
-    );
-    for t in nice_ticks(x0, x1, 6) {
-        let x = sx(t);
-        let _ = writeln!(
-            s,
-            r##"<line x1="{x:.1}" y1="{}" x2="{x:.1}" y2="{}" stroke="#ddd"/><text x="{x:.1}" y="{}" text-anchor="middle">{}</text>"##,
-            mt,
-            h - mb,
-            h - mb + 16.0,
-            fmt_tick(t)
-        );
-    }
-    for t in nice_ticks(y0, y1, 6) {
-        let y = sy(t);
-        let _ = writeln!(
-            s,
-            r##"<line x1="{ml}" y1="{y:.1}" x2="{}" y2="{y:.1}" stroke="#ddd"/><text x="{}" y="{:.1}" text-anchor="end">{}</text>"##,
-            w - mr,
-            ml - 6.0,
-            y + 4.0,
-            fmt_tick(t)
-        );
-    }
-    let _ = writeln!(
-        s,
-        r##"<rect x="{ml}" y="{mt}" width="{}" height="{}" fill="none" stroke="#333"/>"##,
-        w - ml - mr,
-        h - mt - mb
-    );
-    let _ = writeln!(
-        s,
-        r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#,
-        (ml + w - mr) / 2.0,
-        h - 16.0,
-        esc(xlabel)
-    );
-    let _ = writeln!(
-        s,
-        r#"<text transform="translate(18,{}) rotate(-90)" text-anchor="middle">{}</text>"#,
-        (mt + h - mb) / 2.0,
-        esc(ylabel)
-    );
-    for (k, ser) in series.iter().enumerate() {
-        let c = COLORS[k % COLORS.len()];
-        let path: Vec<String> = ser
-            .points
-            .iter()
-            .filter(|p| p.0.is_finite() && p.1.is_finite())
-            .map(|p| format!("{:.1},{:.1}", sx(p.0), sy(p.1)))
-            .collect();
-        let _ = writeln!(s, r#"<polyline fill="none" stroke="{c}" stroke-width="1.6" points="{}"/>"#, path.join(" "));
-        let ly = mt + 14.0 + 18.0 * k as f64;
-        let _ = writeln!(
-            s,
-            r#"<line x1="{}" y1="{ly}" x2="{}" y2="{ly}" stroke="{c}" stroke-width="2"/><text x="{}" y="{}">{}</text>"#,
-            w - mr + 10.0,
-            w - mr + 30.0,
-            w - mr + 35.0,
-            ly + 4.0,
-            esc(ser.label)
-        );
-    }
+    let f = Frame::around(series);
+    let mut s = svg_open(f.w, f.h);
+    f.draw_axes(&mut s, title, xlabel, ylabel);
+    f.draw_series(&mut s, series);
     s.push_str("</svg>\n");
     s
+}
+
+/// The plot area (px: size and margins) and the data range it shows.
+struct Frame {
+    w: f64,
+    h: f64,
+    ml: f64,
+    mr: f64,
+    mt: f64,
+    mb: f64,
+    x0: f64,
+    x1: f64,
+    y0: f64,
+    y1: f64,
+}
+
+impl Frame {
+    /// A frame around the finite points of `series`, with y from 0 at
+    /// most and 5 % of headroom.
+    fn around(series: &[Series]) -> Self {
+        let pts = series.iter().flat_map(|s| s.points.iter()).filter(|p| p.0.is_finite() && p.1.is_finite());
+        let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+        for p in pts {
+            x0 = x0.min(p.0);
+            x1 = x1.max(p.0);
+            y0 = y0.min(p.1);
+            y1 = y1.max(p.1);
+        }
+        if x0 > x1 {
+            (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
+        }
+        if y0 > 0.0 {
+            y0 = 0.0;
+        }
+        if x1 == x0 {
+            x1 = x0 + 1.0;
+        }
+        if y1 == y0 {
+            y1 = y0 + 1.0;
+        }
+        y1 += 0.05 * (y1 - y0);
+        Self { w: 720.0, h: 440.0, ml: 80.0, mr: 180.0, mt: 40.0, mb: 60.0, x0, x1, y0, y1 }
+    }
+
+    fn sx(&self, x: f64) -> f64 {
+        self.ml + (x - self.x0) / (self.x1 - self.x0) * (self.w - self.ml - self.mr)
+    }
+
+    fn sy(&self, y: f64) -> f64 {
+        self.h - self.mb - (y - self.y0) / (self.y1 - self.y0) * (self.h - self.mt - self.mb)
+    }
+
+    /// Title, grid with tick labels, the plot's border and the axis labels.
+    fn draw_axes(&self, s: &mut String, title: &str, xlabel: &str, ylabel: &str) {
+        let Self { w, h, ml, mr, mt, mb, .. } = *self;
+        let _ = writeln!(
+            s,
+            r#"<text x="{}" y="22" font-size="15" text-anchor="middle">{}</text>"#,
+            (ml + w - mr) / 2.0,
+            esc(title)
+        );
+        for t in nice_ticks(self.x0, self.x1, 6) {
+            let x = self.sx(t);
+            let _ = writeln!(
+                s,
+                r##"<line x1="{x:.1}" y1="{}" x2="{x:.1}" y2="{}" stroke="#ddd"/><text x="{x:.1}" y="{}" text-anchor="middle">{}</text>"##,
+                mt,
+                h - mb,
+                h - mb + 16.0,
+                fmt_tick(t)
+            );
+        }
+        for t in nice_ticks(self.y0, self.y1, 6) {
+            let y = self.sy(t);
+            let _ = writeln!(
+                s,
+                r##"<line x1="{ml}" y1="{y:.1}" x2="{}" y2="{y:.1}" stroke="#ddd"/><text x="{}" y="{:.1}" text-anchor="end">{}</text>"##,
+                w - mr,
+                ml - 6.0,
+                y + 4.0,
+                fmt_tick(t)
+            );
+        }
+        let _ = writeln!(
+            s,
+            r##"<rect x="{ml}" y="{mt}" width="{}" height="{}" fill="none" stroke="#333"/>"##,
+            w - ml - mr,
+            h - mt - mb
+        );
+        let _ = writeln!(
+            s,
+            r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#,
+            (ml + w - mr) / 2.0,
+            h - 16.0,
+            esc(xlabel)
+        );
+        let _ = writeln!(
+            s,
+            r#"<text transform="translate(18,{}) rotate(-90)" text-anchor="middle">{}</text>"#,
+            (mt + h - mb) / 2.0,
+            esc(ylabel)
+        );
+    }
+
+    /// Each series as a polyline, with its legend entry to the right.
+    fn draw_series(&self, s: &mut String, series: &[Series]) {
+        let (w, mr, mt) = (self.w, self.mr, self.mt);
+        for (k, ser) in series.iter().enumerate() {
+            let c = COLORS[k % COLORS.len()];
+            let path: Vec<String> = ser
+                .points
+                .iter()
+                .filter(|p| p.0.is_finite() && p.1.is_finite())
+                .map(|p| format!("{:.1},{:.1}", self.sx(p.0), self.sy(p.1)))
+                .collect();
+            let _ =
+                writeln!(s, r#"<polyline fill="none" stroke="{c}" stroke-width="1.6" points="{}"/>"#, path.join(" "));
+            let ly = mt + 14.0 + 18.0 * k as f64;
+            let _ = writeln!(
+                s,
+                r#"<line x1="{}" y1="{ly}" x2="{}" y2="{ly}" stroke="{c}" stroke-width="2"/><text x="{}" y="{}">{}</text>"#,
+                w - mr + 10.0,
+                w - mr + 30.0,
+                w - mr + 35.0,
+                ly + 4.0,
+                esc(ser.label)
+            );
+        }
+    }
 }
 
 fn fmt_tick(v: f64) -> String {

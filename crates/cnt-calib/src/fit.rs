@@ -197,8 +197,9 @@ fn cost(r: &[f64]) -> f64 {
     0.5 * r.iter().map(|x| x * x).sum::<f64>()
 }
 
-/// Fits `free` parameters of `start` to `data`. Fails, naming the
-/// parameter, when the data cannot determine one (rank-deficient Jacobian).
+/// Fits `free` parameters of `start` to `data` by Levenberg–Marquardt.
+/// Fails, naming the parameter, when the data cannot determine one
+/// (rank-deficient Jacobian).
 pub fn fit(start: &AnisoVdwParams, free: &[FitParam], data: &FitData) -> Result<FitReport, CalibError> {
     let m = data.segments.len() + data.tube_tube.len();
     let k = free.len();
@@ -212,109 +213,152 @@ pub fn fit(start: &AnisoVdwParams, free: &[FitParam], data: &FitData) -> Result<
     let mut iterations = 0;
     for it in 0..200 {
         iterations = it + 1;
-        // Jacobian by central differences, columns scaled to unit norm.
-        let mut jac = Mat::<f64>::zeros(m, k);
-        let mut scale = vec![0.0; k];
-        for (c, fp) in free.iter().enumerate() {
-            let x = fp.get(&p);
-            let h = 1e-6 * x.abs().max(1e-3);
-            let mut pp = p;
-            fp.set(&mut pp, x + h);
-            let rp = weighted_residuals(&pp, data);
-            fp.set(&mut pp, x - h);
-            let rm = weighted_residuals(&pp, data);
-            let mut norm2 = 0.0;
-            for i in 0..m {
-                let v = (rp[i] - rm[i]) / (2.0 * h);
-                jac[(i, c)] = v;
-                norm2 += v * v;
-            }
-            scale[c] = norm2.sqrt();
-            if !scale[c].is_finite() {
-                return Err(CalibError::Fit(format!("parameter {} gives a non-finite residual", fp.name())));
-            }
-        }
-        // Sensitivity to a relative change of each parameter; a column at
-        // round-off level means the data do not see that parameter. Measured:
-        // real parameters ≥ 1.6e-3 of the largest, round-off ≈ 6e-9.
-        let sens: Vec<f64> = free.iter().zip(&scale).map(|(fp, sc)| sc * fp.get(&p).abs().max(1e-3)).collect();
-        let smax = sens.iter().cloned().fold(0.0, f64::max);
-        for (c, fp) in free.iter().enumerate() {
-            if sens[c].is_nan() || sens[c] <= 1e-6 * smax {
-                return Err(CalibError::Fit(format!(
-                    "the data cannot determine parameter {} (no residual depends on it; relative sensitivity {:.1e})",
-                    fp.name(),
-                    sens[c] / smax
-                )));
-            }
-            for i in 0..m {
-                jac[(i, c)] /= scale[c];
-            }
-        }
+        let (jac, scale) = scaled_jacobian(&p, free, data)?;
         if it == 0 {
-            let qr = jac.qr();
-            let rr = qr.thin_R();
-            let dmax = (0..k).map(|c| rr[(c, c)].abs()).fold(0.0, f64::max);
-            for (c, fp) in free.iter().enumerate() {
-                if rr[(c, c)].abs() < 1e-7 * dmax {
-                    return Err(CalibError::Fit(format!(
-                        "the data cannot determine parameter {} (it is a combination of the others; |R_cc|/max = {:.1e})",
-                        fp.name(),
-                        rr[(c, c)].abs() / dmax
-                    )));
-                }
-            }
+            check_independent(&jac, free)?;
         }
         let c_now = cost(&r);
-        let mut accepted = false;
-        for _ in 0..30 {
-            // [J; √λ I] δ = [−r; 0]
-            let mut a = Mat::<f64>::zeros(m + k, k);
-            let mut b = Mat::<f64>::zeros(m + k, 1);
-            for i in 0..m {
-                for c in 0..k {
-                    a[(i, c)] = jac[(i, c)];
-                }
-                b[(i, 0)] = -r[i];
-            }
-            for c in 0..k {
-                a[(m + c, c)] = lambda.sqrt();
-            }
-            let delta = a.qr().solve_lstsq(&b);
-            let mut trial = p;
-            for (c, fp) in free.iter().enumerate() {
-                fp.set(&mut trial, fp.get(&p) + delta[(c, 0)] / scale[c]);
-            }
-            let rt = weighted_residuals(&trial, data);
-            let ct = cost(&rt);
-            if ct.is_finite() && ct < c_now {
-                p = trial;
-                r = rt;
-                lambda = (lambda / 3.0).max(1e-12);
-                accepted = true;
-                break;
-            }
-            lambda *= 4.0;
-        }
-        if !accepted || (c_now - cost(&r)) < 1e-12 * c_now.max(1e-300) {
+        let Some((trial, rt)) = damped_step(&p, &r, &jac, &scale, free, data, &mut lambda) else { break };
+        p = trial;
+        r = rt;
+        if (c_now - cost(&r)) < 1e-12 * c_now.max(1e-300) {
             break;
         }
     }
+    Ok(report(p, free, data, iterations, c0, cost(&r)))
+}
+
+/// The Jacobian of the weighted residuals by central differences, with each
+/// column scaled to unit norm, and the scales. Fails, naming the
+/// parameter, for a non-finite column or one the data do not see.
+fn scaled_jacobian(p: &AnisoVdwParams, free: &[FitParam], data: &FitData) -> Result<(Mat<f64>, Vec<f64>), CalibError> {
+    let m = data.segments.len() + data.tube_tube.len();
+    let mut jac = Mat::<f64>::zeros(m, free.len());
+    let mut scale = vec![0.0; free.len()];
+    for (c, fp) in free.iter().enumerate() {
+        let x = fp.get(p);
+        let h = 1e-6 * x.abs().max(1e-3);
+        let mut pp = *p;
+        fp.set(&mut pp, x + h);
+        let rp = weighted_residuals(&pp, data);
+        fp.set(&mut pp, x - h);
+        let rm = weighted_residuals(&pp, data);
+        let mut norm2 = 0.0;
+        for i in 0..m {
+            let v = (rp[i] - rm[i]) / (2.0 * h);
+            jac[(i, c)] = v;
+            norm2 += v * v;
+        }
+        scale[c] = norm2.sqrt();
+        if !scale[c].is_finite() {
+            return Err(CalibError::Fit(format!("parameter {} gives a non-finite residual", fp.name())));
+        }
+    }
+    // Sensitivity to a relative change of each parameter; a column at
+    // round-off level means the data do not see that parameter. Measured:
+    // real parameters ≥ 1.6e-3 of the largest, round-off ≈ 6e-9.
+    let sens: Vec<f64> = free.iter().zip(&scale).map(|(fp, sc)| sc * fp.get(p).abs().max(1e-3)).collect();
+    let smax = sens.iter().cloned().fold(0.0, f64::max);
+    for (c, fp) in free.iter().enumerate() {
+        if sens[c].is_nan() || sens[c] <= 1e-6 * smax {
+            return Err(CalibError::Fit(format!(
+                "the data cannot determine parameter {} (no residual depends on it; relative sensitivity {:.1e})",
+                fp.name(),
+                sens[c] / smax
+            )));
+        }
+        for i in 0..m {
+            jac[(i, c)] /= scale[c];
+        }
+    }
+    Ok((jac, scale))
+}
+
+/// Fails, naming the parameter, when a column of the scaled Jacobian is a
+/// combination of the others (a small diagonal element of its QR factor).
+fn check_independent(jac: &Mat<f64>, free: &[FitParam]) -> Result<(), CalibError> {
+    let qr = jac.qr();
+    let rr = qr.thin_R();
+    let dmax = (0..free.len()).map(|c| rr[(c, c)].abs()).fold(0.0, f64::max);
+    for (c, fp) in free.iter().enumerate() {
+        if rr[(c, c)].abs() < 1e-7 * dmax {
+            return Err(CalibError::Fit(format!(
+                "the data cannot determine parameter {} (it is a combination of the others; |R_cc|/max = {:.1e})",
+                fp.name(),
+                rr[(c, c)].abs() / dmax
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// One Levenberg–Marquardt step from `p`: solves [J; √λ I] δ = [−r; 0],
+/// raising λ until the cost falls (then lowering it for the next step).
+/// The new parameters and residuals, or None if no λ tried lowers the cost.
+#[allow(clippy::too_many_arguments)]
+fn damped_step(
+    p: &AnisoVdwParams,
+    r: &[f64],
+    jac: &Mat<f64>,
+    scale: &[f64],
+    free: &[FitParam],
+    data: &FitData,
+    lambda: &mut f64,
+) -> Option<(AnisoVdwParams, Vec<f64>)> {
+    let (m, k) = (r.len(), free.len());
+    let c_now = cost(r);
+    for _ in 0..30 {
+        let mut a = Mat::<f64>::zeros(m + k, k);
+        let mut b = Mat::<f64>::zeros(m + k, 1);
+        for i in 0..m {
+            for c in 0..k {
+                a[(i, c)] = jac[(i, c)];
+            }
+            b[(i, 0)] = -r[i];
+        }
+        for c in 0..k {
+            a[(m + c, c)] = lambda.sqrt();
+        }
+        let delta = a.qr().solve_lstsq(&b);
+        let mut trial = *p;
+        for (c, fp) in free.iter().enumerate() {
+            fp.set(&mut trial, fp.get(p) + delta[(c, 0)] / scale[c]);
+        }
+        let rt = weighted_residuals(&trial, data);
+        let ct = cost(&rt);
+        if ct.is_finite() && ct < c_now {
+            *lambda = (*lambda / 3.0).max(1e-12);
+            return Some((trial, rt));
+        }
+        *lambda *= 4.0;
+    }
+    None
+}
+
+/// The fit's report: residuals of the fitted law against the data.
+fn report(
+    p: AnisoVdwParams,
+    free: &[FitParam],
+    data: &FitData,
+    iterations: usize,
+    cost_start: f64,
+    cost_end: f64,
+) -> FitReport {
     let seg_res: Vec<f64> = data.segments.iter().map(|(c, u)| law_segment(&p, c) - u).collect();
     let tt_res: Vec<f64> =
         data.tube_tube.iter().map(|(d, e)| law_tube_tube(&p, *d, data.segment_length_a) - e).collect();
     let rms =
         |v: &[f64]| if v.is_empty() { 0.0 } else { (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt() };
-    Ok(FitReport {
+    FitReport {
         params: p,
         free: free.iter().map(FitParam::name).collect(),
         iterations,
         seg_rms_ev: rms(&seg_res),
         seg_max_ev: seg_res.iter().fold(0.0, |a: f64, x| a.max(x.abs())),
         tt_rms_ev_per_a: rms(&tt_res),
-        cost_start: c0,
-        cost_end: cost(&r),
-    })
+        cost_start,
+        cost_end,
+    }
 }
 
 /// Result of the staged vdW calibration.

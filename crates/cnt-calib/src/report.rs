@@ -3,6 +3,7 @@
 
 use dem_contacts::{AnisoVdwParams, IsoVdwParams};
 use serde::{Deserialize, Serialize};
+use std::fmt::Write;
 
 use crate::derive::{annulus, bond_params, crosslink, CrosslinkCalibration};
 use crate::fit::{calibrate, law_tube_tube, Calibration, FitData};
@@ -279,89 +280,79 @@ impl CalibReport {
 
     /// Human-readable table of every derived parameter with units.
     pub fn table(&self) -> String {
-        use std::fmt::Write;
         let mut s = String::new();
-        let m = &self.model;
-        let row = |s: &mut String, name: &str, v: String, unit: &str| {
-            let _ = writeln!(s, "  {name:<38} {v:>14}  {unit}");
-        };
         let _ = writeln!(s, "cnt-calib: ({},{}) tube", self.tube.chirality.n, self.tube.chirality.m);
+        self.segment_rows(&mut s);
+        self.bond_rows(&mut s);
+        self.vdw_rows(&mut s);
+        let _ = writeln!(s, "({:.1} s)", self.wall_seconds);
+        s
+    }
+
+    fn segment_rows(&self, s: &mut String) {
         let _ = writeln!(s, "tube and segment");
-        row(&mut s, "radius R", format!("{:.4}", self.tube.radius_a), "Å");
-        row(&mut s, "translational period", format!("{:.4}", self.tube.period_a), "Å");
-        row(&mut s, "atoms per period", format!("{}", self.tube.atoms_per_period), "");
-        row(&mut s, "atoms per length", format!("{:.4}", self.tube.atoms_per_length), "1/Å");
-        row(&mut s, "segment length T", format!("{:.4}", self.segment.length_a), "Å");
+        row(s, "radius R", format!("{:.4}", self.tube.radius_a), "Å");
+        row(s, "translational period", format!("{:.4}", self.tube.period_a), "Å");
+        row(s, "atoms per period", format!("{}", self.tube.atoms_per_period), "");
+        row(s, "atoms per length", format!("{:.4}", self.tube.atoms_per_length), "1/Å");
+        row(s, "segment length T", format!("{:.4}", self.segment.length_a), "Å");
+        row(s, "atoms per segment (exact)", format!("{} ({:.2})", self.segment.atoms, self.segment.atoms_exact), "");
+        row(s, "segment mass", format!("{:.1}", self.segment.mass_amu), "amu");
         row(
-            &mut s,
-            "atoms per segment (exact)",
-            format!("{} ({:.2})", self.segment.atoms, self.segment.atoms_exact),
-            "",
-        );
-        row(&mut s, "segment mass", format!("{:.1}", self.segment.mass_amu), "amu");
-        row(
-            &mut s,
+            s,
             "inertia axial / transverse",
             format!("{:.4e} / {:.4e}", self.segment.inertia_axial, self.segment.inertia_transverse),
             "eV·fs²",
         );
+    }
+
+    fn bond_rows(&self, s: &mut String) {
+        let m = &self.model;
         let _ = writeln!(s, "parallel bond (wall annulus)");
-        row(
-            &mut s,
-            "A / I / J",
-            format!(
-                "{:.1} / {:.0} / {:.0}",
-                m.parallel_bond.section.area_a2, m.parallel_bond.section.inertia_a4, m.parallel_bond.section.polar_a4
-            ),
-            "Å², Å⁴, Å⁴",
-        );
-        row(&mut s, "axial EA/T", format!("{:.3}", m.parallel_bond.k_axial_ev_per_a2), "eV/Å²");
-        row(&mut s, "shear GA/T", format!("{:.3}", m.parallel_bond.k_shear_ev_per_a2), "eV/Å²");
-        row(&mut s, "bending EI/T", format!("{:.1}", m.parallel_bond.k_bend_ev_per_rad2), "eV/rad²");
-        row(&mut s, "twist GJ/T", format!("{:.1}", m.parallel_bond.k_twist_ev_per_rad2), "eV/rad²");
-        row(
-            &mut s,
-            "EVM B1 / B2 / B3 / B4",
-            format!(
-                "{:.2} / {:.0} / {:.0} / {:.0}",
-                m.evm_bond.b1_ev_per_a2, m.evm_bond.b2_ev, m.evm_bond.b3_ev, m.evm_bond.b4_ev
-            ),
-            "eV/Å², eV",
-        );
+        let sec = &m.parallel_bond.section;
+        row(s, "A / I / J", format!("{:.1} / {:.0} / {:.0}", sec.area_a2, sec.inertia_a4, sec.polar_a4), "Å², Å⁴, Å⁴");
+        row(s, "axial EA/T", format!("{:.3}", m.parallel_bond.k_axial_ev_per_a2), "eV/Å²");
+        row(s, "shear GA/T", format!("{:.3}", m.parallel_bond.k_shear_ev_per_a2), "eV/Å²");
+        row(s, "bending EI/T", format!("{:.1}", m.parallel_bond.k_bend_ev_per_rad2), "eV/rad²");
+        row(s, "twist GJ/T", format!("{:.1}", m.parallel_bond.k_twist_ev_per_rad2), "eV/rad²");
+        let e = &m.evm_bond;
+        let evm = format!("{:.2} / {:.0} / {:.0} / {:.0}", e.b1_ev_per_a2, e.b2_ev, e.b3_ev, e.b4_ev);
+        row(s, "EVM B1 / B2 / B3 / B4", evm, "eV/Å², eV");
         let _ = writeln!(s, "cross-link");
-        row(&mut s, "critical elongation Δx", format!("{:.4}", self.crosslink.delta_x_a), "Å");
-        row(&mut s, "shear stiffness k_s", format!("{:.4}", self.crosslink.k_s_ev_per_a2), "eV/Å²");
-        row(&mut s, "strength f_c", format!("{:.4}", self.crosslink.f_c_ev_per_a), "eV/Å");
+        row(s, "critical elongation Δx", format!("{:.4}", self.crosslink.delta_x_a), "Å");
+        row(s, "shear stiffness k_s", format!("{:.4}", self.crosslink.k_s_ev_per_a2), "eV/Å²");
+        row(s, "strength f_c", format!("{:.4}", self.crosslink.f_c_ev_per_a), "eV/Å");
+    }
+
+    fn vdw_rows(&self, s: &mut String) {
         let _ = writeln!(s, "two parallel tubes: equilibrium distance and energy per length");
         let e = |s: &mut String, name: &str, t: &TubeTubeEntry| {
             row(s, name, format!("{:.4} Å {:>9.5}", t.d_eq_a, t.e_min_ev_per_a), "eV/Å");
         };
-        e(&mut s, "atomistic LJ (direct sum)", &self.tt_atomistic);
-        e(&mut s, "continuum LJ (smeared walls)", &self.tt_continuum);
-        e(&mut s, "DEM law, paper set", &self.tt_paper);
+        e(s, "atomistic LJ (direct sum)", &self.tt_atomistic);
+        e(s, "continuum LJ (smeared walls)", &self.tt_continuum);
+        e(s, "DEM law, paper set", &self.tt_paper);
         if let Some(t) = &self.tt_fitted {
-            e(&mut s, "DEM law, fitted set", t);
+            e(s, "DEM law, fitted set", t);
         }
-        if let Some(f) = &self.fit {
-            let _ = writeln!(s, "vdW fit to the atomistic reference");
-            for st in &f.stages {
-                let _ = writeln!(s, "  stage {st}");
-            }
-            row(
-                &mut s,
-                "fitted pairs residual rms / max",
-                format!("{:.4} / {:.4}", f.report.seg_rms_ev, f.report.seg_max_ev),
-                "eV",
-            );
-            row(&mut s, "all designed pairs rms / max", format!("{:.4} / {:.4}", f.all_rms_ev, f.all_max_ev), "eV");
-            row(&mut s, "tube-tube residual rms", format!("{:.2e}", f.report.tt_rms_ev_per_a), "eV/Å");
-            let p = &f.report.params;
-            row(&mut s, "eps / A / B", format!("{:.5} / {:.5} / {:.3}", p.eps_ev, p.a, p.b), "eV, -, -");
-            row(&mut s, "C1..C5", format!("{:.4} {:.4} {:.4} {:.4} {:.4}", p.c[0], p.c[1], p.c[2], p.c[3], p.c[4]), "");
-            row(&mut s, "alpha / beta", format!("{:.4} / {:.4}", p.alpha, p.beta), "");
-            row(&mut s, "C_g (held)", format!("{:.3}", p.c_g), "");
+        let Some(f) = &self.fit else { return };
+        let _ = writeln!(s, "vdW fit to the atomistic reference");
+        for st in &f.stages {
+            let _ = writeln!(s, "  stage {st}");
         }
-        let _ = writeln!(s, "({:.1} s)", self.wall_seconds);
-        s
+        let r = &f.report;
+        row(s, "fitted pairs residual rms / max", format!("{:.4} / {:.4}", r.seg_rms_ev, r.seg_max_ev), "eV");
+        row(s, "all designed pairs rms / max", format!("{:.4} / {:.4}", f.all_rms_ev, f.all_max_ev), "eV");
+        row(s, "tube-tube residual rms", format!("{:.2e}", r.tt_rms_ev_per_a), "eV/Å");
+        let p = &r.params;
+        row(s, "eps / A / B", format!("{:.5} / {:.5} / {:.3}", p.eps_ev, p.a, p.b), "eV, -, -");
+        row(s, "C1..C5", format!("{:.4} {:.4} {:.4} {:.4} {:.4}", p.c[0], p.c[1], p.c[2], p.c[3], p.c[4]), "");
+        row(s, "alpha / beta", format!("{:.4} / {:.4}", p.alpha, p.beta), "");
+        row(s, "C_g (held)", format!("{:.3}", p.c_g), "");
     }
+}
+
+/// One line of the table: name, value, unit.
+fn row(s: &mut String, name: &str, v: String, unit: &str) {
+    let _ = writeln!(s, "  {name:<38} {v:>14}  {unit}");
 }

@@ -520,6 +520,8 @@ impl AnisoVdwLaw {
     /// structure-of-arrays form so that the compiler can put two lanes in
     /// one SSE2 register; nothing branches on the data. Beyond the cutoff
     /// the taper and its slope are exactly 0, so every output is 0 too.
+    // About 90 lines: one straight-line pass over the lanes, which the
+    // compiler vectorises only while every stage stays in this one body.
     #[inline(always)]
     fn kernel<const W: usize>(&self, x: &Lanes<W>, o: &mut LanesOut<W>) {
         // The kernel's time follows its count of vector operations: shared

@@ -54,6 +54,9 @@ impl VerletList {
 
 /// All pairs (i < j) with |x_i − x_j| < `range` admitted by `filter`, found
 /// through a uniform cell grid: O(n) for bounded density. Sorted by (i, j).
+// One function of about 90 lines: split into a grid type and its search,
+// the rebuild was 5 % faster but every step of the paper bundle 5–8 %
+// slower (profile_step, 4 paired rounds), from code placement in dem-core.
 pub fn cell_list_pairs(pos: &[Vec3], range: f64, filter: &(dyn Fn(usize, usize) -> bool + Sync)) -> Vec<(u32, u32)> {
     let n = pos.len();
     if n < 2 {
