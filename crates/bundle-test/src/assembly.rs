@@ -471,9 +471,44 @@ fn set_grips(sim: &mut Simulation, cfg: &RunConfig, g: &Geometry) -> (Vec<usize>
     (left, right)
 }
 
+/// The largest time step velocity Verlet is stable at for these segments
+/// and bonds, fs, with the mode that sets it: √(inertia/stiffness) of the
+/// stiffest bond mode (a chain's highest mode has ω = 2√(k/m)).
+pub fn stability_limit_fs(params: &ModelParams) -> (f64, &'static str) {
+    let (s, b) = (&params.segment, &params.parallel_bond);
+    [
+        ((s.mass / b.k_axial_ev_per_a2).sqrt(), "√(segment.mass / parallel_bond.k_axial_ev_per_a2)"),
+        ((s.mass / b.k_shear_ev_per_a2).sqrt(), "√(segment.mass / parallel_bond.k_shear_ev_per_a2)"),
+        (
+            (s.inertia_transverse / b.k_bend_ev_per_rad2).sqrt(),
+            "√(segment.inertia_transverse / parallel_bond.k_bend_ev_per_rad2)",
+        ),
+        (
+            (s.inertia_axial / b.k_twist_ev_per_rad2).sqrt(),
+            "√(segment.inertia_axial / parallel_bond.k_twist_ev_per_rad2)",
+        ),
+    ]
+    .into_iter()
+    .fold((f64::INFINITY, ""), |a, m| if m.0 < a.0 { m } else { a })
+}
+
+/// Refuses a time step at or above the stability limit of the parameters.
+fn check_time_step(cfg: &RunConfig, params: &ModelParams) -> Result<(), ConfigError> {
+    let (limit, mode) = stability_limit_fs(params);
+    let dt = cfg.protocol.dt_fs;
+    if dt < limit {
+        return Ok(());
+    }
+    Err(ConfigError {
+        key: "protocol.dt_fs".into(),
+        msg: format!("{dt} fs is at or above the stability limit of these parameters, {limit:.3} fs = {mode}; allowed < {limit:.3} fs"),
+    })
+}
+
 /// Assembles the bundle and its simulation.
 pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigError> {
     cfg.validate()?;
+    check_time_step(cfg, params)?;
     let g = Geometry::new(cfg);
     let chosen = place_crosslinks(cfg, &g)?;
     let vdw = vdw_law(cfg, params)?;

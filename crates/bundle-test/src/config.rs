@@ -1,6 +1,7 @@
 //! Run configuration: every model and protocol parameter, TOML-settable,
 //! validated with errors that name the key and the allowed range.
 
+use dem_core::limits::{check_tree, Limit};
 use serde::{Deserialize, Serialize};
 
 /// Bundle geometry.
@@ -220,6 +221,9 @@ pub struct ProtocolConfig {
     pub vtk_every_ps: f64,
     /// Interval between checkpoints, ps.
     pub checkpoint_every_ps: f64,
+    /// Largest number of steps a run may take, in every stage; a protocol
+    /// that needs more is refused before it starts.
+    pub max_steps: u64,
 }
 
 impl Default for ProtocolConfig {
@@ -241,6 +245,7 @@ impl Default for ProtocolConfig {
             sample_every_ps: 1.0,
             vtk_every_ps: 0.0,
             checkpoint_every_ps: 100.0,
+            max_steps: 100_000_000,
         }
     }
 }
@@ -414,41 +419,26 @@ impl RunConfig {
 
     /// Checks every value; the error names the key and the allowed range.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let b = &self.bundle;
-        range("bundle.tubes_per_side", b.tubes_per_side as f64, 2.0, 12.0)?;
-        range("bundle.tubes_per_row", b.tubes_per_row as f64, 1.0, 1000.0)?;
-        range("bundle.segments_per_tube", b.segments_per_tube as f64, 4.0, 10_000.0)?;
-        range("bundle.spacing_a", b.spacing_a, 14.0, 25.0)?;
-        let c = &self.crosslinks;
-        range("crosslinks.gamma", c.gamma, 0.0, 1.0)?;
-        range("crosslinks.alpha", c.alpha, 1e-3, 1e3)?;
-        range("crosslinks.beta", c.beta, 1e-3, 1e3)?;
-        range("crosslinks.shell_depth_a", c.shell_depth_a, 0.0, 1e4)?;
-        range("crosslinks.bond_weakening", c.bond_weakening, 1e-3, 1.0)?;
-        let m = &self.model;
-        range("model.viscous_c", m.viscous_c, 0.0, 1e6)?;
-        range("model.viscous_c_rot", m.viscous_c_rot, 0.0, 1e9)?;
-        range("model.skin_a", m.skin_a, 0.1, 20.0)?;
-        let p = &self.protocol;
-        range("protocol.dt_fs", p.dt_fs, 0.01, 40.0)?;
-        range("protocol.local_damping", p.local_damping, 0.0, 0.99)?;
-        range("protocol.relax_ps", p.relax_ps, 0.0, 1e6)?;
-        range("protocol.equilibrate_ps", p.equilibrate_ps, 0.0, 1e6)?;
-        range("protocol.ramp_ps", p.ramp_ps, 0.0, 1e6)?;
-        if !(p.grip_speed_a_per_fs > 0.0 && p.grip_speed_a_per_fs <= 0.1) {
+        // TOML integers are i64: a larger seed could not be saved with the run.
+        if self.crosslinks.seed > i64::MAX as u64 {
             return Err(err(
-                "protocol.grip_speed_a_per_fs",
-                format!("{} is out of range; allowed > 0 and ≤ 0.1 Å/fs", p.grip_speed_a_per_fs),
+                "crosslinks.seed",
+                format!("{} is out of range; allowed 0 to {}", self.crosslinks.seed, i64::MAX),
             ));
         }
-        range(
-            "protocol.grip_layers",
-            p.grip_layers as f64,
-            1.0,
-            (b.segments_per_tube * b.tubes_per_row / 4).max(1) as f64,
-        )?;
-        range("protocol.final_strain_percent", p.final_strain_percent, 0.01, 100.0)?;
-        range("protocol.stop_fraction", p.stop_fraction, 0.0, 1.0)?;
+        let tree = toml::Value::try_from(self).map_err(|e| err("config", e.to_string()))?;
+        check_tree(&tree, CONFIG_LIMITS, &|k| k.to_string()).map_err(|(k, m)| err(&k, m))?;
+        let (b, p) = (&self.bundle, &self.protocol);
+        let most_layers = (b.segments_per_tube * b.tubes_per_row / 4).max(1);
+        if p.grip_layers > most_layers {
+            return Err(err(
+                "protocol.grip_layers",
+                format!(
+                    "{} is out of range; allowed 1 to {most_layers} (a quarter of a row's segments)",
+                    p.grip_layers
+                ),
+            ));
+        }
         for (key, ps) in [
             ("protocol.relax_ps", p.relax_ps),
             ("protocol.equilibrate_ps", p.equilibrate_ps),
@@ -460,9 +450,170 @@ impl RunConfig {
         interval("protocol.sample_every_ps", p.sample_every_ps, p.dt_fs, false)?;
         interval("protocol.vtk_every_ps", p.vtk_every_ps, p.dt_fs, true)?;
         interval("protocol.checkpoint_every_ps", p.checkpoint_every_ps, p.dt_fs, false)?;
+        self.validate_duration()?;
+        self.validate_memory()
+    }
+
+    /// The loading must give at least 10 samples before the final strain,
+    /// and the whole protocol must fit in `protocol.max_steps`.
+    fn validate_duration(&self) -> Result<(), ConfigError> {
+        let p = &self.protocol;
+        let n = p.steps();
+        let loading = self.estimated_steps() - n.relax - n.equilibrate;
+        if n.sample_every.saturating_mul(10) > loading {
+            let most = 1e-3 * p.dt_fs * (loading / 10) as f64;
+            return Err(err(
+                "protocol.sample_every_ps",
+                format!(
+                    "{} ps gives fewer than 10 samples before the final strain; allowed ≤ {most} ps",
+                    p.sample_every_ps
+                ),
+            ));
+        }
+        if self.estimated_steps() > p.max_steps {
+            return Err(err(
+                "protocol.max_steps",
+                format!(
+                    "the protocol needs {} steps (relaxation, equilibration and loading to protocol.final_strain_percent = {} % at protocol.grip_speed_a_per_fs = {}), more than {}",
+                    self.estimated_steps(),
+                    p.final_strain_percent,
+                    p.grip_speed_a_per_fs,
+                    p.max_steps
+                ),
+            ));
+        }
         Ok(())
     }
+
+    /// Steps of the whole protocol: relaxation, equilibration, the ramp and
+    /// the pull to the final strain (the test may stop earlier, past its peak).
+    pub fn estimated_steps(&self) -> u64 {
+        let p = &self.protocol;
+        let b = &self.bundle;
+        let length_a = (b.segments_per_tube * b.tubes_per_row) as f64 * SEGMENT_LENGTH_NOMINAL_A;
+        let u_final = p.final_strain_percent / 100.0 * length_a / 2.0;
+        let n = p.steps();
+        let per_step = p.grip_speed_a_per_fs * p.dt_fs;
+        let u_ramp = per_step * n.ramp as f64 / 2.0;
+        let pull = ((u_final - u_ramp).max(0.0) / per_step).ceil().min(1e18) as u64;
+        n.relax + n.equilibrate + n.ramp + pull
+    }
+
+    /// Elements of the bundle.
+    pub fn elements(&self) -> u64 {
+        let b = &self.bundle;
+        let n = b.tubes_per_side as u64;
+        (1 + 3 * n * (n - 1)) * (b.segments_per_tube as u64) * (b.tubes_per_row as u64)
+    }
+
+    /// Refuses a bundle whose estimated memory exceeds what the machine has
+    /// available now (Linux: MemAvailable; elsewhere not checked).
+    fn validate_memory(&self) -> Result<(), ConfigError> {
+        let need = self.estimated_memory_bytes();
+        match available_memory_bytes() {
+            Some(have) if need > have => Err(err(
+                "bundle",
+                format!(
+                    "{} elements need about {:.1} GB; {:.1} GB of memory are available (reduce bundle.tubes_per_side, tubes_per_row or segments_per_tube)",
+                    self.elements(),
+                    need as f64 / 1e9,
+                    have as f64 / 1e9
+                ),
+            )),
+            _ => Ok(()),
+        }
+    }
+
+    /// Memory of a run, bytes: per element its state, its share of the
+    /// pair list and of the force accumulators. Measured 1.8 KB per element
+    /// on a 380,000-element bundle (docs/performance.md); 4 KB covers the
+    /// thickest bundles, whose elements have up to three times the partners.
+    pub fn estimated_memory_bytes(&self) -> u64 {
+        self.elements().saturating_mul(4096)
+    }
 }
+
+/// Segment length used to estimate a protocol's steps before the model
+/// parameters are known, Å (the (10,10) segment).
+const SEGMENT_LENGTH_NOMINAL_A: f64 = 13.56;
+
+/// The allowed values of every choice in a run configuration.
+pub const CONFIG_CHOICES: &[(&str, &[&str])] = &[
+    ("bundle.stagger", &["none", "regular", "random"]),
+    ("crosslinks.basis", &["face_to_face", "paper_nvdw"]),
+    ("crosslinks.profile", &["uniform", "shell"]),
+    ("crosslinks.stiffness", &["contact", "series"]),
+    ("model.vdw", &["paper", "fitted", "isotropic"]),
+    ("model.bond", &["parallel", "evm"]),
+];
+
+/// The markdown table of every key of a configuration: unit, the value in
+/// `cfg` and what is allowed, from [`CONFIG_LIMITS`] and [`CONFIG_CHOICES`]
+/// (docs/bundle-test.md holds it for the paper preset; a test compares).
+pub fn key_table(cfg: &RunConfig) -> String {
+    let tree = toml::Value::try_from(cfg).expect("a config serialises");
+    let mut rows = String::from("| key | unit | default | allowed |\n|---|---|---|---|\n");
+    let toml::Value::Table(sections) = tree else { unreachable!("a config is a table") };
+    for (section, t) in &sections {
+        let toml::Value::Table(t) = t else { continue };
+        for (k, v) in t {
+            let key = format!("{section}.{k}");
+            let (unit, allowed) = match CONFIG_LIMITS.iter().find(|l| l.key == key) {
+                Some(l) => (l.unit.to_string(), l.range_text()),
+                None => match CONFIG_CHOICES.iter().find(|c| c.0 == key) {
+                    Some((_, values)) => (String::new(), values.join(", ")),
+                    None => (String::new(), "?".into()),
+                },
+            };
+            let value = match v {
+                toml::Value::String(s) => s.clone(),
+                other => other.to_string(),
+            };
+            rows += &format!("| `{key}` | {unit} | {value} | {allowed} |\n");
+        }
+    }
+    rows
+}
+
+/// MemAvailable of /proc/meminfo, bytes; None where there is none.
+fn available_memory_bytes() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// The allowed range of every number in a run configuration. Cross-checks
+/// (grip layers against the row, durations in whole steps, the number of
+/// samples, the step count, memory) are in [`RunConfig::validate`].
+pub const CONFIG_LIMITS: &[Limit] = &[
+    Limit::closed("bundle.tubes_per_side", "", 2.0, 12.0),
+    Limit::closed("bundle.tubes_per_row", "", 1.0, 1000.0),
+    Limit::closed("bundle.segments_per_tube", "", 4.0, 10_000.0),
+    Limit::closed("bundle.spacing_a", "Å", 14.0, 25.0),
+    Limit::closed("crosslinks.gamma", "", 0.0, 1.0),
+    Limit::closed("crosslinks.seed", "", 0.0, 9.223372036854776e18),
+    Limit::closed("crosslinks.alpha", "", 1e-3, 1e3),
+    Limit::closed("crosslinks.beta", "", 1e-3, 1e3),
+    Limit::closed("crosslinks.shell_depth_a", "Å", 0.0, 1e4),
+    Limit::closed("crosslinks.bond_weakening", "", 1e-3, 1.0),
+    Limit::closed("model.viscous_c", "eV·fs/Å²", 0.0, 1e6),
+    Limit::closed("model.viscous_c_rot", "eV·fs/rad²", 0.0, 1e9),
+    Limit::closed("model.skin_a", "Å", 0.1, 20.0),
+    Limit::closed("protocol.dt_fs", "fs", 0.01, 40.0),
+    Limit::closed("protocol.local_damping", "", 0.0, 0.99),
+    Limit::closed("protocol.relax_ps", "ps", 0.0, 1e6),
+    Limit::closed("protocol.equilibrate_ps", "ps", 0.0, 1e6),
+    Limit::closed("protocol.ramp_ps", "ps", 0.0, 1e6),
+    Limit::above("protocol.grip_speed_a_per_fs", "Å/fs", 0.0, 0.1),
+    Limit::closed("protocol.grip_layers", "", 1.0, 2500.0),
+    Limit::closed("protocol.final_strain_percent", "%", 0.01, 100.0),
+    Limit::closed("protocol.stop_fraction", "", 0.0, 1.0),
+    Limit::above("protocol.sample_every_ps", "ps", 0.0, 1e6),
+    Limit::closed("protocol.vtk_every_ps", "ps", 0.0, 1e6),
+    Limit::above("protocol.checkpoint_every_ps", "ps", 0.0, 1e6),
+    Limit::closed("protocol.max_steps", "", 1.0, 1e12),
+];
 
 fn merge(base: &mut toml::Value, over: toml::Value, path: &str) -> Result<(), ConfigError> {
     match (base, over) {
@@ -542,6 +693,22 @@ mod tests {
         let c = RunConfig::from_toml_over(&RunConfig::default(), "[bundle]\nstagger = \"random\"\n").unwrap();
         assert_eq!(c.bundle.stagger, Stagger::Random);
         assert_eq!(choice_name(&LinkBasis::PaperNvdw), "paper_nvdw");
+    }
+
+    /// docs/bundle-test.md's key table is the one the validator's tables
+    /// give for the paper preset, and every choice listed parses.
+    #[test]
+    fn the_documented_key_table_is_the_validators() {
+        let want = key_table(&RunConfig::paper());
+        assert!(!want.contains("| ? |"), "a key without a range or choice list:\n{want}");
+        let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/bundle-test.md")).unwrap();
+        assert!(doc.contains(&want), "docs/bundle-test.md must hold this table:\n{want}");
+        for (key, values) in CONFIG_CHOICES {
+            let (table, k) = key.split_once('.').unwrap();
+            for v in *values {
+                RunConfig::from_toml_over(&RunConfig::default(), &format!("[{table}]\n{k} = \"{v}\"\n")).unwrap();
+            }
+        }
     }
 
     #[test]

@@ -12,8 +12,8 @@ bundle-test: tensile test of a cross-linked (10,10) CNT bundle (DEM)
 
 USAGE:
   bundle-test tension [--gamma G] [--seed S] [--preset paper|small] [--config FILE]
-                      [--params FILE] [--out DIR] [--threads N] [--quiet]
-  bundle-test resume DIR
+                      [--params FILE] [--out DIR] [--threads N] [--quiet] [--force]
+  bundle-test resume DIR [--threads N] [--quiet]
 
   --gamma G        cross-link density γ in [0, 1]                    [0.2]
   --seed S         seed of the cross-link placement                   [1]
@@ -21,8 +21,11 @@ USAGE:
   --config FILE    TOML overriding any parameter (see docs/bundle-test.md)
   --params FILE    model parameters written by cnt-calib --out        [paper values]
   --out DIR        output folder        [runs/tension-<preset>-g<G>-s<S>]
-  --threads N      worker threads                                     [all cores]
+  --threads N      worker threads, 1 to 4 x the cores                 [all cores]
   --quiet          no progress on stderr
+  --force          start over in a folder that holds a run
+
+Exit codes: 0 done, 2 bad input (nothing run), 1 failure during the run.
 ";
 
 struct Cli {
@@ -31,63 +34,139 @@ struct Cli {
     out: PathBuf,
     threads: Option<usize>,
     quiet: bool,
+    force: bool,
 }
 
 fn value(flag: &str, v: Option<String>) -> Result<String, String> {
     v.ok_or_else(|| format!("{flag} needs a value"))
 }
 
-fn parse_tension(args: Vec<String>) -> Result<Cli, String> {
-    let (mut gamma, mut seed, mut preset, mut config, mut params, mut out, mut threads, mut quiet) =
-        (None, None, "paper".to_string(), None, None, None, None, false);
+/// The most worker threads allowed: four per core.
+fn max_threads() -> usize {
+    4 * std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+fn parse_threads(v: &str) -> Result<usize, String> {
+    let most = max_threads();
+    v.parse::<usize>()
+        .ok()
+        .filter(|n| (1..=most).contains(n))
+        .ok_or(format!("--threads: '{v}' is out of range; allowed a whole number from 1 to {most} (4 per core)"))
+}
+
+/// The flags of `tension`, before any file is read.
+#[derive(Default)]
+struct Flags {
+    gamma: Option<f64>,
+    seed: Option<u64>,
+    preset: Option<String>,
+    config: Option<PathBuf>,
+    params: Option<PathBuf>,
+    out: Option<PathBuf>,
+    threads: Option<usize>,
+    quiet: bool,
+    force: bool,
+}
+
+fn parse_flags(args: Vec<String>) -> Result<Flags, String> {
+    let mut f = Flags::default();
     let mut it = args.into_iter();
     while let Some(a) = it.next() {
         match a.as_str() {
             "--gamma" => {
                 let v = value(&a, it.next())?;
-                gamma = Some(v.parse::<f64>().map_err(|_| format!("--gamma: '{v}' is not a number"))?);
+                f.gamma = Some(v.parse::<f64>().map_err(|_| format!("--gamma: '{v}' is not a number"))?);
             }
             "--seed" => {
                 let v = value(&a, it.next())?;
-                seed = Some(v.parse::<u64>().map_err(|_| format!("--seed: '{v}' is not a whole number ≥ 0"))?);
+                f.seed =
+                    Some(v.parse::<u64>().ok().filter(|&s| s <= i64::MAX as u64).ok_or(format!(
+                        "--seed: '{v}' is out of range; allowed a whole number from 0 to {}",
+                        i64::MAX
+                    ))?);
             }
-            "--preset" => preset = value(&a, it.next())?,
-            "--config" => config = Some(PathBuf::from(value(&a, it.next())?)),
-            "--params" => params = Some(PathBuf::from(value(&a, it.next())?)),
-            "--out" => out = Some(PathBuf::from(value(&a, it.next())?)),
-            "--threads" => {
+            "--preset" => f.preset = Some(value(&a, it.next())?),
+            "--config" => f.config = Some(PathBuf::from(value(&a, it.next())?)),
+            "--params" => f.params = Some(PathBuf::from(value(&a, it.next())?)),
+            "--out" => {
                 let v = value(&a, it.next())?;
-                threads = Some(
-                    v.parse::<usize>()
-                        .ok()
-                        .filter(|&n| n >= 1)
-                        .ok_or(format!("--threads: '{v}' must be a whole number ≥ 1"))?,
-                );
+                if v.trim().is_empty() {
+                    return Err("--out needs a folder, not an empty name".into());
+                }
+                f.out = Some(PathBuf::from(v));
             }
-            "--quiet" => quiet = true,
+            "--threads" => f.threads = Some(parse_threads(&value(&a, it.next())?)?),
+            "--quiet" => f.quiet = true,
+            "--force" => f.force = true,
             other => return Err(format!("unknown argument '{other}' (see bundle-test --help)")),
         }
     }
+    Ok(f)
+}
+
+fn parse_tension(args: Vec<String>) -> Result<Cli, String> {
+    let f = parse_flags(args)?;
+    let preset = f.preset.clone().unwrap_or_else(|| "paper".into());
     let mut cfg = RunConfig::preset(&preset).map_err(|e| e.to_string())?;
-    if let Some(path) = &config {
+    if let Some(path) = &f.config {
         let text = std::fs::read_to_string(path).map_err(|e| format!("--config {}: {e}", path.display()))?;
         cfg = RunConfig::from_toml_over(&cfg, &text).map_err(|e| format!("{}: {e}", path.display()))?;
+        cfg.validate().map_err(|e| format!("{}: {e}", path.display()))?;
     }
-    if let Some(g) = gamma {
+    if let Some(g) = f.gamma {
         cfg.crosslinks.gamma = g;
     }
-    if let Some(s) = seed {
+    if let Some(s) = f.seed {
         cfg.crosslinks.seed = s;
     }
-    cfg.validate().map_err(|e| e.to_string().replace("config: crosslinks.gamma", "--gamma (crosslinks.gamma)"))?;
-    let params = match &params {
+    cfg.validate().map_err(|e| match e.key.as_str() {
+        "crosslinks.gamma" if f.gamma.is_some() => format!("--gamma: {}", e.msg),
+        _ => e.to_string(),
+    })?;
+    let params = match &f.params {
         Some(p) => ModelParams::read(p).map_err(|e| format!("--params: {e}"))?,
         None => ModelParams::paper_defaults(),
     };
-    let out = out.unwrap_or_else(|| {
+    let out = f.out.unwrap_or_else(|| {
         PathBuf::from(format!("runs/tension-{preset}-g{}-s{}", cfg.crosslinks.gamma, cfg.crosslinks.seed))
     });
-    Ok(Cli { cfg, params, out, threads, quiet })
+    Ok(Cli { cfg, params, out, threads: f.threads, quiet: f.quiet, force: f.force })
+}
+
+/// Refuses to start over in a folder holding a run unless `force`.
+fn check_folder(out: &std::path::Path, force: bool) -> Result<(), String> {
+    if force {
+        return Ok(());
+    }
+    if out.join("summary.json").exists() {
+        return Err(format!("{} holds a finished run; --force overwrites it", out.display()));
+    }
+    if out.join("checkpoint.bin").exists() {
+        return Err(format!(
+            "{} holds an unfinished run; `bundle-test resume {}` continues it, --force starts over",
+            out.display(),
+            out.display()
+        ));
+    }
+    Ok(())
+}
+
+/// `resume DIR [--threads N] [--quiet]`: (folder, threads, quiet).
+fn parse_resume(args: Vec<String>) -> Result<(PathBuf, Option<usize>, bool), String> {
+    let (mut dir, mut threads, mut quiet) = (None, None, false);
+    let mut it = args.into_iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--threads" => threads = Some(parse_threads(&value(&a, it.next())?)?),
+            "--quiet" => quiet = true,
+            f if f.starts_with("--") => {
+                return Err(format!("resume: '{f}' is not used by resume (the run keeps its own configuration; allowed: --threads N, --quiet)"))
+            }
+            d if dir.is_none() => dir = Some(PathBuf::from(d)),
+            d => return Err(format!("resume: a second folder '{d}'; give one run folder")),
+        }
+    }
+    Ok((dir.ok_or("resume needs the run folder")?, threads, quiet))
 }
 
 fn table(s: &Summary, dir: &std::path::Path) -> String {
@@ -125,7 +204,20 @@ fn finish(mut test: TensileTest, quiet: bool) -> Result<(), RunError> {
     let dir = test.out_dir().expect("output folder set").to_path_buf();
     write_results(&test, &dir, &summary)?;
     print!("{}", table(&summary, &dir));
+    if summary.energy_balance_max_rel_error > 0.01 {
+        eprintln!(
+            "bundle-test: warning: the energy balance is off by {:.1} % of the external work (above 1 %): the time step protocol.dt_fs = {} fs is too large for this run; results are not reliable",
+            100.0 * summary.energy_balance_max_rel_error,
+            test.cfg.protocol.dt_fs
+        );
+    }
     Ok(())
+}
+
+fn set_threads(n: Option<usize>) {
+    if let Some(n) = n {
+        let _ = rayon::ThreadPoolBuilder::new().num_threads(n).build_global();
+    }
 }
 
 fn main() -> ExitCode {
@@ -135,39 +227,36 @@ fn main() -> ExitCode {
         return if args.is_empty() { ExitCode::from(2) } else { ExitCode::SUCCESS };
     }
     let cmd = args.remove(0);
+    let bad = |e: String| {
+        eprintln!("bundle-test: {e}");
+        ExitCode::from(2)
+    };
     let result = match cmd.as_str() {
-        "tension" => match parse_tension(args) {
-            Err(e) => {
-                eprintln!("bundle-test: {e}");
-                return ExitCode::from(2);
-            }
-            Ok(cli) => {
-                if let Some(n) = cli.threads {
-                    let _ = rayon::ThreadPoolBuilder::new().num_threads(n).build_global();
-                }
-                TensileTest::new(cli.cfg, cli.params)
-                    .and_then(|t| t.with_output(&cli.out))
-                    .and_then(|t| finish(t, cli.quiet))
-            }
-        },
-        "resume" => match args.first() {
-            None => {
-                eprintln!("bundle-test: resume needs the run folder");
-                return ExitCode::from(2);
-            }
-            Some(dir) => TensileTest::resume(std::path::Path::new(dir))
-                .and_then(|t| finish(t, args.iter().any(|a| a == "--quiet"))),
-        },
-        other => {
-            eprintln!("bundle-test: unknown command '{other}' (tension, resume)");
-            return ExitCode::from(2);
+        "tension" => {
+            let cli = match parse_tension(args).and_then(|c| check_folder(&c.out, c.force).map(|()| c)) {
+                Ok(c) => c,
+                Err(e) => return bad(e),
+            };
+            set_threads(cli.threads);
+            TensileTest::new(cli.cfg, cli.params)
+                .and_then(|t| t.with_output(&cli.out))
+                .and_then(|t| finish(t, cli.quiet))
         }
+        "resume" => {
+            let (dir, threads, quiet) = match parse_resume(args) {
+                Ok(x) => x,
+                Err(e) => return bad(e),
+            };
+            set_threads(threads);
+            TensileTest::resume(&dir).and_then(|t| finish(t, quiet))
+        }
+        other => return bad(format!("unknown command '{other}' (tension, resume)")),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("bundle-test: {e}");
-            ExitCode::from(1)
+            ExitCode::from(e.exit_code())
         }
     }
 }

@@ -4,7 +4,7 @@
 use std::io::IsTerminal;
 use std::time::Instant;
 
-use crate::output::VtkFrames;
+use crate::output::{LiveCurves, VtkFrames};
 use crate::run::{Observer, RunError, Summary, TensileTest};
 
 /// Saves a checkpoint every `protocol.checkpoint_every_ps` and after the
@@ -105,8 +105,9 @@ fn fmt_eta(s: f64) -> String {
 }
 
 impl TensileTest {
-    /// Runs to the end with checkpoints and VTK frames in the output folder
-    /// (if any) and progress on stderr (if `progress`).
+    /// Runs to the end with checkpoints, the curves as they grow and VTK
+    /// frames in the output folder (if any), and progress on stderr (if
+    /// `progress`).
     pub fn run(&mut self) -> Result<Summary, RunError> {
         self.run_plus(&mut [])
     }
@@ -114,9 +115,10 @@ impl TensileTest {
     /// [`TensileTest::run`] with more observers, called after the standard ones.
     pub fn run_plus(&mut self, extra: &mut [&mut dyn Observer]) -> Result<Summary, RunError> {
         let mut checkpoints = Checkpoints::new(self);
+        let mut curves = LiveCurves::new();
         let mut frames = VtkFrames::new(self);
         let mut progress = self.progress.then(|| Progress::new(self));
-        let mut all: Vec<&mut dyn Observer> = vec![&mut checkpoints, &mut frames];
+        let mut all: Vec<&mut dyn Observer> = vec![&mut checkpoints, &mut curves, &mut frames];
         if let Some(p) = progress.as_mut() {
             all.push(p);
         }

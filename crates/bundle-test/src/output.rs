@@ -10,7 +10,7 @@ use dem_core::io::atomic_write;
 use dem_core::BondSet;
 
 use crate::assembly::TubeBonds;
-use crate::run::{nn, Observer, RunError, Summary, TensileTest};
+use crate::run::{nn, Observer, RunError, Sample, Summary, TensileTest};
 use crate::svg::{line_plot, Series};
 
 fn write(dir: &Path, name: &str, text: &str) -> Result<(), RunError> {
@@ -18,48 +18,116 @@ fn write(dir: &Path, name: &str, text: &str) -> Result<(), RunError> {
     atomic_write(&p, text.as_bytes()).map_err(|source| RunError::Io { path: p.display().to_string(), source })
 }
 
+const STRESS_STRAIN_HEADER: &str =
+    "step,time_ps,strain_percent,stress_GPa,force_left_nN,force_right_nN,crosslinks_intact,crosslinks_broken\n";
+const ENERGY_HEADER: &str = "strain_percent,tube_strain_eV,crosslinks_eV,vdw_eV,end_contacts_eV,kinetic_eV,dissipated_local_eV,dissipated_viscous_eV,released_eV,external_work_eV,balance_error_eV\n";
+
+/// One line of `stress_strain.csv`: sample `s` of a test whose loading
+/// began at step `load0`, with time step `dt_fs`.
+fn stress_strain_line(s: &Sample, load0: u64, dt_fs: f64) -> String {
+    format!(
+        "{},{:.3},{:.6},{:.6},{:.6},{:.6},{},{}\n",
+        s.step,
+        (s.step - load0) as f64 * dt_fs * 1e-3,
+        s.strain_percent,
+        s.stress_gpa,
+        nn(s.force_left_ev_per_a),
+        nn(s.force_right_ev_per_a),
+        s.links_intact,
+        s.links_broken
+    )
+}
+
+/// One line of `energy.csv`.
+fn energy_line(s: &Sample) -> String {
+    format!(
+        "{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6e}\n",
+        s.strain_percent,
+        s.tube_strain_ev,
+        s.crosslink_ev,
+        s.vdw_ev,
+        s.end_contact_ev,
+        s.kinetic_ev,
+        s.dissipated_local_ev,
+        s.dissipated_viscous_ev,
+        s.released_ev,
+        s.external_work_ev,
+        s.balance_error_ev
+    )
+}
+
+/// The two curve files of `t` as they stand: (stress_strain.csv, energy.csv).
+fn curves_csv(t: &TensileTest) -> (String, String) {
+    let load0 = t.state.samples.first().map_or(0, |s| s.step);
+    let mut ss = String::from(STRESS_STRAIN_HEADER);
+    let mut en = String::from(ENERGY_HEADER);
+    for s in &t.state.samples {
+        ss += &stress_strain_line(s, load0, t.cfg.protocol.dt_fs);
+        en += &energy_line(s);
+    }
+    (ss, en)
+}
+
+/// Keeps `stress_strain.csv` and `energy.csv` in the output folder up to
+/// date during the run: rewritten whole at the first step (a resumed run
+/// already has samples), then one line appended and flushed per sample, so
+/// a killed run leaves valid curves up to its last sample.
+pub struct LiveCurves {
+    written: Option<usize>,
+}
+
+impl LiveCurves {
+    /// Curves of the test about to run.
+    pub fn new() -> Self {
+        Self { written: None }
+    }
+}
+
+impl Default for LiveCurves {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Observer for LiveCurves {
+    fn after_step(&mut self, t: &TensileTest, _last: bool) -> Result<(), RunError> {
+        let Some(dir) = t.out_dir() else { return Ok(()) };
+        let n = t.state.samples.len();
+        match self.written {
+            Some(k) if k == n => return Ok(()),
+            Some(k) => {
+                let load0 = t.state.samples.first().map_or(0, |s| s.step);
+                let new = &t.state.samples[k..];
+                let ss: String = new.iter().map(|s| stress_strain_line(s, load0, t.cfg.protocol.dt_fs)).collect();
+                let en: String = new.iter().map(energy_line).collect();
+                append(dir, "stress_strain.csv", &ss)?;
+                append(dir, "energy.csv", &en)?;
+            }
+            None => {
+                let (ss, en) = curves_csv(t);
+                write(dir, "stress_strain.csv", &ss)?;
+                write(dir, "energy.csv", &en)?;
+            }
+        }
+        self.written = Some(n);
+        Ok(())
+    }
+}
+
+/// Appends `text` to `dir/name` in one write.
+fn append(dir: &Path, name: &str, text: &str) -> Result<(), RunError> {
+    use std::io::Write as _;
+    let p = dir.join(name);
+    let io = |source| RunError::Io { path: p.display().to_string(), source };
+    dem_core::io::check_replaceable(&p).map_err(io)?;
+    let mut f = std::fs::OpenOptions::new().append(true).open(&p).map_err(io)?;
+    f.write_all(text.as_bytes()).map_err(io)
+}
+
 /// Writes every result file into `dir`.
 pub fn write_results(t: &TensileTest, dir: &Path, summary: &Summary) -> Result<(), RunError> {
-    let mut ss = String::from(
-        "step,time_ps,strain_percent,stress_GPa,force_left_nN,force_right_nN,crosslinks_intact,crosslinks_broken\n",
-    );
-    let dt = t.cfg.protocol.dt_fs;
-    let load0 = t.state.samples.first().map_or(0, |s| s.step);
-    for s in &t.state.samples {
-        let _ = writeln!(
-            ss,
-            "{},{:.3},{:.6},{:.6},{:.6},{:.6},{},{}",
-            s.step,
-            (s.step - load0) as f64 * dt * 1e-3,
-            s.strain_percent,
-            s.stress_gpa,
-            nn(s.force_left_ev_per_a),
-            nn(s.force_right_ev_per_a),
-            s.links_intact,
-            s.links_broken
-        );
-    }
+    let (ss, en) = curves_csv(t);
     write(dir, "stress_strain.csv", &ss)?;
-    let mut en = String::from(
-        "strain_percent,tube_strain_eV,crosslinks_eV,vdw_eV,end_contacts_eV,kinetic_eV,dissipated_local_eV,dissipated_viscous_eV,released_eV,external_work_eV,balance_error_eV\n",
-    );
-    for s in &t.state.samples {
-        let _ = writeln!(
-            en,
-            "{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6e}",
-            s.strain_percent,
-            s.tube_strain_ev,
-            s.crosslink_ev,
-            s.vdw_ev,
-            s.end_contact_ev,
-            s.kinetic_ev,
-            s.dissipated_local_ev,
-            s.dissipated_viscous_ev,
-            s.released_ev,
-            s.external_work_ev,
-            s.balance_error_ev
-        );
-    }
     write(dir, "energy.csv", &en)?;
     if let Some(slip) = t.slip() {
         let el = &t.bundle.sim.elements;

@@ -191,6 +191,9 @@ pub enum RunError {
     /// The simulation diverged; the last good checkpoint is kept.
     #[error("{0} (the last good checkpoint, if any, is kept)")]
     Diverged(String),
+    /// The run reached `protocol.max_steps`; the last checkpoint is kept.
+    #[error("{0}")]
+    StepLimit(String),
     /// Checkpoint or file error.
     #[error(transparent)]
     Sim(#[from] SimError),
@@ -202,6 +205,46 @@ pub enum RunError {
         /// Cause.
         source: std::io::Error,
     },
+}
+
+/// What a checkpoint stores besides the simulation: the run's identity and
+/// its protocol state.
+#[derive(Serialize, Deserialize)]
+struct CheckpointUser {
+    config_toml: String,
+    params_toml: String,
+    state: ProtocolState,
+}
+
+/// The dotted keys whose values differ between two TOML texts.
+fn changed_keys(a: &str, b: &str) -> String {
+    fn flat(v: &toml::Value, key: &str, out: &mut Vec<(String, String)>) {
+        match v {
+            toml::Value::Table(t) => {
+                for (k, x) in t {
+                    flat(x, &if key.is_empty() { k.clone() } else { format!("{key}.{k}") }, out);
+                }
+            }
+            other => out.push((key.to_string(), other.to_string())),
+        }
+    }
+    let parse = |t: &str| {
+        let mut out = Vec::new();
+        if let Ok(v) = t.parse::<toml::Value>() {
+            flat(&v, "", &mut out);
+        }
+        out
+    };
+    let (x, y) = (parse(a), parse(b));
+    let mut keys: Vec<String> = x.iter().filter(|kv| !y.contains(kv)).map(|(k, _)| k.clone()).collect();
+    keys.extend(y.iter().filter(|kv| !x.contains(kv)).map(|(k, _)| k.clone()));
+    keys.sort();
+    keys.dedup();
+    if keys.is_empty() {
+        "the text (formatting)".into()
+    } else {
+        keys.join(", ")
+    }
 }
 
 /// A tensile test in progress.
@@ -250,6 +293,17 @@ fn energies(b: &Bundle) -> [f64; 5] {
     [strain, l.potential_of(slot::CROSSLINK), l.potential_of(slot::VDW), l.potential_of(slot::END), l.kinetic()]
 }
 
+impl RunError {
+    /// The exit code of a command that failed with this error: 2 for bad
+    /// input (refused before any step), 1 for a failure during the run.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            RunError::Config(_) | RunError::Input(_) => 2,
+            _ => 1,
+        }
+    }
+}
+
 impl TensileTest {
     /// Assembles a new test.
     pub fn new(cfg: RunConfig, params: ModelParams) -> Result<Self, RunError> {
@@ -274,9 +328,14 @@ impl TensileTest {
         })
     }
 
-    /// Writes checkpoints and results to `dir` (created; config and params saved there).
+    /// Writes checkpoints and results to `dir` (created; config and params
+    /// saved there; temporary files an interrupted write left are removed).
     pub fn with_output(mut self, dir: &Path) -> Result<Self, RunError> {
+        if dir.as_os_str().is_empty() {
+            return Err(RunError::Input("the output folder is empty; give a folder".into()));
+        }
         std::fs::create_dir_all(dir).map_err(|source| RunError::Io { path: dir.display().to_string(), source })?;
+        dem_core::io::remove_stale_temporaries(dir);
         let w = |name: &str, text: String| {
             let p = dir.join(name);
             dem_core::io::atomic_write(&p, text.as_bytes())
@@ -288,7 +347,9 @@ impl TensileTest {
         Ok(self)
     }
 
-    /// Continues the interrupted run in `dir` from its checkpoint.
+    /// Continues the interrupted run in `dir` from its checkpoint. Refuses
+    /// a checkpoint of another run: the configuration and parameters it was
+    /// computed with must be the folder's, and the error names what differs.
     pub fn resume(dir: &Path) -> Result<Self, RunError> {
         let read = |name: &str| {
             let p = dir.join(name);
@@ -298,20 +359,43 @@ impl TensileTest {
         let params =
             ModelParams::from_toml(&read("params.toml")?).map_err(|e| RunError::Input(format!("params.toml: {e}")))?;
         let mut t = Self::new(cfg, params)?;
-        let user = t.bundle.sim.load_checkpoint(&dir.join("checkpoint.bin"))?;
-        let (state, _): (ProtocolState, usize) = bincode::serde::decode_from_slice(&user, bincode::config::standard())
+        // A checkpoint that does not load is bad input, like a bad file.
+        let user =
+            t.bundle.sim.load_checkpoint(&dir.join("checkpoint.bin")).map_err(|e| RunError::Input(e.to_string()))?;
+        let (saved, _): (CheckpointUser, usize) = bincode::serde::decode_from_slice(&user, bincode::config::standard())
             .map_err(|e| RunError::Input(format!("checkpoint protocol state: {e}")))?;
-        t.state = state;
+        let here = t.identity();
+        for (file, then, now) in
+            [("config.toml", &saved.config_toml, &here.0), ("params.toml", &saved.params_toml, &here.1)]
+        {
+            if then != now {
+                return Err(RunError::Input(format!(
+                    "{}: the checkpoint was computed with another {file}; changed: {} (restore the file, or start a new run)",
+                    dir.display(),
+                    changed_keys(then, now)
+                )));
+            }
+        }
+        t.state = saved.state;
+        dem_core::io::remove_stale_temporaries(dir);
+        dem_core::io::remove_stale_temporaries(&dir.join("vtk"));
         t.out_dir = Some(dir.to_path_buf());
         Ok(t)
     }
 
-    /// Saves a checkpoint (if an output folder is set).
+    /// The resolved configuration and parameters as TOML: what identifies a run.
+    fn identity(&self) -> (String, String) {
+        (toml::to_string_pretty(&self.cfg).expect("a validated config serialises"), self.params.to_toml())
+    }
+
+    /// Saves a checkpoint (if an output folder is set), with the run's identity.
     pub fn checkpoint(&self) -> Result<(), RunError> {
         let Some(dir) = &self.out_dir else { return Ok(()) };
-        let user = bincode::serde::encode_to_vec(&self.state, bincode::config::standard())
+        let (config_toml, params_toml) = self.identity();
+        let user = CheckpointUser { config_toml, params_toml, state: self.state.clone() };
+        let bytes = bincode::serde::encode_to_vec(&user, bincode::config::standard())
             .map_err(|e| RunError::Input(format!("encoding protocol state: {e}")))?;
-        self.bundle.sim.save_checkpoint(&dir.join("checkpoint.bin"), &user)?;
+        self.bundle.sim.save_checkpoint(&dir.join("checkpoint.bin"), &bytes)?;
         Ok(())
     }
 
@@ -388,6 +472,12 @@ impl TensileTest {
         while self.next_stage_if_due() {}
         if self.state.stage == Stage::Done {
             return Ok(false);
+        }
+        if self.bundle.sim.step >= self.cfg.protocol.max_steps {
+            return Err(RunError::StepLimit(format!(
+                "stopped at protocol.max_steps = {} in stage {:?}, before the protocol ended",
+                self.cfg.protocol.max_steps, self.state.stage
+            )));
         }
         let p = &self.cfg.protocol;
         let n = p.steps();
@@ -473,8 +563,10 @@ impl TensileTest {
                 100.0 * balance
             )));
         }
+        // The final strain ends the test in any stage (a fast ramp may pass it).
+        let past_final = s.strain_percent >= self.cfg.protocol.final_strain_percent;
         self.state.samples.push(s);
-        if self.state.stage == Stage::Pull && self.should_stop() {
+        if past_final || (self.state.stage == Stage::Pull && self.should_stop()) {
             self.state.stage = Stage::Done;
         }
         Ok(())

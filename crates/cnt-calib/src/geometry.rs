@@ -8,6 +8,7 @@ use crate::CalibError;
 
 /// Chiral indices (n, m).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Chirality {
     /// n
     pub n: u32,
@@ -25,6 +26,7 @@ fn gcd(a: u32, b: u32) -> u32 {
 
 /// Tube geometry from the chirality and the C–C bond length.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct TubeGeometry {
     /// Chirality.
     pub chirality: Chirality,
@@ -122,6 +124,7 @@ impl TubeGeometry {
 
 /// Mass and inertia of one DEM segment.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SegmentParams {
     /// Segment length T, Å (default 2R).
     pub length_a: f64,

@@ -3,6 +3,8 @@
 
 use std::path::Path;
 
+use dem_core::limits::{check_tree, Limit};
+
 use dem_contacts::{AnisoVdwParams, CrosslinkParams, EvmParams, IsoVdwParams, ParallelBondParams};
 use serde::{Deserialize, Serialize};
 
@@ -33,7 +35,94 @@ pub struct ModelParams {
     pub vdw_isotropic: IsoVdwParams,
 }
 
+/// The allowed range of every number in a parameter file (the vdW limits
+/// apply to each of `vdw_paper`, `vdw_fitted` and `vdw_isotropic`).
+/// Generous, but finite and of the right sign: a value outside is a typo
+/// or a failed calibration, never a material.
+pub const PARAM_LIMITS: &[Limit] = &[
+    Limit::closed("chirality.n", "", 0.0, 60.0),
+    Limit::closed("chirality.m", "", 0.0, 60.0),
+    Limit::closed("segment.length_a", "Å", 1.0, 1000.0),
+    Limit::closed("segment.radius_a", "Å", 1.0, 100.0),
+    Limit::closed("segment.wall_a", "Å", 0.1, 20.0),
+    Limit::closed("segment.atoms", "", 1.0, 1e7),
+    Limit::above("segment.atoms_exact", "", 0.0, 1e7),
+    Limit::above("segment.mass_amu", "amu", 0.0, 1e9),
+    Limit::above("segment.mass", "eV·fs²/Å²", 0.0, 1e8),
+    Limit::above("segment.inertia_axial", "eV·fs²", 0.0, 1e15),
+    Limit::above("segment.inertia_transverse", "eV·fs²", 0.0, 1e15),
+    Limit::above("parallel_bond.k_axial_ev_per_a2", "eV/Å²", 0.0, 1e6),
+    Limit::above("parallel_bond.k_shear_ev_per_a2", "eV/Å²", 0.0, 1e6),
+    Limit::above("parallel_bond.k_bend_ev_per_rad2", "eV/rad²", 0.0, 1e9),
+    Limit::above("parallel_bond.k_twist_ev_per_rad2", "eV/rad²", 0.0, 1e9),
+    Limit::above("parallel_bond.section.area_a2", "Å²", 0.0, 1e6),
+    Limit::above("parallel_bond.section.inertia_a4", "Å⁴", 0.0, 1e10),
+    Limit::above("parallel_bond.section.polar_a4", "Å⁴", 0.0, 1e10),
+    Limit::above("parallel_bond.section.outer_radius_a", "Å", 0.0, 200.0),
+    Limit::closed("evm_bond.rest_length_a", "Å", 1.0, 1000.0),
+    Limit::above("evm_bond.b1_ev_per_a2", "eV/Å²", 0.0, 1e6),
+    Limit::above("evm_bond.b2_ev", "eV", 0.0, 1e9),
+    Limit::closed("evm_bond.b3_ev", "eV", -1e9, 1e9),
+    Limit::above("evm_bond.b4_ev", "eV", 0.0, 1e9),
+    Limit::above("crosslink.k_shear_ev_per_a2", "eV/Å²", 0.0, 1e4),
+    Limit::above("crosslink.f_c_ev_per_a", "eV/Å", 0.0, 1e4),
+    Limit::closed("crosslink.k_normal_ev_per_a2", "eV/Å²", 0.0, 1e4),
+    Limit::closed("crosslink.alpha", "", 1e-3, 1e3),
+    Limit::closed("crosslink.beta", "", 1e-3, 1e3),
+    Limit::above("vdw.eps_ev", "eV", 0.0, 100.0),
+    Limit::above("vdw.a", "", 0.0, 1e3),
+    Limit::above("vdw.b", "", 0.0, 1e3),
+    Limit::above("vdw.alpha", "", 0.0, 100.0),
+    Limit::above("vdw.beta", "", 0.0, 100.0),
+    Limit::closed("vdw.c_g", "", 0.0, 1e4),
+    Limit::closed("vdw.delta", "", -1e3, 1e3),
+    Limit::above("vdw.w_switch", "", 0.0, 1e3),
+    Limit::closed("vdw.c", "", -100.0, 100.0),
+    Limit::closed("vdw.radius_a", "Å", 1.0, 100.0),
+    Limit::above("vdw.taper_start_a", "Å", 0.0, 500.0),
+    Limit::above("vdw.cutoff_a", "Å", 0.0, 500.0),
+    Limit::above("vdw.core_d", "Å", 0.0, 100.0),
+];
+
+/// The markdown table of [`PARAM_LIMITS`] (docs/calibration.md holds it; a
+/// test compares).
+pub fn param_table() -> String {
+    let mut s = String::from("| key | unit | allowed |\n|---|---|---|\n");
+    for l in PARAM_LIMITS {
+        s += &format!("| `{}` | {} | {} |\n", l.key, l.unit, l.range_text());
+    }
+    s
+}
+
+/// The key whose limit applies to `key`: the three vdW sets share theirs.
+fn param_limit_key(key: &str) -> String {
+    match key.split_once('.') {
+        Some(("vdw_paper" | "vdw_fitted" | "vdw_isotropic", rest)) => format!("vdw.{rest}"),
+        _ => key.to_string(),
+    }
+}
+
 impl ModelParams {
+    /// Checks every number against [`PARAM_LIMITS`] and that each vdW
+    /// taper starts before its cutoff; the error names the key.
+    pub fn validate(&self) -> Result<(), String> {
+        let tree = toml::Value::try_from(self).map_err(|e| e.to_string())?;
+        check_tree(&tree, PARAM_LIMITS, &param_limit_key).map_err(|(k, m)| format!("{k}: {m}"))?;
+        let sets = [
+            ("vdw_paper", Some((self.vdw_paper.taper_start_a, self.vdw_paper.cutoff_a))),
+            ("vdw_fitted", self.vdw_fitted.map(|v| (v.taper_start_a, v.cutoff_a))),
+            ("vdw_isotropic", Some((self.vdw_isotropic.taper_start_a, self.vdw_isotropic.cutoff_a))),
+        ];
+        for (name, t) in sets {
+            if let Some((start, cut)) = t {
+                if start >= cut {
+                    return Err(format!("{name}.taper_start_a: {start} Å is not below cutoff_a = {cut} Å"));
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// The paper's (10,10) parameters without running any calibration:
     /// the dem-contacts defaults and the (10,10) segment.
     pub fn paper_defaults() -> Self {
@@ -61,9 +150,11 @@ impl ModelParams {
         Self::from_toml(&text).map_err(|msg| CalibError::File { path: path.display().to_string(), msg })
     }
 
-    /// Parses TOML text.
+    /// Parses TOML text and validates it ([`ModelParams::validate`]).
     pub fn from_toml(text: &str) -> Result<Self, String> {
-        toml::from_str(text).map_err(|e| e.to_string())
+        let p: Self = toml::from_str(text).map_err(|e| e.to_string())?;
+        p.validate()?;
+        Ok(p)
     }
 
     /// TOML text.
@@ -71,9 +162,39 @@ impl ModelParams {
         toml::to_string_pretty(self).expect("parameters serialise")
     }
 
-    /// Writes the file atomically.
+    /// Writes the file atomically; refuses parameters that
+    /// [`ModelParams::validate`] refuses, so no file holds them.
     pub fn write(&self, path: &Path) -> Result<(), CalibError> {
+        self.validate().map_err(|msg| CalibError::File {
+            path: path.display().to_string(),
+            msg: format!("not written: the parameters are invalid: {msg}"),
+        })?;
         dem_core::io::atomic_write(path, self.to_toml().as_bytes())
             .map_err(|e| CalibError::File { path: path.display().to_string(), msg: e.to_string() })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_paper_parameters_pass_and_the_documented_table_is_the_validators() {
+        ModelParams::paper_defaults().validate().unwrap();
+        let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/calibration.md")).unwrap();
+        let want = param_table();
+        assert!(doc.contains(&want), "docs/calibration.md must hold this table:\n{want}");
+    }
+
+    #[test]
+    fn a_bad_value_is_refused_by_its_key_and_never_written() {
+        let mut p = ModelParams::paper_defaults();
+        p.crosslink.f_c_ev_per_a = f64::NAN;
+        assert!(p.validate().unwrap_err().starts_with("crosslink.f_c_ev_per_a: NaN is out of range"));
+        let path = std::env::temp_dir().join(format!("params-nan-{}.toml", std::process::id()));
+        assert!(p.write(&path).is_err() && !path.exists());
+        let mut q = ModelParams::paper_defaults();
+        q.vdw_isotropic.taper_start_a = 60.0;
+        assert!(q.validate().unwrap_err().starts_with("vdw_isotropic.taper_start_a"));
     }
 }

@@ -2,6 +2,7 @@
 //! reference, the fit, and the paper/atomistic/fitted comparison.
 
 use dem_contacts::{AnisoVdwParams, IsoVdwParams};
+use dem_core::limits::Limit;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write;
 
@@ -37,6 +38,46 @@ pub struct CalibInputs {
     pub lj: LjParams,
     /// Run the vdW fit.
     pub fit: bool,
+}
+
+/// The allowed range of each calibration input, by its `cnt-calib` flag.
+/// The segment length bounds the LJ sums' work (atoms per segment).
+pub const INPUT_LIMITS: &[Limit] = &[
+    Limit::closed("--acc", "Å", 1.0, 2.0),
+    Limit::closed("--wall", "Å", 0.5, 10.0),
+    Limit::closed("--segment-length", "Å", 1.0, 1000.0),
+    Limit::closed("--young", "GPa", 1.0, 1e5),
+    Limit::closed("--shear", "GPa", 1.0, 1e5),
+    Limit::closed("--l0", "Å", 0.5, 20.0),
+    Limit::closed("--eps-c", "", 1e-3, 10.0),
+    Limit::closed("--eb", "eV", 1e-3, 100.0),
+    Limit::closed("--lj-eps", "meV", 1e-3, 1e3),
+    Limit::closed("--lj-sigma", "Å", 1.0, 10.0),
+    Limit::closed("--lj-cutoff", "Å", 2.0, 200.0),
+];
+
+impl CalibInputs {
+    /// Checks every input against [`INPUT_LIMITS`]; the error names the flag.
+    pub fn validate(&self) -> Result<(), CalibError> {
+        let values = [
+            ("--acc", self.a_cc_a),
+            ("--wall", self.wall_a),
+            ("--segment-length", self.segment_length_a.unwrap_or(13.56)),
+            ("--young", self.young_gpa),
+            ("--shear", self.shear_gpa),
+            ("--l0", self.l0_a),
+            ("--eps-c", self.eps_c),
+            ("--eb", self.e_b_ev),
+            ("--lj-eps", self.lj.eps_ev * 1e3),
+            ("--lj-sigma", self.lj.sigma_a),
+            ("--lj-cutoff", self.lj.cutoff_a),
+        ];
+        for (flag, v) in values {
+            let limit = INPUT_LIMITS.iter().find(|l| l.key == flag).expect("every input has a limit");
+            limit.check(v).map_err(|msg| CalibError::input(flag, msg))?;
+        }
+        Ok(())
+    }
 }
 
 impl Default for CalibInputs {
@@ -152,6 +193,7 @@ fn law_entry(p: &AnisoVdwParams, t_a: f64, r_a: f64) -> TubeTubeEntry {
 /// Runs the calibration.
 pub fn run(inputs: &CalibInputs) -> Result<CalibReport, CalibError> {
     let t0 = std::time::Instant::now();
+    inputs.validate()?;
     inputs.lj.validate()?;
     let tube = TubeGeometry::new(inputs.chirality, inputs.a_cc_a)?;
     let segment = SegmentParams::new(&tube, inputs.segment_length_a, inputs.wall_a)?;

@@ -22,6 +22,7 @@ use serde::{Deserialize, Serialize};
 
 /// Cross-link parameters.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct CrosslinkParams {
     /// Shear stiffness k_s, eV/Å² (paper: 4E_b/Δx² = 1.02).
     pub k_shear_ev_per_a2: f64,
@@ -56,6 +57,7 @@ impl CrosslinkParams {
 
 /// Reference state of one link.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct CrosslinkState {
     /// Anchor on i's surface, i's body frame, Å.
     pub anchor_i: Vec3,

@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 
 /// End-contact parameters.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct EndContactParams {
     /// Stiffness k, eV/Å² (default the tube's axial bond stiffness EA/T = 67.6).
     pub k_ev_per_a2: f64,

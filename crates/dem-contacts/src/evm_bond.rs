@@ -22,6 +22,7 @@ use crate::units::GPA_IN_EV_PER_A3;
 
 /// EVM stiffness constants.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct EvmParams {
     /// Rest length a, Å.
     pub rest_length_a: f64,
@@ -61,6 +62,7 @@ impl Default for EvmParams {
 /// EVM bond reference state: which element is first along the tube, and
 /// the rest relative rotation.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct EvmState {
     /// +1 if j lies along +axis of i at rest, −1 otherwise.
     pub sign_i: f64,

@@ -25,6 +25,7 @@ use crate::units::GPA_IN_EV_PER_A3;
 
 /// Cross-section of the bond (the CNT wall annulus by default).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct BondSection {
     /// Area A, Å².
     pub area_a2: f64,
@@ -45,6 +46,7 @@ impl Default for BondSection {
 
 /// Optional strength that makes a bond breakable (bonded-particle model).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct BondStrength {
     /// Tensile strength σ_c: breaks when F_n/A + |M_b| R/I ≥ σ_c, GPa.
     pub tensile_gpa: f64,
@@ -54,6 +56,7 @@ pub struct BondStrength {
 
 /// Parallel-bond parameters.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ParallelBondParams {
     /// Axial stiffness EA/T, eV/Å².
     pub k_axial_ev_per_a2: f64,
@@ -97,6 +100,7 @@ impl Default for ParallelBondParams {
 
 /// Reference state of one bond, fixed at creation.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ParallelBondState {
     /// Interface point in i's body frame, Å.
     pub anchor_i: Vec3,

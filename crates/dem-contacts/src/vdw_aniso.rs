@@ -30,6 +30,7 @@ use serde::{Deserialize, Serialize};
 
 /// Parameters of the anisotropic law.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct AnisoVdwParams {
     /// Energy scale ε, eV.
     pub eps_ev: f64,

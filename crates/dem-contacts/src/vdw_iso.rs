@@ -12,6 +12,7 @@ use crate::vdw_aniso::{radial, taper};
 
 /// Parameters of the isotropic law.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct IsoVdwParams {
     /// Energy scale ε, eV.
     pub eps_ev: f64,

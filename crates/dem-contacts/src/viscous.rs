@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 
 /// Dashpot coefficients.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
 pub struct ViscousParams {
     /// Translational coefficient c, eV·fs/Å².
     pub c_ev_fs_per_a2: f64,

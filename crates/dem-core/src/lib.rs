@@ -16,6 +16,7 @@ pub mod integrate;
 pub mod interaction;
 pub mod io;
 pub mod ledger;
+pub mod limits;
 pub mod neighbour;
 pub mod sim;
 pub mod simd;

@@ -296,7 +296,9 @@ impl Simulation {
     /// anything and rebases the ledger if this is the first evaluation.
     pub fn refresh(&mut self) {
         let first = !self.ledger_started;
-        self.rebuild_if_needed();
+        // Positions the grid cannot hold leave the list unbuilt; the next
+        // step() then reports them.
+        let _ = self.rebuild_if_needed();
         self.compute_forces();
         self.apply_local_damping();
         self.update_kinetic();
@@ -326,7 +328,7 @@ impl Simulation {
         let dt = self.params.dt_fs;
         self.kick(0.5 * dt, true);
         self.drift(dt);
-        self.rebuild_if_needed();
+        self.rebuild_if_needed().map_err(|what| SimError::NonFinite { step: self.step + 1, what })?;
         self.compute_forces();
         self.apply_local_damping();
         self.kick(0.5 * dt, false);
@@ -341,16 +343,23 @@ impl Simulation {
         Ok(())
     }
 
-    fn rebuild_if_needed(&mut self) {
+    /// Rebuilds the pair list when an element has moved half the skin;
+    /// refuses positions the cell grid cannot hold (non-finite, or beyond
+    /// 1e12 Å, where the grid's cell count would overflow).
+    fn rebuild_if_needed(&mut self) -> Result<(), &'static str> {
         if !self.neighbours.needs_rebuild(&self.elements.pos) {
-            return;
+            return Ok(());
         }
         let el = &self.elements;
+        if !el.pos.iter().all(|p| p.iter().all(|c| c.abs() < 1e12)) {
+            return Err("an element position (non-finite or beyond 1e12 Å)");
+        }
         match self.pair_law.as_deref() {
             Some(law) => self.neighbours.build(&el.pos, &|i, j| law.is_candidate(el, i, j)),
             None => self.neighbours.build(&el.pos, &|_, _| false),
         }
         self.csr_dirty = true;
+        Ok(())
     }
 
     /// Cuts the interactions into fixed chunks and gives each chunk a dense

@@ -97,6 +97,10 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    if let Err(e) = cli.inputs.validate() {
+        eprintln!("cnt-calib: {e}");
+        return ExitCode::from(2);
+    }
     if !cli.json {
         eprintln!("cnt-calib: computing (LJ sums{}) ...", if cli.inputs.fit { " and vdW fit" } else { "" });
     }

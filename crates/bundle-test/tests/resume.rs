@@ -1,0 +1,117 @@
+//! The command line as a user meets it: a run killed with SIGKILL at
+//! several points resumes to the same bytes as an uninterrupted run, its
+//! curves are valid up to the last sample at every moment, and a folder
+//! accepts only its own run.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+const EXE: &str = env!("CARGO_BIN_EXE_bundle-test");
+
+fn folder(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("resume-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// A config with checkpoints every 2 ps, so a kill finds one.
+fn config(dir: &Path) -> PathBuf {
+    std::fs::create_dir_all(dir).unwrap();
+    let p = dir.join("ck.toml");
+    std::fs::write(&p, "[protocol]\ncheckpoint_every_ps = 2\n").unwrap();
+    p
+}
+
+fn tension(cfg: &Path, out: &Path, extra: &[&str]) -> Command {
+    let mut c = Command::new(EXE);
+    c.args(["tension", "--preset", "small", "--threads", "1", "--quiet", "--config"]).arg(cfg).arg("--out").arg(out);
+    c.args(extra).stdout(Stdio::null()).stderr(Stdio::piped());
+    c
+}
+
+fn lines(p: &Path) -> usize {
+    std::fs::read_to_string(p).map_or(0, |t| t.lines().count())
+}
+
+/// Every line of a curve file is whole: the header's number of fields, all numbers.
+fn assert_valid_curve(p: &Path) {
+    let text = std::fs::read_to_string(p).unwrap_or_default();
+    let mut it = text.lines();
+    let Some(head) = it.next() else { return };
+    let n = head.split(',').count();
+    for l in it {
+        assert_eq!(l.split(',').count(), n, "{}: a partial line {l:?}", p.display());
+        assert!(l.split(',').all(|x| x.parse::<f64>().is_ok()), "{}: {l:?}", p.display());
+    }
+    assert!(text.ends_with('\n'), "{}: no final newline", p.display());
+}
+
+/// When to kill a run, from its output folder.
+type Ready = dyn Fn(&Path) -> bool;
+
+/// Starts a run and kills it once `ready(out)` holds; false if it ended first.
+fn kill_when(cfg: &Path, out: &Path, ready: &Ready) -> bool {
+    let mut child = tension(cfg, out, &[]).spawn().unwrap();
+    let t0 = Instant::now();
+    loop {
+        if ready(out) {
+            child.kill().unwrap(); // SIGKILL on Unix
+            child.wait().unwrap();
+            return true;
+        }
+        if child.try_wait().unwrap().is_some() || t0.elapsed() > Duration::from_secs(120) {
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
+#[test]
+fn killed_runs_resume_to_the_same_bytes_and_folders_take_only_their_run() {
+    let base = folder("base");
+    let cfg = config(&base);
+    let whole = base.join("whole");
+    assert!(tension(&cfg, &whole, &[]).status().unwrap().success());
+    let files = ["stress_strain.csv", "energy.csv", "slip.csv"];
+    let kills: [(&str, &Ready); 3] = [
+        ("relaxation", &|o: &Path| o.join("checkpoint.bin").exists()),
+        ("early loading", &|o: &Path| lines(&o.join("stress_strain.csv")) >= 3),
+        ("late loading", &|o: &Path| lines(&o.join("stress_strain.csv")) >= 30),
+    ];
+    let mut killed = 0;
+    for (k, (when, ready)) in kills.iter().enumerate() {
+        let out = base.join(format!("killed-{k}"));
+        if !kill_when(&cfg, &out, *ready) {
+            continue;
+        }
+        killed += 1;
+        assert_valid_curve(&out.join("stress_strain.csv"));
+        assert_valid_curve(&out.join("energy.csv"));
+        std::fs::write(out.join(".energy.csv.tmp4242"), "half a file").unwrap();
+        let r = Command::new(EXE).args(["resume", "--quiet", "--threads", "2"]).arg(&out).output().unwrap();
+        assert!(r.status.success(), "{when}: {}", String::from_utf8_lossy(&r.stderr));
+        for f in files {
+            assert_eq!(std::fs::read(out.join(f)).unwrap(), std::fs::read(whole.join(f)).unwrap(), "{when}: {f}");
+        }
+        assert!(!out.join(".energy.csv.tmp4242").exists(), "{when}: stale temporary file kept");
+    }
+    println!("{killed} of {} runs killed and resumed", kills.len());
+    assert!(killed >= 2, "only {killed} of the runs were killed before they ended");
+
+    // A finished run is not overwritten without --force.
+    let r = tension(&cfg, &whole, &[]).output().unwrap();
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("holds a finished run; --force"));
+    assert!(tension(&cfg, &whole, &["--force"]).status().unwrap().success());
+
+    // Another run's checkpoint is refused, naming what differs.
+    let other = base.join("other");
+    assert!(tension(&cfg, &other, &["--seed", "7"]).status().unwrap().success());
+    std::fs::copy(whole.join("checkpoint.bin"), other.join("checkpoint.bin")).unwrap();
+    let r = Command::new(EXE).args(["resume", "--quiet"]).arg(&other).output().unwrap();
+    assert_eq!(r.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&r.stderr);
+    assert!(e.contains("computed with another config.toml; changed: crosslinks.seed"), "{e}");
+    let _ = std::fs::remove_dir_all(&base);
+}

@@ -1,0 +1,11 @@
+//! Every bad calibration input of tests/bad-inputs is refused with exit
+//! code 2 and a message naming the flag, before any work or output.
+
+#[path = "../../../tests/bad-inputs/harness.rs"]
+mod harness;
+
+#[test]
+fn bad_inputs_are_refused_by_name() {
+    let n = harness::run_cases("cnt-calib", env!("CARGO_BIN_EXE_cnt-calib"));
+    assert!(n >= 6, "{n} cases");
+}
