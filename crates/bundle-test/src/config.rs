@@ -217,8 +217,10 @@ pub struct ProtocolConfig {
     pub stop_fraction: f64,
     /// Interval between stress–strain samples during loading, ps.
     pub sample_every_ps: f64,
-    /// Interval between VTK frames during loading, ps (0 = only the last).
+    /// Interval between trajectory frames from the first step on, ps (0 = only the last).
     pub vtk_every_ps: f64,
+    /// Also write the frames as a LAMMPS `dump custom` file (`dump.lammpstrj`, for OVITO).
+    pub lammps_dump: bool,
     /// Interval between checkpoints, ps.
     pub checkpoint_every_ps: f64,
     /// Largest number of steps a run may take, in every stage; a protocol
@@ -244,6 +246,7 @@ impl Default for ProtocolConfig {
             stop_fraction: 0.3,
             sample_every_ps: 1.0,
             vtk_every_ps: 0.0,
+            lammps_dump: false,
             checkpoint_every_ps: 100.0,
             max_steps: 100_000_000,
         }
@@ -560,9 +563,10 @@ pub fn key_table(cfg: &RunConfig) -> String {
             let key = format!("{section}.{k}");
             let (unit, allowed) = match CONFIG_LIMITS.iter().find(|l| l.key == key) {
                 Some(l) => (l.unit.to_string(), l.range_text()),
-                None => match CONFIG_CHOICES.iter().find(|c| c.0 == key) {
-                    Some((_, values)) => (String::new(), values.join(", ")),
-                    None => (String::new(), "?".into()),
+                None => match (CONFIG_CHOICES.iter().find(|c| c.0 == key), v) {
+                    (Some((_, values)), _) => (String::new(), values.join(", ")),
+                    (None, toml::Value::Boolean(_)) => (String::new(), "true, false".into()),
+                    (None, _) => (String::new(), "?".into()),
                 },
             };
             let value = match v {
@@ -573,6 +577,31 @@ pub fn key_table(cfg: &RunConfig) -> String {
         }
     }
     rows
+}
+
+/// The whole configuration `cfg` as TOML, every key with a comment giving
+/// its unit and allowed range: a file `--config` reads back to `cfg`.
+pub fn commented_toml(cfg: &RunConfig) -> String {
+    let tree = toml::Value::try_from(cfg).expect("a config serialises");
+    let toml::Value::Table(sections) = tree else { unreachable!("a config is a table") };
+    let mut out = String::from("# bundle-test run configuration (bundle-test tension --config FILE).\n# Every key is optional; a key left out keeps the preset's value.\n");
+    for (section, t) in &sections {
+        let toml::Value::Table(t) = t else { continue };
+        out += &format!("\n[{section}]\n");
+        for (k, v) in t {
+            let key = format!("{section}.{k}");
+            let note = match CONFIG_LIMITS.iter().find(|l| l.key == key) {
+                Some(l) if l.unit.is_empty() => format!("allowed {}", l.range_text()),
+                Some(l) => format!("{}; allowed {}", l.unit, l.range_text()),
+                None => CONFIG_CHOICES
+                    .iter()
+                    .find(|c| c.0 == key)
+                    .map_or("true or false".into(), |c| format!("one of {}", c.1.join(", "))),
+            };
+            out += &format!("# {note}\n{k} = {v}\n");
+        }
+    }
+    out
 }
 
 /// MemAvailable of /proc/meminfo, bytes; None where there is none.
@@ -708,6 +737,15 @@ mod tests {
             for v in *values {
                 RunConfig::from_toml_over(&RunConfig::default(), &format!("[{table}]\n{k} = \"{v}\"\n")).unwrap();
             }
+        }
+    }
+
+    #[test]
+    fn the_commented_config_reads_back_to_itself() {
+        for cfg in [RunConfig::paper(), RunConfig::small()] {
+            let text = commented_toml(&cfg);
+            assert!(text.contains("# Å; allowed 14 to 25\nspacing_a = 17.1\n"), "{text}");
+            assert_eq!(RunConfig::from_toml_over(&RunConfig::default(), &text).unwrap(), cfg);
         }
     }
 

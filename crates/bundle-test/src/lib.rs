@@ -14,9 +14,11 @@ pub mod fork;
 pub mod observables;
 pub mod observe;
 pub mod output;
+pub mod provenance;
 pub mod pullout;
 pub mod run;
 pub mod svg;
+pub mod trajectory;
 
 pub use assembly::{build, Bundle, Layout};
 pub use config::{ConfigError, RunConfig};

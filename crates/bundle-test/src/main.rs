@@ -3,8 +3,8 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use bundle_test::output::write_results;
-use bundle_test::{RunConfig, RunError, Summary, TensileTest};
+use bundle_test::output::{summary_table, write_results};
+use bundle_test::{RunConfig, RunError, TensileTest};
 use cnt_calib::ModelParams;
 
 const HELP: &str = "\
@@ -14,6 +14,7 @@ USAGE:
   bundle-test tension [--gamma G] [--seed S] [--preset paper|small] [--config FILE]
                       [--params FILE] [--out DIR] [--threads N] [--quiet] [--force]
   bundle-test resume DIR [--threads N] [--quiet]
+  bundle-test config [--preset paper|small]   the whole configuration as a commented TOML file
 
   --gamma G        cross-link density γ in [0, 1]                    [0.2]
   --seed S         seed of the cross-link placement                   [1]
@@ -24,6 +25,8 @@ USAGE:
   --threads N      worker threads, 1 to 4 x the cores                 [all cores]
   --quiet          no progress on stderr
   --force          start over in a folder that holds a run
+
+  --version        version and git commit of this build
 
 Exit codes: 0 done, 2 bad input (nothing run), 1 failure during the run.
 ";
@@ -169,41 +172,12 @@ fn parse_resume(args: Vec<String>) -> Result<(PathBuf, Option<usize>, bool), Str
     Ok((dir.ok_or("resume needs the run folder")?, threads, quiet))
 }
 
-fn table(s: &Summary, dir: &std::path::Path) -> String {
-    let f = |v: Option<f64>| v.map_or("n/a".to_string(), |x| format!("{x:.2}"));
-    let mut t = String::new();
-    t += &format!("bundle-test: γ = {}, seed {}, {} elements, {} tubes\n", s.gamma, s.seed, s.elements, s.tubes);
-    t += &format!(
-        "  Young's modulus E          {:>10} GPa  (window {} % strain)\n",
-        f(s.E_GPa),
-        s.E_window_percent.map_or("n/a".into(), |w| format!("{:.3}–{:.3}", w.0, w.1))
-    );
-    t += &format!("  secant modulus sigma_c/eps_c {:>8} GPa\n", f(s.E_secant_GPa));
-    t += &format!("  peak stress sigma_c        {:>10.3} GPa\n", s.sigma_c_GPa);
-    t += &format!("  strain at peak eps_c       {:>10.3} %\n", s.eps_c_percent);
-    t += &format!("  cross-links (broken)       {:>10} ({})\n", s.crosslinks, s.crosslinks_broken);
-    t += &format!("  energy balance max error   {:>10.2e} of external work\n", s.energy_balance_max_rel_error);
-    t += &format!("  temperature rise           {:>10.1} K\n", s.temperature_rise_K);
-    if let Some(r) = &s.relaxation {
-        t += &format!(
-            "  relaxation: length {:+.3} %, strain energy {:+.3} kJ/kg, potential {:+.3} kJ/kg\n",
-            r.length_change_percent, r.strain_energy_change_kj_per_kg, r.potential_change_kj_per_kg
-        );
-    }
-    t += &format!(
-        "  {} steps in {:.1} s ({:.2} ms/step); final strain {:.2} %\n",
-        s.steps, s.wall_seconds, s.ms_per_step, s.final_strain_percent
-    );
-    t += &format!("  results in {}\n", dir.display());
-    t
-}
-
 fn finish(mut test: TensileTest, quiet: bool) -> Result<(), RunError> {
     test.progress = !quiet;
     let summary = test.run()?;
     let dir = test.out_dir().expect("output folder set").to_path_buf();
     write_results(&test, &dir, &summary)?;
-    print!("{}", table(&summary, &dir));
+    print!("{}", summary_table(&summary, &dir));
     if summary.energy_balance_max_rel_error > 0.01 {
         eprintln!(
             "bundle-test: warning: the energy balance is off by {:.1} % of the external work (above 1 %): the time step protocol.dt_fs = {} fs is too large for this run; results are not reliable",
@@ -212,6 +186,19 @@ fn finish(mut test: TensileTest, quiet: bool) -> Result<(), RunError> {
         );
     }
     Ok(())
+}
+
+/// `config [--preset P]`: the preset's configuration.
+fn parse_config(args: Vec<String>) -> Result<RunConfig, String> {
+    let mut it = args.into_iter();
+    let mut preset = "paper".to_string();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--preset" => preset = value(&a, it.next())?,
+            other => return Err(format!("config: unknown argument '{other}' (allowed: --preset paper|small)")),
+        }
+    }
+    RunConfig::preset(&preset).map_err(|e| e.to_string())
 }
 
 fn set_threads(n: Option<usize>) {
@@ -225,6 +212,10 @@ fn main() -> ExitCode {
     if args.is_empty() || args.iter().any(|a| a == "-h" || a == "--help") {
         print!("{HELP}");
         return if args.is_empty() { ExitCode::from(2) } else { ExitCode::SUCCESS };
+    }
+    if args.iter().any(|a| a == "-V" || a == "--version") {
+        println!("bundle-test {}", bundle_test::provenance::version_line());
+        return ExitCode::SUCCESS;
     }
     let cmd = args.remove(0);
     let bad = |e: String| {
@@ -250,7 +241,16 @@ fn main() -> ExitCode {
             set_threads(threads);
             TensileTest::resume(&dir).and_then(|t| finish(t, quiet))
         }
-        other => return bad(format!("unknown command '{other}' (tension, resume)")),
+        "config" => {
+            return match parse_config(args) {
+                Ok(cfg) => {
+                    print!("{}", bundle_test::config::commented_toml(&cfg));
+                    ExitCode::SUCCESS
+                }
+                Err(e) => bad(e),
+            };
+        }
+        other => return bad(format!("unknown command '{other}' (tension, resume, config)")),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -2,9 +2,12 @@
 //! [`TensileTest::run`], which runs a test with them and its VTK frames.
 
 use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use crate::output::{LiveCurves, VtkFrames};
+use crate::output::{summary_table, LiveCurves};
+use crate::trajectory::Trajectory;
+use crate::provenance;
 use crate::run::{Observer, RunError, Summary, TensileTest};
 
 /// Saves a checkpoint every `protocol.checkpoint_every_ps` and after the
@@ -30,7 +33,8 @@ impl Observer for Checkpoints {
 }
 
 /// Progress on stderr: a bar redrawn at most four times a second on a
-/// terminal, else a line every 5 % of the estimated steps.
+/// terminal, else a line every 5 % of the estimated steps; or those lines
+/// appended to a log file.
 pub struct Progress {
     started: Instant,
     first_step: u64,
@@ -38,10 +42,11 @@ pub struct Progress {
     tty: bool,
     last_draw: Instant,
     last_percent: i64,
+    log: Option<PathBuf>,
 }
 
 impl Progress {
-    /// Progress of `t` from its present step.
+    /// Progress of `t` from its present step, on stderr.
     pub fn new(t: &TensileTest) -> Self {
         Self {
             started: Instant::now(),
@@ -50,7 +55,26 @@ impl Progress {
             tty: std::io::stderr().is_terminal(),
             last_draw: Instant::now(),
             last_percent: -1,
+            log: None,
         }
+    }
+
+    /// Progress of `t` appended to `log.txt` in its output folder, after a
+    /// header: version and commit, command line, machine, threads, start.
+    pub fn log_file(t: &TensileTest) -> Result<Option<Self>, RunError> {
+        let Some(dir) = t.out_dir() else { return Ok(None) };
+        let path = dir.join("log.txt");
+        let start = if t.bundle.sim.step == 0 { "new run".to_string() } else { format!("resumed at step {}", t.bundle.sim.step) };
+        let header = format!(
+            "bundle-test {}\ncommand: {}\nmachine: {}\nthreads: {}\nstarted: {} UTC, {start}\n",
+            provenance::version_line(),
+            provenance::command_line(),
+            provenance::machine(),
+            rayon::current_num_threads(),
+            utc_now()
+        );
+        append_log(&path, &header)?;
+        Ok(Some(Self { tty: false, log: Some(path), ..Self::new(t) }))
     }
 
     fn line(&self, t: &TensileTest, frac: f64) -> String {
@@ -73,7 +97,12 @@ impl Observer for Progress {
     fn after_step(&mut self, t: &TensileTest, last: bool) -> Result<(), RunError> {
         let frac = (t.bundle.sim.step as f64 / self.total_steps as f64).min(1.0);
         let pct = (frac * 100.0) as i64;
-        if self.tty && self.last_draw.elapsed().as_millis() > 250 {
+        if let Some(path) = &self.log {
+            if pct / 5 > self.last_percent / 5 || last {
+                append_log(path, &format!("{}\n", self.line(t, frac)))?;
+                self.last_percent = pct;
+            }
+        } else if self.tty && self.last_draw.elapsed().as_millis() > 250 {
             let bar = "#".repeat((frac * 30.0) as usize);
             eprint!("\r[{bar:<30}] {}   ", self.line(t, frac));
             self.last_draw = Instant::now();
@@ -84,12 +113,43 @@ impl Observer for Progress {
         Ok(())
     }
 
-    fn at_end(&mut self, _t: &TensileTest) -> Result<(), RunError> {
-        if self.tty {
-            eprintln!();
+    fn at_end(&mut self, t: &TensileTest) -> Result<(), RunError> {
+        match (&self.log, t.out_dir()) {
+            (Some(path), Some(dir)) => append_log(path, &summary_table(&t.summary(), dir)),
+            _ => {
+                if self.tty {
+                    eprintln!();
+                }
+                Ok(())
+            }
         }
-        Ok(())
     }
+}
+
+/// Appends `text` to the log file at `path`.
+fn append_log(path: &Path, text: &str) -> Result<(), RunError> {
+    use std::io::Write as _;
+    let io = |source| RunError::Io { path: path.display().to_string(), source };
+    dem_core::io::check_replaceable(path).map_err(io)?;
+    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(path).map_err(io)?;
+    f.write_all(text.as_bytes()).map_err(io)
+}
+
+/// The present time, UTC, as "YYYY-MM-DD hh:mm:ss".
+fn utc_now() -> String {
+    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let (days, rem) = (secs / 86_400, secs % 86_400);
+    // Civil date from days since 1970-01-01 (H. Hinnant's algorithm).
+    let z = days as i64 + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!("{y:04}-{m:02}-{d:02} {:02}:{:02}:{:02}", rem / 3600, (rem % 3600) / 60, rem % 60)
 }
 
 fn fmt_eta(s: f64) -> String {
@@ -105,9 +165,9 @@ fn fmt_eta(s: f64) -> String {
 }
 
 impl TensileTest {
-    /// Runs to the end with checkpoints, the curves as they grow and VTK
-    /// frames in the output folder (if any), and progress on stderr (if
-    /// `progress`).
+    /// Runs to the end with checkpoints, the curves as they grow, the
+    /// trajectory frames and `log.txt` in the output folder (if any), and
+    /// progress on stderr (if `progress`).
     pub fn run(&mut self) -> Result<Summary, RunError> {
         self.run_plus(&mut [])
     }
@@ -116,10 +176,11 @@ impl TensileTest {
     pub fn run_plus(&mut self, extra: &mut [&mut dyn Observer]) -> Result<Summary, RunError> {
         let mut checkpoints = Checkpoints::new(self);
         let mut curves = LiveCurves::new();
-        let mut frames = VtkFrames::new(self);
+        let mut frames = Trajectory::new(self)?;
         let mut progress = self.progress.then(|| Progress::new(self));
+        let mut log = Progress::log_file(self)?;
         let mut all: Vec<&mut dyn Observer> = vec![&mut checkpoints, &mut curves, &mut frames];
-        if let Some(p) = progress.as_mut() {
+        for p in [progress.as_mut(), log.as_mut()].into_iter().flatten() {
             all.push(p);
         }
         all.extend(extra.iter_mut().map(|o| &mut **o as &mut dyn Observer));

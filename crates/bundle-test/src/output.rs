@@ -5,7 +5,7 @@
 use std::fmt::Write;
 use std::path::Path;
 
-use dem_contacts::{crosslink, parallel_bond};
+use dem_contacts::parallel_bond;
 use dem_core::io::atomic_write;
 use dem_core::BondSet;
 
@@ -124,6 +124,36 @@ fn append(dir: &Path, name: &str, text: &str) -> Result<(), RunError> {
     f.write_all(text.as_bytes()).map_err(io)
 }
 
+/// The summary as the terminal and `log.txt` show it, units with every number.
+pub fn summary_table(s: &Summary, dir: &Path) -> String {
+    let f = |v: Option<f64>| v.map_or("n/a".to_string(), |x| format!("{x:.2}"));
+    let mut t = String::new();
+    t += &format!("bundle-test: γ = {}, seed {}, {} elements, {} tubes\n", s.gamma, s.seed, s.elements, s.tubes);
+    t += &format!(
+        "  Young's modulus E          {:>10} GPa  (window {} % strain)\n",
+        f(s.E_GPa),
+        s.E_window_percent.map_or("n/a".into(), |w| format!("{:.3}–{:.3}", w.0, w.1))
+    );
+    t += &format!("  secant modulus sigma_c/eps_c {:>8} GPa\n", f(s.E_secant_GPa));
+    t += &format!("  peak stress sigma_c        {:>10.3} GPa\n", s.sigma_c_GPa);
+    t += &format!("  strain at peak eps_c       {:>10.3} %\n", s.eps_c_percent);
+    t += &format!("  cross-links (broken)       {:>10} ({})\n", s.crosslinks, s.crosslinks_broken);
+    t += &format!("  energy balance max error   {:>10.2e} of external work\n", s.energy_balance_max_rel_error);
+    t += &format!("  temperature rise           {:>10.1} K\n", s.temperature_rise_K);
+    if let Some(r) = &s.relaxation {
+        t += &format!(
+            "  relaxation: length {:+.3} %, strain energy {:+.3} kJ/kg, potential {:+.3} kJ/kg\n",
+            r.length_change_percent, r.strain_energy_change_kj_per_kg, r.potential_change_kj_per_kg
+        );
+    }
+    t += &format!(
+        "  {} steps in {:.1} s ({:.2} ms/step); final strain {:.2} %\n",
+        s.steps, s.wall_seconds, s.ms_per_step, s.final_strain_percent
+    );
+    t += &format!("  results in {}\n", dir.display());
+    t
+}
+
 /// Writes every result file into `dir`.
 pub fn write_results(t: &TensileTest, dir: &Path, summary: &Summary) -> Result<(), RunError> {
     let (ss, en) = curves_csv(t);
@@ -157,14 +187,13 @@ pub fn write_results(t: &TensileTest, dir: &Path, summary: &Summary) -> Result<(
         &line_plot("Stress–strain", "strain (%)", "stress (GPa)", &[Series { label: &label, points: &curve }]),
     )?;
     write(dir, "energy.svg", &energy_plot(t))?;
-    write_vtk(t, &dir.join("vtk"), "final")?;
     write(dir, "summary.json", &serde_json::to_string_pretty(summary).expect("summary serialises"))?;
     Ok(())
 }
 
 /// Intra-tube bonds with their axial force (eV/Å, tension > 0: the pull on i
 /// along i's axis); `None` for bond models without that evaluation here (EVM).
-fn bond_axial_forces(t: &TensileTest) -> Vec<(usize, usize, Option<f64>)> {
+pub(crate) fn bond_axial_forces(t: &TensileTest) -> Vec<(usize, usize, Option<f64>)> {
     let sim = &t.bundle.sim;
     let el = &sim.elements;
     let mut out = Vec::new();
@@ -185,37 +214,6 @@ fn bond_axial_forces(t: &TensileTest) -> Vec<(usize, usize, Option<f64>)> {
         }
     }
     out
-}
-
-/// Writes the VTK files of a loading step every `protocol.vtk_every_ps`
-/// (none when 0) into `vtk/` of the output folder, named by step.
-pub struct VtkFrames {
-    every_steps: u64,
-}
-
-impl VtkFrames {
-    /// The frames of `t`'s protocol.
-    pub fn new(t: &TensileTest) -> Self {
-        Self { every_steps: t.cfg.protocol.steps().vtk_every }
-    }
-}
-
-impl Observer for VtkFrames {
-    fn after_step(&mut self, t: &TensileTest, _last: bool) -> Result<(), RunError> {
-        let due = self.every_steps > 0 && t.loading() && t.state.stage_step.is_multiple_of(self.every_steps);
-        match t.out_dir() {
-            Some(dir) if due => write_vtk(t, &dir.join("vtk"), &format!("{:09}", t.bundle.sim.step)),
-            _ => Ok(()),
-        }
-    }
-}
-
-/// Legacy-VTK POLYDATA header with the element centres as points.
-fn vtk_points(s: &mut String, title: &str, pos: &[dem_core::Vec3]) {
-    let _ = writeln!(s, "# vtk DataFile Version 3.0\n{title}\nASCII\nDATASET POLYDATA\nPOINTS {} double", pos.len());
-    for p in pos {
-        let _ = writeln!(s, "{:.4} {:.4} {:.4}", p.x, p.y, p.z);
-    }
 }
 
 /// Energy components against strain (the seed's Fig. 3, below).
@@ -244,77 +242,6 @@ pub fn energy_plot(t: &TensileTest) -> String {
     )
 }
 
-/// Writes `elements_<tag>.vtk` (centres with velocity, slip, tube, cross-linked
-/// flag) and `chains_<tag>.vtk` (bonds and intact cross-links as lines with
-/// their force; bonds: axial force, tension > 0; links: shear force; and
-/// broken links with force 0 and kind 2) into `dir`.
-pub fn write_vtk(t: &TensileTest, dir: &Path, tag: &str) -> Result<(), RunError> {
-    std::fs::create_dir_all(dir).map_err(|source| RunError::Io { path: dir.display().to_string(), source })?;
-    let sim = &t.bundle.sim;
-    let el = &sim.elements;
-    let n = el.len();
-    let slip = t.slip().unwrap_or_else(|| vec![dem_core::Vec3::zeros(); n]);
-    let links = sim.bonds(t.bundle.sets.links);
-    let mut linked = vec![0u8; n];
-    for &(i, j) in links.pairs() {
-        linked[i as usize] = 1;
-        linked[j as usize] = 1;
-    }
-    let mut s = String::new();
-    vtk_points(&mut s, "cnt-dem elements", &el.pos);
-    let _ = writeln!(s, "VERTICES {n} {}", 2 * n);
-    for i in 0..n {
-        let _ = writeln!(s, "1 {i}");
-    }
-    let _ = writeln!(s, "POINT_DATA {n}\nVECTORS velocity_A_per_fs double");
-    for v in &el.vel {
-        let _ = writeln!(s, "{:.6e} {:.6e} {:.6e}", v.x, v.y, v.z);
-    }
-    let _ = writeln!(s, "VECTORS slip_A double");
-    for d in &slip {
-        let _ = writeln!(s, "{:.5} {:.5} {:.5}", d.x, d.y, d.z);
-    }
-    let _ = writeln!(s, "SCALARS slip_magnitude_A double 1\nLOOKUP_TABLE default");
-    for d in &slip {
-        let _ = writeln!(s, "{:.5}", d.norm());
-    }
-    let _ = writeln!(s, "SCALARS tube int 1\nLOOKUP_TABLE default");
-    for k in &t.bundle.layout.tube_of {
-        let _ = writeln!(s, "{k}");
-    }
-    let _ = writeln!(s, "SCALARS crosslinked int 1\nLOOKUP_TABLE default");
-    for k in &linked {
-        let _ = writeln!(s, "{k}");
-    }
-    write(dir, &format!("elements_{tag}.vtk"), &s)?;
-
-    // Force chains: bonds (axial force; 0 where the bond model has none here), links, broken links.
-    let mut lines: Vec<(usize, usize, f64, u8)> =
-        bond_axial_forces(t).into_iter().map(|(i, j, f)| (i, j, f.unwrap_or(0.0), 0)).collect();
-    for (&(i, j), st) in links.pairs().iter().zip(links.states()) {
-        let o = crosslink(&links.law.params, st, &el.state(i as usize), &el.state(j as usize));
-        lines.push((i as usize, j as usize, o.shear_force, 1));
-    }
-    for b in links.broken() {
-        lines.push((b.i as usize, b.j as usize, 0.0, 2));
-    }
-    let m = lines.len();
-    let mut c = String::new();
-    vtk_points(&mut c, "cnt-dem force chains", &el.pos);
-    let _ = writeln!(c, "LINES {m} {}", 3 * m);
-    for (i, j, _, _) in &lines {
-        let _ = writeln!(c, "2 {i} {j}");
-    }
-    let _ = writeln!(c, "CELL_DATA {m}\nSCALARS force_nN double 1\nLOOKUP_TABLE default");
-    for (_, _, f, _) in &lines {
-        let _ = writeln!(c, "{:.5}", nn(*f));
-    }
-    let _ = writeln!(c, "SCALARS kind int 1\nLOOKUP_TABLE default");
-    for (_, _, _, k) in &lines {
-        let _ = writeln!(c, "{k}");
-    }
-    write(dir, &format!("chains_{tag}.vtk"), &c)
-}
 
 /// Slip-vector magnitude of every element as a picture: one strip per row,
 /// x along the bundle axis, colour from white (0) to dark red (max), with

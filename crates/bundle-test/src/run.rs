@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::assembly::{build, slot, Bundle};
 use crate::config::{ConfigError, RunConfig};
+use crate::provenance;
 use crate::observables::{modulus, peak, temperature_rise_k, SlipReference};
 
 /// Protocol stage.
@@ -177,6 +178,18 @@ pub struct Summary {
     pub relaxation: Option<RelaxReport>,
     /// Energy terms at the end, eV (changes since the start of loading).
     pub final_energy: Option<Sample>,
+    /// Version of bundle-test that made it (empty in files older than the key).
+    #[serde(default)]
+    pub version: String,
+    /// Git commit of the build.
+    #[serde(default)]
+    pub commit: String,
+    /// Layout version of this file ([`crate::provenance::SCHEMA_VERSION`]; 0 before the key).
+    #[serde(default)]
+    pub schema_version: u32,
+    /// Command line of the process that ran the test.
+    #[serde(default)]
+    pub command_line: String,
 }
 
 /// Errors of a run.
@@ -645,6 +658,10 @@ impl TensileTest {
             final_strain_percent: last.as_ref().map_or(0.0, |s| s.strain_percent),
             relaxation: self.state.relax.clone(),
             final_energy: last,
+            version: provenance::VERSION.into(),
+            commit: provenance::COMMIT.into(),
+            schema_version: provenance::SCHEMA_VERSION,
+            command_line: provenance::command_line(),
         }
     }
 

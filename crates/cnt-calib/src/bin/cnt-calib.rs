@@ -15,6 +15,7 @@ OUTPUT
   --json                 print one JSON object instead of the table
   --out FILE             write the model parameter file (TOML) for bundle-test --params
   --no-fit               skip the vdW fit (faster)
+  --version              version and git commit of this build
 
 ATOMISTIC INPUTS (defaults: the paper's)
   --chirality N,M        tube chirality                       [10,10]
@@ -86,6 +87,10 @@ fn parse(args: Vec<String>) -> Result<Option<Cli>, CalibError> {
 }
 
 fn main() -> ExitCode {
+    if std::env::args().skip(1).any(|a| a == "-V" || a == "--version") {
+        println!("cnt-calib {} (commit {})", env!("CARGO_PKG_VERSION"), env!("CNT_DEM_COMMIT"));
+        return ExitCode::SUCCESS;
+    }
     let cli = match parse(std::env::args().skip(1).collect()) {
         Ok(Some(c)) => c,
         Ok(None) => {

@@ -1,0 +1,316 @@
+//! Trajectories for the viewers: VTK XML PolyData frames (`.vtp`, arrays
+//! base64-encoded) with `.pvd` collections carrying each frame's time, so
+//! ParaView plays the run; and an optional LAMMPS `dump custom` text file
+//! that OVITO reads. Frames every `protocol.vtk_every_ps` from the first
+//! step on, and always one of the final state.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use dem_contacts::crosslink;
+use dem_core::io::atomic_write;
+use dem_core::{BondSet, Vec3};
+
+use crate::output::bond_axial_forces;
+use crate::run::{nn, Observer, RunError, TensileTest};
+
+/// Writes the frames of a run into `vtk/` of its output folder.
+pub struct Trajectory {
+    every_steps: u64,
+    dump: bool,
+    last_written: Option<u64>,
+}
+
+impl Trajectory {
+    /// The frames of `t`'s protocol. A resumed run first drops the dump
+    /// frames its killed predecessor wrote past the checkpoint.
+    pub fn new(t: &TensileTest) -> Result<Self, RunError> {
+        let p = &t.cfg.protocol;
+        if let (true, Some(dir)) = (p.lammps_dump, t.out_dir()) {
+            trim_dump(&dir.join("dump.lammpstrj"), t.bundle.sim.step)?;
+        }
+        Ok(Self { every_steps: p.steps().vtk_every, dump: p.lammps_dump, last_written: None })
+    }
+
+    fn frame(&mut self, t: &TensileTest) -> Result<(), RunError> {
+        let Some(dir) = t.out_dir() else { return Ok(()) };
+        let step = t.bundle.sim.step;
+        if self.last_written == Some(step) {
+            return Ok(());
+        }
+        let vtk = dir.join("vtk");
+        std::fs::create_dir_all(&vtk).map_err(|source| RunError::Io { path: vtk.display().to_string(), source })?;
+        write(&vtk.join(format!("elements_{step:09}.vtp")), &elements_vtp(t))?;
+        write(&vtk.join(format!("chains_{step:09}.vtp")), &chains_vtp(t))?;
+        for kind in ["elements", "chains"] {
+            write(&vtk.join(format!("{kind}.pvd")), &collection(&vtk, kind, t.cfg.protocol.dt_fs)?)?;
+        }
+        if self.dump {
+            append(&dir.join("dump.lammpstrj"), &lammps_frame(t))?;
+        }
+        self.last_written = Some(step);
+        Ok(())
+    }
+}
+
+impl Observer for Trajectory {
+    fn after_step(&mut self, t: &TensileTest, _last: bool) -> Result<(), RunError> {
+        if self.every_steps > 0 && t.bundle.sim.step.is_multiple_of(self.every_steps) {
+            self.frame(t)?;
+        }
+        Ok(())
+    }
+
+    fn at_end(&mut self, t: &TensileTest) -> Result<(), RunError> {
+        self.frame(t)
+    }
+}
+
+fn write(path: &Path, text: &str) -> Result<(), RunError> {
+    atomic_write(path, text.as_bytes()).map_err(|source| RunError::Io { path: path.display().to_string(), source })
+}
+
+fn append(path: &Path, text: &str) -> Result<(), RunError> {
+    use std::io::Write as _;
+    let io = |source| RunError::Io { path: path.display().to_string(), source };
+    dem_core::io::check_replaceable(path).map_err(io)?;
+    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(path).map_err(io)?;
+    f.write_all(text.as_bytes()).map_err(io)
+}
+
+/// Time of the present state since the start of the run, ps.
+fn time_ps(t: &TensileTest) -> f64 {
+    t.bundle.sim.step as f64 * t.cfg.protocol.dt_fs * 1e-3
+}
+
+/// Strain of the last sample, % (0 before loading).
+fn strain_percent(t: &TensileTest) -> f64 {
+    if t.loading() || t.state.stage == crate::run::Stage::Done {
+        t.state.samples.last().map_or(0.0, |s| s.strain_percent)
+    } else {
+        0.0
+    }
+}
+
+/// The `.pvd` collection of every `KIND_STEP.vtp` frame in `vtk`, by step.
+fn collection(vtk: &Path, kind: &str, dt_fs: f64) -> Result<String, RunError> {
+    let io = |source| RunError::Io { path: vtk.display().to_string(), source };
+    let mut steps: Vec<u64> = std::fs::read_dir(vtk)
+        .map_err(io)?
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            name.strip_prefix(&format!("{kind}_"))?.strip_suffix(".vtp")?.parse().ok()
+        })
+        .collect();
+    steps.sort_unstable();
+    let mut s = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"1.0\" byte_order=\"LittleEndian\">\n<Collection>\n");
+    for step in steps {
+        let time = step as f64 * dt_fs * 1e-3;
+        let _ = writeln!(s, "<DataSet timestep=\"{time}\" group=\"\" part=\"0\" file=\"{kind}_{step:09}.vtp\"/>");
+    }
+    s += "</Collection>\n</VTKFile>\n";
+    Ok(s)
+}
+
+/// One inline binary array: base64 of its byte count (UInt64) and its
+/// little-endian values.
+fn data_array(name: &str, vtk_type: &str, components: usize, bytes: &[u8]) -> String {
+    let mut raw = (bytes.len() as u64).to_le_bytes().to_vec();
+    raw.extend_from_slice(bytes);
+    format!(
+        "<DataArray type=\"{vtk_type}\" Name=\"{name}\" NumberOfComponents=\"{components}\" format=\"binary\">{}</DataArray>\n",
+        base64(&raw)
+    )
+}
+
+fn f64s(name: &str, components: usize, v: impl Iterator<Item = f64>) -> String {
+    let bytes: Vec<u8> = v.flat_map(f64::to_le_bytes).collect();
+    data_array(name, "Float64", components, &bytes)
+}
+
+fn vec3s<'a>(name: &str, v: impl Iterator<Item = &'a Vec3>) -> String {
+    f64s(name, 3, v.flat_map(|p| [p.x, p.y, p.z]))
+}
+
+fn i32s(name: &str, v: impl Iterator<Item = i32>) -> String {
+    let bytes: Vec<u8> = v.flat_map(i32::to_le_bytes).collect();
+    data_array(name, "Int32", 1, &bytes)
+}
+
+fn i64s(name: &str, v: impl Iterator<Item = i64>) -> String {
+    let bytes: Vec<u8> = v.flat_map(i64::to_le_bytes).collect();
+    data_array(name, "Int64", 1, &bytes)
+}
+
+/// The frame's time (ps), strain (%) and step as field data (VTK wants
+/// the tuple count on field arrays).
+fn field_data(t: &TensileTest) -> String {
+    let tuple = |a: String| a.replacen(" NumberOfComponents=", " NumberOfTuples=\"1\" NumberOfComponents=", 1);
+    format!(
+        "<FieldData>\n{}{}{}</FieldData>\n",
+        tuple(f64s("TimeValue", 1, [time_ps(t)].into_iter())),
+        tuple(f64s("strain_percent", 1, [strain_percent(t)].into_iter())),
+        tuple(i64s("step", [t.bundle.sim.step as i64].into_iter()))
+    )
+}
+
+/// The elements as points (one vertex each) with the fields a cylinder
+/// glyph needs: axis (unit, world), length and radius; and velocity, slip,
+/// intact cross-links, tube, row and grip flag.
+fn elements_vtp(t: &TensileTest) -> String {
+    let b = &t.bundle;
+    let el = &b.sim.elements;
+    let n = el.len();
+    let slip = t.slip().unwrap_or_else(|| vec![Vec3::zeros(); n]);
+    let mut links = vec![0i32; n];
+    for &(i, j) in b.sim.bonds(b.sets.links).pairs() {
+        links[i as usize] += 1;
+        links[j as usize] += 1;
+    }
+    let axes: Vec<Vec3> = el.orient.iter().map(dem_core::body_x_axis).collect();
+    let grip = el.tag_id("grip");
+    let mut s = format!("<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<PolyData>\n{}", field_data(t));
+    let _ = writeln!(s, "<Piece NumberOfPoints=\"{n}\" NumberOfVerts=\"{n}\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">");
+    s += &format!("<Points>\n{}</Points>\n", vec3s("position_A", el.pos.iter()));
+    s += &format!(
+        "<Verts>\n{}{}</Verts>\n",
+        i64s("connectivity", (0..n as i64).into_iter()),
+        i64s("offsets", (1..=n as i64).into_iter())
+    );
+    s += "<PointData Vectors=\"axis\">\n";
+    s += &vec3s("axis", axes.iter());
+    s += &f64s("length_A", 1, std::iter::repeat_n(b.layout.segment_length_a, n));
+    s += &f64s("radius_A", 1, std::iter::repeat_n(b.layout.radius_a, n));
+    s += &vec3s("velocity_A_per_fs", el.vel.iter());
+    s += &vec3s("slip_A", slip.iter());
+    s += &f64s("slip_magnitude_A", 1, slip.iter().map(|d| d.norm()));
+    s += &i32s("crosslinks", links.into_iter());
+    s += &i32s("tube", b.layout.tube_of.iter().map(|&k| k as i32));
+    s += &i32s("row", (0..n).map(|i| b.layout.row_of(i) as i32));
+    s += &i32s("grip", el.tag.iter().map(|&g| i32::from(Some(g) == grip)));
+    s += "</PointData>\n</Piece>\n</PolyData>\n</VTKFile>\n";
+    s
+}
+
+/// Force chains: every intra-tube bond (axial force, tension > 0; 0 for
+/// bond laws without one here), intact cross-link (shear force) and broken
+/// cross-link (0) as a line between its elements, with `force_nN` and
+/// `kind` (0 bond, 1 cross-link, 2 broken cross-link).
+fn chains_vtp(t: &TensileTest) -> String {
+    let b = &t.bundle;
+    let el = &b.sim.elements;
+    let links = b.sim.bonds(b.sets.links);
+    let mut lines: Vec<(usize, usize, f64, i32)> =
+        bond_axial_forces(t).into_iter().map(|(i, j, f)| (i, j, f.unwrap_or(0.0), 0)).collect();
+    for (&(i, j), st) in links.pairs().iter().zip(links.states()) {
+        let o = crosslink(&links.law.params, st, &el.state(i as usize), &el.state(j as usize));
+        lines.push((i as usize, j as usize, o.shear_force, 1));
+    }
+    lines.extend(links.broken().iter().map(|x| (x.i as usize, x.j as usize, 0.0, 2)));
+    let (n, m) = (el.len(), lines.len());
+    let mut s = format!("<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<PolyData>\n{}", field_data(t));
+    let _ = writeln!(s, "<Piece NumberOfPoints=\"{n}\" NumberOfVerts=\"0\" NumberOfLines=\"{m}\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">");
+    s += &format!("<Points>\n{}</Points>\n", vec3s("position_A", el.pos.iter()));
+    s += &format!(
+        "<Lines>\n{}{}</Lines>\n",
+        i64s("connectivity", lines.iter().flat_map(|&(i, j, _, _)| [i as i64, j as i64])),
+        i64s("offsets", (1..=m as i64).map(|k| 2 * k))
+    );
+    s += "<CellData Scalars=\"force_nN\">\n";
+    s += &f64s("force_nN", 1, lines.iter().map(|l| nn(l.2)));
+    s += &i32s("kind", lines.iter().map(|l| l.3));
+    s += "</CellData>\n</Piece>\n</PolyData>\n</VTKFile>\n";
+    s
+}
+
+/// One frame of a LAMMPS `dump custom` file: id, type (1 free, 2 grip),
+/// position (Å), orientation quaternion, velocity (Å/fs), radius (Å).
+fn lammps_frame(t: &TensileTest) -> String {
+    let b = &t.bundle;
+    let el = &b.sim.elements;
+    let grip = el.tag_id("grip");
+    let (mut lo, mut hi) = (el.pos[0], el.pos[0]);
+    for p in &el.pos {
+        lo = lo.inf(p);
+        hi = hi.sup(p);
+    }
+    let pad = b.layout.radius_a + b.layout.segment_length_a;
+    let mut s = format!("ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n{}\nITEM: BOX BOUNDS ff ff ff\n", t.bundle.sim.step, el.len());
+    for a in 0..3 {
+        let _ = writeln!(s, "{:.6} {:.6}", lo[a] - pad, hi[a] + pad);
+    }
+    s += "ITEM: ATOMS id type x y z quatw quati quatj quatk vx vy vz radius\n";
+    for i in 0..el.len() {
+        let (p, q, v) = (el.pos[i], el.orient[i], el.vel[i]);
+        let kind = if Some(el.tag[i]) == grip { 2 } else { 1 };
+        let _ = writeln!(
+            s,
+            "{} {kind} {:.6} {:.6} {:.6} {:.9} {:.9} {:.9} {:.9} {:.6e} {:.6e} {:.6e} {}",
+            i + 1,
+            p.x,
+            p.y,
+            p.z,
+            q.w,
+            q.i,
+            q.j,
+            q.k,
+            v.x,
+            v.y,
+            v.z,
+            b.layout.radius_a
+        );
+    }
+    s
+}
+
+/// Drops the frames of `path` after `step` (written by a run killed after
+/// its last checkpoint), so a resumed run appends where its state is.
+fn trim_dump(path: &Path, step: u64) -> Result<(), RunError> {
+    let Ok(text) = std::fs::read_to_string(path) else { return Ok(()) };
+    let mut keep = 0;
+    let mut pos = 0;
+    for frame in text.split_inclusive("ITEM: TIMESTEP\n").skip(1) {
+        let frame_step: u64 = frame.lines().nth(0).and_then(|l| l.trim().parse().ok()).unwrap_or(u64::MAX);
+        if frame_step > step {
+            break;
+        }
+        pos += frame.len();
+        keep = pos;
+    }
+    let head = text.find("ITEM: TIMESTEP\n").unwrap_or(0);
+    let kept = if keep == 0 { String::new() } else { text[..head + keep].to_string() };
+    write(path, &kept)
+}
+
+/// Standard base64 with padding.
+fn base64(bytes: &[u8]) -> String {
+    const ABC: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for c in bytes.chunks(3) {
+        let n = (u32::from(c[0]) << 16) | (u32::from(*c.get(1).unwrap_or(&0)) << 8) | u32::from(*c.get(2).unwrap_or(&0));
+        for k in 0..4 {
+            if k <= c.len() {
+                out.push(ABC[((n >> (18 - 6 * k)) & 63) as usize] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn base64_matches_the_standard_alphabet_and_padding() {
+        assert_eq!(base64(b""), "");
+        assert_eq!(base64(b"f"), "Zg==");
+        assert_eq!(base64(b"fo"), "Zm8=");
+        assert_eq!(base64(b"foo"), "Zm9v");
+        assert_eq!(base64(b"foobar"), "Zm9vYmFy");
+        assert_eq!(base64(&[0xff, 0xfe, 0x00]), "//4A");
+    }
+}
