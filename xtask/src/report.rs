@@ -286,10 +286,7 @@ fn gallery_section(r: &mut String, out: &Path) {
         }
         let _ = writeln!(r);
     }
-    let _ = writeln!(
-        r,
-        "3-D views: `runs/<case>/vtk/elements_final.vtk` and `chains_final.vtk` (ParaView; not committed).\n"
-    );
+    let _ = writeln!(r, "3-D views: `runs/<case>/vtk/elements.pvd` and `chains.pvd` (ParaView; not committed).\n");
 }
 
 fn relaxation_and_ideal_sections(r: &mut String, done: &[Done]) {

@@ -6,9 +6,9 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::output::{summary_table, LiveCurves};
-use crate::trajectory::Trajectory;
 use crate::provenance;
 use crate::run::{Observer, RunError, Summary, TensileTest};
+use crate::trajectory::Trajectory;
 
 /// Saves a checkpoint every `protocol.checkpoint_every_ps` and after the
 /// last step, when the test has an output folder.
@@ -64,7 +64,11 @@ impl Progress {
     pub fn log_file(t: &TensileTest) -> Result<Option<Self>, RunError> {
         let Some(dir) = t.out_dir() else { return Ok(None) };
         let path = dir.join("log.txt");
-        let start = if t.bundle.sim.step == 0 { "new run".to_string() } else { format!("resumed at step {}", t.bundle.sim.step) };
+        let start = if t.bundle.sim.step == 0 {
+            "new run".to_string()
+        } else {
+            format!("resumed at step {}", t.bundle.sim.step)
+        };
         let header = format!(
             "bundle-test {}\ncommand: {}\nmachine: {}\nthreads: {}\nstarted: {} UTC, {start}\n",
             provenance::version_line(),

@@ -242,7 +242,6 @@ pub fn energy_plot(t: &TensileTest) -> String {
     )
 }
 
-
 /// Slip-vector magnitude of every element as a picture: one strip per row,
 /// x along the bundle axis, colour from white (0) to dark red (max), with
 /// the maximum in the title (the seed's Fig. 3, above).

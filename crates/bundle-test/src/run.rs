@@ -16,8 +16,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::assembly::{build, slot, Bundle};
 use crate::config::{ConfigError, RunConfig};
-use crate::provenance;
 use crate::observables::{modulus, peak, temperature_rise_k, SlipReference};
+use crate::provenance;
 
 /// Protocol stage.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

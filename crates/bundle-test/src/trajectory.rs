@@ -173,11 +173,7 @@ fn elements_vtp(t: &TensileTest) -> String {
     let mut s = format!("<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<PolyData>\n{}", field_data(t));
     let _ = writeln!(s, "<Piece NumberOfPoints=\"{n}\" NumberOfVerts=\"{n}\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">");
     s += &format!("<Points>\n{}</Points>\n", vec3s("position_A", el.pos.iter()));
-    s += &format!(
-        "<Verts>\n{}{}</Verts>\n",
-        i64s("connectivity", (0..n as i64).into_iter()),
-        i64s("offsets", (1..=n as i64).into_iter())
-    );
+    s += &format!("<Verts>\n{}{}</Verts>\n", i64s("connectivity", 0..n as i64), i64s("offsets", 1..=n as i64));
     s += "<PointData Vectors=\"axis\">\n";
     s += &vec3s("axis", axes.iter());
     s += &f64s("length_A", 1, std::iter::repeat_n(b.layout.segment_length_a, n));
@@ -236,7 +232,11 @@ fn lammps_frame(t: &TensileTest) -> String {
         hi = hi.sup(p);
     }
     let pad = b.layout.radius_a + b.layout.segment_length_a;
-    let mut s = format!("ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n{}\nITEM: BOX BOUNDS ff ff ff\n", t.bundle.sim.step, el.len());
+    let mut s = format!(
+        "ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n{}\nITEM: BOX BOUNDS ff ff ff\n",
+        t.bundle.sim.step,
+        el.len()
+    );
     for a in 0..3 {
         let _ = writeln!(s, "{:.6} {:.6}", lo[a] - pad, hi[a] + pad);
     }
@@ -271,7 +271,7 @@ fn trim_dump(path: &Path, step: u64) -> Result<(), RunError> {
     let mut keep = 0;
     let mut pos = 0;
     for frame in text.split_inclusive("ITEM: TIMESTEP\n").skip(1) {
-        let frame_step: u64 = frame.lines().nth(0).and_then(|l| l.trim().parse().ok()).unwrap_or(u64::MAX);
+        let frame_step: u64 = frame.lines().next().and_then(|l| l.trim().parse().ok()).unwrap_or(u64::MAX);
         if frame_step > step {
             break;
         }
@@ -288,7 +288,8 @@ fn base64(bytes: &[u8]) -> String {
     const ABC: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
     for c in bytes.chunks(3) {
-        let n = (u32::from(c[0]) << 16) | (u32::from(*c.get(1).unwrap_or(&0)) << 8) | u32::from(*c.get(2).unwrap_or(&0));
+        let n =
+            (u32::from(c[0]) << 16) | (u32::from(*c.get(1).unwrap_or(&0)) << 8) | u32::from(*c.get(2).unwrap_or(&0));
         for k in 0..4 {
             if k <= c.len() {
                 out.push(ABC[((n >> (18 - 6 * k)) & 63) as usize] as char);

@@ -44,8 +44,9 @@ fn small_run_writes_every_output() {
         "checkpoint.bin",
         "config.toml",
         "params.toml",
-        "vtk/elements_final.vtk",
-        "vtk/chains_final.vtk",
+        "log.txt",
+        "vtk/elements.pvd",
+        "vtk/chains.pvd",
     ] {
         assert!(out.join(f).exists(), "{f} missing");
     }
