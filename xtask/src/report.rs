@@ -6,7 +6,8 @@ use std::path::Path;
 
 use bundle_test::config::VdwChoice;
 use bundle_test::pullout::Pullout;
-use bundle_test::svg::{line_plot, Series};
+use bundle_test::run::nn;
+use bundle_test::svg::{line_plot, line_plot_with, Markers, Series, Thin};
 use bundle_test::RunConfig;
 
 use crate::cases::{Change, Kind, GAMMAS, MULTIPLIERS, SEEDS};
@@ -72,7 +73,7 @@ pub(crate) fn report(out: &Path, paper: &[[f64; 4]], outcome: Outcome, info: Run
     let Outcome { done, failed, pulls } = outcome;
     let table = table1(done, paper);
     write(out, "table1.csv", &table.csv)?;
-    figures(out, done, pulls)?;
+    figures(out, done, pulls, paper)?;
     let mut r = String::new();
     let quick = info.opts.quick;
     let mode = if quick {
@@ -139,15 +140,14 @@ fn table1(done: &[Done], paper: &[[f64; 4]]) -> Table1 {
 }
 
 /// Fig. 4a–c, the per-run figures of the seed-1 runs at γ = 0, 0.1, 0.2, and the pull-out.
-fn figures(out: &Path, done: &[Done], pulls: &[Pullout]) -> Result<(), String> {
+fn figures(out: &Path, done: &[Done], pulls: &[Pullout], paper: &[[f64; 4]]) -> Result<(), String> {
     let curves = |title: &str, kinds: &[(Kind, String)]| -> String {
         let series: Vec<(String, &Vec<(f64, f64)>)> =
             kinds.iter().filter_map(|(k, label)| find(done, *k).map(|d| (label.clone(), &d.curve))).collect();
         let s: Vec<Series> = series.iter().map(|(l, c)| Series { label: l, points: c }).collect();
         line_plot(title, "strain (%)", "stress (GPa)", &s)
     };
-    let fig4a: Vec<(Kind, String)> = GAMMAS.iter().map(|&g| (Kind::table1(g), format!("γ = {g}"))).collect();
-    write(out, "fig4a.svg", &curves("Fig. 4a: cross-link density", &fig4a))?;
+    write(out, "fig4a.svg", &fig4a(done, paper))?;
     let fig4b: Vec<(Kind, String)> = MULTIPLIERS.iter().map(|&a| (Kind::fig4b(a), format!("α = {a}"))).collect();
     write(out, "fig4b.svg", &curves("Fig. 4b: cross-link strength α (γ = 0.2)", &fig4b))?;
     let fig4c: Vec<(Kind, String)> = MULTIPLIERS.iter().map(|&b| (Kind::fig4c(b), format!("β = {b}"))).collect();
@@ -166,12 +166,38 @@ fn figures(out: &Path, done: &[Done], pulls: &[Pullout]) -> Result<(), String> {
             }
         }
     }
-    let pull_series: Vec<Series> = pulls.iter().map(|p| Series { label: law_name(p), points: &p.samples }).collect();
+    let in_nn: Vec<Vec<(f64, f64)>> =
+        pulls.iter().map(|p| p.samples.iter().map(|&(u, f)| (u, nn(f))).collect()).collect();
+    let pull_series: Vec<Series> =
+        pulls.iter().zip(&in_nn).map(|(p, pts)| Series { label: law_name(p), points: pts }).collect();
     write(
         out,
         "pullout.svg",
-        &line_plot("Pulling one tube through a 7-tube bundle", "displacement (Å)", "drag force (eV/Å)", &pull_series),
+        &line_plot("Pulling one tube through a 7-tube bundle", "displacement (Å)", "drag force (nN)", &pull_series),
     )
+}
+
+/// Fig. 4a: the seed-1 curve at each γ, the other seeds as thin lines of
+/// the same colour, and the paper's (ε_c, σ_c) of each γ as a circle.
+fn fig4a(done: &[Done], paper: &[[f64; 4]]) -> String {
+    let labels: Vec<String> = GAMMAS.iter().map(|g| format!("γ = {g}")).collect();
+    let firsts: Vec<Option<&Done>> = GAMMAS.iter().map(|&g| find(done, Kind::table1(g))).collect();
+    let series: Vec<Series> =
+        firsts.iter().zip(&labels).filter_map(|(d, l)| d.map(|d| Series { label: l, points: &d.curve })).collect();
+    let thin: Vec<Thin> = GAMMAS
+        .iter()
+        .enumerate()
+        .flat_map(|(k, &g)| {
+            done.iter()
+                .filter(move |d| matches!(d.case.kind, Kind::Table1 { gamma, seed } if gamma == g && seed != 1))
+                .map(move |d| Thin { color: k, points: &d.curve })
+        })
+        .collect();
+    let points: Vec<(f64, f64)> =
+        GAMMAS.iter().filter_map(|&g| paper.iter().find(|r| r[0] == g).map(|r| (r[3], r[2]))).collect();
+    let markers = Markers { label: "paper (ε_c, σ_c)", points: &points };
+    let title = format!("Fig. 4a: cross-link density (seed 1; seeds {:?} thin)", &SEEDS[1..]);
+    line_plot_with((&title, "strain (%)", "stress (GPa)"), &series, &thin, &markers)
 }
 
 /// The γ values of the per-run figures (Fig. 2 and 3).
@@ -258,10 +284,10 @@ fn pullout_section(r: &mut String, pulls: &[Pullout]) {
     for p in pulls {
         let _ = writeln!(
             r,
-            "- {}: mean drag {:.3} eV/Å, peak-to-peak {:.3} eV/Å over the second half",
+            "- {}: mean drag {:.3} nN, peak-to-peak {:.3} nN over the second half",
             law_name(p),
-            p.mean_force_ev_per_a,
-            p.force_span_ev_per_a
+            nn(p.mean_force_ev_per_a),
+            nn(p.force_span_ev_per_a)
         );
     }
 }

@@ -252,15 +252,13 @@ pub fn slip_map(t: &TensileTest) -> String {
     let max = slip.iter().map(|d| d.norm()).fold(1e-12, f64::max);
     let (w, rh, ml, mt) = (900.0, 10.0, 60.0, 40.0);
     let xmax = l.nominal_length_a;
-    let h = mt + rh * l.rows as f64 + 40.0;
+    let h = mt + rh * l.rows as f64 + 50.0;
     let mut s = String::new();
     s.push_str(&crate::svg::svg_open(w, h));
     let _ = writeln!(
         s,
-        r#"<text x="{}" y="20" text-anchor="middle">slip magnitude |δ| along the bundle, γ = {} (max {:.2} Å = dark red)</text>"#,
-        w / 2.0,
-        t.cfg.crosslinks.gamma,
-        max
+        r#"<text x="{}" y="20" text-anchor="start">slip magnitude |δ| per element, γ = {} (max {:.2} Å)</text>"#,
+        ml, t.cfg.crosslinks.gamma, max
     );
     let cw = (w - ml - 20.0) / l.per_row as f64;
     for r in 0..l.rows {
@@ -287,14 +285,47 @@ pub fn slip_map(t: &TensileTest) -> String {
             );
         }
     }
+    x_axis_nm(&mut s, ml, w - 20.0, mt + rh * l.rows as f64 + 2.0, xmax);
+    colour_bar(&mut s, w - 20.0 - 200.0, 26.0, max);
+    s.push_str("</svg>\n");
+    s
+}
+
+/// An x axis from `x0` to `x1` px at height `y` px for 0 to `xmax_a` Å,
+/// ticked and labelled in nm.
+fn x_axis_nm(s: &mut String, x0: f64, x1: f64, y: f64, xmax_a: f64) {
+    let _ = writeln!(s, r##"<line x1="{x0}" y1="{y}" x2="{x1}" y2="{y}" stroke="#333"/>"##);
+    let nm = xmax_a / 10.0;
+    let step =
+        [1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0].into_iter().find(|st| nm / st <= 8.0).unwrap_or(1000.0);
+    let mut v = 0.0;
+    while v <= nm + 1e-9 {
+        let x = x0 + v / nm * (x1 - x0);
+        let _ = writeln!(
+            s,
+            r##"<line x1="{x:.1}" y1="{y}" x2="{x:.1}" y2="{}" stroke="#333"/><text x="{x:.1}" y="{}" text-anchor="middle" font-size="10">{v}</text>"##,
+            y + 4.0,
+            y + 15.0
+        );
+        v += step;
+    }
     let _ = writeln!(
         s,
-        r#"<text x="{}" y="{}" text-anchor="middle">x along the bundle (0 to {:.0} nm)</text></svg>"#,
-        w / 2.0,
-        h - 12.0,
-        xmax / 10.0
+        r#"<text x="{}" y="{}" text-anchor="middle">x along the bundle (nm)</text>"#,
+        (x0 + x1) / 2.0,
+        y + 30.0
     );
-    s
+}
+
+/// The slip map's colour scale, white (0) to dark red (`max_a` Å), 200 px wide at (x, y).
+fn colour_bar(s: &mut String, x: f64, y: f64, max_a: f64) {
+    let _ = writeln!(
+        s,
+        r##"<defs><linearGradient id="slip"><stop offset="0" stop-color="rgb(255,255,255)"/><stop offset="1" stop-color="rgb(139,0,0)"/></linearGradient></defs><rect x="{x}" y="{y}" width="200" height="8" fill="url(#slip)" stroke="#333" stroke-width="0.5"/><text x="{x}" y="{}" font-size="9">0</text><text x="{}" y="{}" font-size="9" text-anchor="end">{max_a:.2} Å</text>"##,
+        y - 2.0,
+        x + 200.0,
+        y - 2.0
+    );
 }
 
 /// Force chains projected on the x–y plane (the seed's Fig. 2): bonds blue
@@ -304,11 +335,11 @@ pub fn chains_projection(t: &TensileTest) -> String {
     let sim = &t.bundle.sim;
     let el = &sim.elements;
     let l = &t.bundle.layout;
-    let (w, h) = (1000.0, 260.0);
+    let (w, h) = (1000.0, 300.0);
     let ymax = l.row_yz.iter().map(|p| p.0.abs()).fold(1.0, f64::max) + 10.0;
     let xmax = l.nominal_length_a * 1.05;
     let sx = |x: f64| 20.0 + x / xmax * (w - 40.0);
-    let sy = |y: f64| h / 2.0 + 10.0 - y / ymax * (h / 2.0 - 30.0);
+    let sy = |y: f64| h / 2.0 - 15.0 - y / ymax * (h / 2.0 - 55.0);
     let forces: Vec<(usize, usize, f64)> =
         bond_axial_forces(t).into_iter().filter_map(|(i, j, f)| f.map(|f| (i, j, f))).collect();
     let fmax = forces.iter().map(|f| f.2.abs()).fold(1e-12, f64::max);
@@ -344,6 +375,23 @@ pub fn chains_projection(t: &TensileTest) -> String {
         let m = 0.5 * (el.pos[b.i as usize] + el.pos[b.j as usize]);
         let _ = writeln!(s, r##"<circle cx="{:.1}" cy="{:.1}" r="1.6" fill="black"/>"##, sx(m.x), sy(m.y));
     }
+    x_axis_nm(&mut s, sx(0.0), sx(xmax), h - 48.0, xmax);
+    // A 2 nm bar in y, and the aspect ratio of the drawing.
+    let (per_a_y, per_a_x) = ((h / 2.0 - 55.0) / ymax, (w - 40.0) / xmax);
+    let bar = 20.0 * per_a_y;
+    let _ = writeln!(
+        s,
+        r##"<line x1="{}" y1="{:.1}" x2="{}" y2="{:.1}" stroke="#333" stroke-width="2"/><text x="{}" y="{:.1}" font-size="10" text-anchor="end">2 nm in y</text><text x="{}" y="{}" font-size="10" text-anchor="end">y drawn {:.1} times larger than x</text>"##,
+        w - 14.0,
+        sy(0.0) + bar / 2.0,
+        w - 14.0,
+        sy(0.0) - bar / 2.0,
+        w - 18.0,
+        sy(0.0) - bar / 2.0 - 4.0,
+        w - 20.0,
+        h - 6.0,
+        per_a_y / per_a_x
+    );
     s.push_str("</svg>\n");
     s
 }

@@ -30,10 +30,76 @@ pub fn svg_open(w: f64, h: f64) -> String {
 
 /// A line plot of `series` with axis labels and a legend.
 pub fn line_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> String {
-    let f = Frame::around(series);
+    let f = Frame::around(series.iter().flat_map(|s| s.points.iter()));
     let mut s = svg_open(f.w, f.h);
     f.draw_axes(&mut s, title, xlabel, ylabel);
     f.draw_series(&mut s, series);
+    s.push_str("</svg>\n");
+    s
+}
+
+/// A thin unlabelled curve drawn in the colour of legend entry `color`.
+pub struct Thin<'a> {
+    /// Index of the legend entry whose colour it takes.
+    pub color: usize,
+    /// Points (x, y).
+    pub points: &'a [(f64, f64)],
+}
+
+/// Reference points drawn as open circles, with their own legend entry.
+pub struct Markers<'a> {
+    /// Legend label.
+    pub label: &'a str,
+    /// Points (x, y); point k takes the colour of legend entry k.
+    pub points: &'a [(f64, f64)],
+}
+
+/// [`line_plot`] with thin extra curves (for example every seed behind
+/// their mean or first seed) and reference markers (for example a paper's
+/// values), all inside the axes.
+pub fn line_plot_with(
+    (title, xlabel, ylabel): (&str, &str, &str),
+    series: &[Series],
+    thin: &[Thin],
+    markers: &Markers,
+) -> String {
+    let all = series.iter().flat_map(|s| s.points.iter()).chain(thin.iter().flat_map(|t| t.points.iter()));
+    let f = Frame::around(all.chain(markers.points.iter()));
+    let mut s = svg_open(f.w, f.h);
+    f.draw_axes(&mut s, title, xlabel, ylabel);
+    for t in thin {
+        let path: Vec<String> = t
+            .points
+            .iter()
+            .filter(|p| p.0.is_finite() && p.1.is_finite())
+            .map(|p| format!("{:.1},{:.1}", f.sx(p.0), f.sy(p.1)))
+            .collect();
+        let c = COLORS[t.color % COLORS.len()];
+        let _ = writeln!(
+            s,
+            r#"<polyline fill="none" stroke="{c}" stroke-width="0.7" stroke-opacity="0.6" points="{}"/>"#,
+            path.join(" ")
+        );
+    }
+    f.draw_series(&mut s, series);
+    for (k, p) in markers.points.iter().enumerate() {
+        let c = COLORS[k % COLORS.len()];
+        let _ = writeln!(
+            s,
+            r#"<circle cx="{:.1}" cy="{:.1}" r="5" fill="none" stroke="{c}" stroke-width="2"/>"#,
+            f.sx(p.0),
+            f.sy(p.1)
+        );
+    }
+    let ly = f.mt + 14.0 + 18.0 * series.len() as f64;
+    let _ = writeln!(
+        s,
+        r##"<circle cx="{}" cy="{ly}" r="5" fill="none" stroke="#333" stroke-width="2"/><text x="{}" y="{}">{}</text>"##,
+        f.w - f.mr + 20.0,
+        f.w - f.mr + 35.0,
+        ly + 4.0,
+        esc(markers.label)
+    );
     s.push_str("</svg>\n");
     s
 }
@@ -55,8 +121,8 @@ struct Frame {
 impl Frame {
     /// A frame around the finite points of `series`, with y from 0 at
     /// most and 5 % of headroom.
-    fn around(series: &[Series]) -> Self {
-        let pts = series.iter().flat_map(|s| s.points.iter()).filter(|p| p.0.is_finite() && p.1.is_finite());
+    fn around<'a>(points: impl Iterator<Item = &'a (f64, f64)>) -> Self {
+        let pts = points.filter(|p| p.0.is_finite() && p.1.is_finite());
         let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
         for p in pts {
             x0 = x0.min(p.0);
