@@ -309,7 +309,21 @@ fn vdw_law(cfg: &RunConfig, params: &ModelParams) -> Result<VdwLaw, ConfigError>
             key: "model.vdw".into(),
             msg: "'fitted' needs a params file with a fitted vdW set (cnt-calib --out)".into(),
         })?)),
-        VdwChoice::Paper => VdwLaw::Aniso(AnisoVdwLaw::new(&params.vdw_paper)),
+        VdwChoice::Paper => {
+            // The published set describes (10,10) tubes; for another tube it
+            // would silently give the wrong contact.
+            let (set_r, tube_r) = (params.vdw_paper.radius_a, params.segment.radius_a);
+            if (set_r - tube_r).abs() > 1e-3 * tube_r {
+                return Err(ConfigError {
+                    key: "model.vdw".into(),
+                    msg: format!(
+                        "'paper' is the published set for tubes of radius {set_r} Å, and these parameters are for radius {tube_r:.3} Å ({},{}); allowed here: \"fitted\" (cnt-calib's fit for this tube)",
+                        params.chirality.n, params.chirality.m
+                    ),
+                });
+            }
+            VdwLaw::Aniso(AnisoVdwLaw::new(&params.vdw_paper))
+        }
     })
 }
 
@@ -505,10 +519,28 @@ fn check_time_step(cfg: &RunConfig, params: &ModelParams) -> Result<(), ConfigEr
     })
 }
 
+/// Refuses rows closer than two radii plus 2 Å, where the walls of
+/// neighbouring tubes would overlap (the vdW gap is about 3.4 Å).
+fn check_spacing(cfg: &RunConfig, params: &ModelParams) -> Result<(), ConfigError> {
+    let (r0, r) = (cfg.bundle.spacing_a, params.segment.radius_a);
+    if r0 >= 2.0 * r + 2.0 {
+        return Ok(());
+    }
+    Err(ConfigError {
+        key: "bundle.spacing_a".into(),
+        msg: format!(
+            "{r0} Å puts the walls of tubes of radius {r:.3} Å within {:.2} Å of each other; allowed ≥ 2R + 2 Å = {:.2} Å (cnt-calib's table gives the tubes' equilibrium distance)",
+            r0 - 2.0 * r,
+            2.0 * r + 2.0
+        ),
+    })
+}
+
 /// Assembles the bundle and its simulation.
 pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigError> {
     cfg.validate()?;
     check_time_step(cfg, params)?;
+    check_spacing(cfg, params)?;
     let g = Geometry::new(cfg);
     let chosen = place_crosslinks(cfg, &g)?;
     let vdw = vdw_law(cfg, params)?;

@@ -619,7 +619,7 @@ pub const CONFIG_LIMITS: &[Limit] = &[
     Limit::closed("bundle.tubes_per_side", "", 2.0, 12.0),
     Limit::closed("bundle.tubes_per_row", "", 1.0, 1000.0),
     Limit::closed("bundle.segments_per_tube", "", 4.0, 10_000.0),
-    Limit::closed("bundle.spacing_a", "Å", 14.0, 25.0),
+    Limit::closed("bundle.spacing_a", "Å", 5.0, 200.0),
     Limit::closed("crosslinks.gamma", "", 0.0, 1.0),
     Limit::closed("crosslinks.seed", "", 0.0, 9.223372036854776e18),
     Limit::closed("crosslinks.alpha", "", 1e-3, 1e3),
@@ -744,7 +744,7 @@ mod tests {
     fn the_commented_config_reads_back_to_itself() {
         for cfg in [RunConfig::paper(), RunConfig::small()] {
             let text = commented_toml(&cfg);
-            assert!(text.contains("# Å; allowed 14 to 25\nspacing_a = 17.1\n"), "{text}");
+            assert!(text.contains("# Å; allowed 5 to 200\nspacing_a = 17.1\n"), "{text}");
             assert_eq!(RunConfig::from_toml_over(&RunConfig::default(), &text).unwrap(), cfg);
         }
     }
