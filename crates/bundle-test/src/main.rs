@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use bundle_test::config::VdwChoice;
 use bundle_test::output::{summary_table, write_results};
 use bundle_test::{RunConfig, RunError, TensileTest};
 use cnt_calib::ModelParams;
@@ -15,6 +16,9 @@ USAGE:
                       [--params FILE] [--out DIR] [--threads N] [--quiet] [--force]
   bundle-test resume DIR [--threads N] [--quiet]
   bundle-test config [--preset paper|small]   the whole configuration as a commented TOML file
+  bundle-test pullout [--law paper|fitted|isotropic] [--segments N] [--distance A]
+                      [--preset P] [--config FILE] [--params FILE] [--out DIR]
+                      the drag force on one tube pulled through a 7-tube bundle
 
   --gamma G        cross-link density γ in [0, 1]                    [0.2]
   --seed S         seed of the cross-link placement                   [1]
@@ -188,6 +192,80 @@ fn finish(mut test: TensileTest, quiet: bool) -> Result<(), RunError> {
     Ok(())
 }
 
+/// `pullout [--law L] [--segments N] [--distance A] [--preset P] [--config FILE] [--params FILE] [--out DIR]`:
+/// pulls the central tube of a 7-tube bundle and writes its drag-force curve.
+fn pullout_command(args: Vec<String>) -> Result<(), String> {
+    let (mut law, mut segments, mut distance, mut rest) = (VdwChoice::Paper, 20u32, 3.0 * 13.56, Vec::new());
+    let mut it = args.into_iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--law" => {
+                let v = value(&a, it.next())?;
+                law = toml::Value::String(v.clone())
+                    .try_into()
+                    .map_err(|_| format!("--law: '{v}' is not one of paper, fitted, isotropic"))?;
+            }
+            "--segments" => {
+                let v = value(&a, it.next())?;
+                segments = v
+                    .parse()
+                    .ok()
+                    .filter(|n| (4..=1000).contains(n))
+                    .ok_or(format!("--segments: '{v}' is out of range; allowed a whole number from 4 to 1000"))?;
+            }
+            "--distance" => {
+                let v = value(&a, it.next())?;
+                distance = v
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|d| *d > 0.0 && *d <= 1000.0)
+                    .ok_or(format!("--distance: '{v}' is out of range; allowed > 0 to 1000 Å"))?;
+            }
+            _ => rest.push(a),
+        }
+    }
+    let f = parse_flags(rest)?;
+    let preset = f.preset.clone().unwrap_or_else(|| "paper".into());
+    let mut cfg = RunConfig::preset(&preset).map_err(|e| e.to_string())?;
+    if let Some(path) = &f.config {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("--config {}: {e}", path.display()))?;
+        cfg = RunConfig::from_toml_over(&cfg, &text).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    let params = match &f.params {
+        Some(p) => ModelParams::read(p).map_err(|e| format!("--params: {e}"))?,
+        None => ModelParams::paper_defaults(),
+    };
+    let law_name = bundle_test::config::choice_name(&law);
+    let out = f.out.unwrap_or_else(|| PathBuf::from(format!("runs/pullout-{law_name}")));
+    let speed = cfg.protocol.grip_speed_a_per_fs;
+    let p = bundle_test::pullout::pullout(&cfg, &params, law, segments, speed, distance).map_err(|e| e.to_string())?;
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let nn = bundle_test::run::nn;
+    let mut csv = String::from("displacement_A,force_nN\n");
+    for (u, force) in &p.samples {
+        csv += &format!("{u:.4},{:.6}\n", nn(*force));
+    }
+    let curve: Vec<(f64, f64)> = p.samples.iter().map(|&(u, force)| (u, nn(force))).collect();
+    let title = format!("Pulling one tube through a 7-tube bundle ({law_name} vdW)");
+    let svg = bundle_test::svg::line_plot(
+        &title,
+        "displacement (Å)",
+        "drag force (nN)",
+        &[bundle_test::svg::Series { label: &law_name, points: &curve }],
+    );
+    for (name, text) in [("pullout.csv", csv), ("pullout.svg", svg)] {
+        dem_core::io::atomic_write(&out.join(name), text.as_bytes())
+            .map_err(|e| format!("{}: {e}", out.join(name).display()))?;
+    }
+    println!(
+        "bundle-test pullout ({law_name} vdW, {segments}-segment tube, {distance} Å at {speed} Å/fs): mean drag {:.3} nN, peak-to-peak {:.3} nN over the second half\n  results in {}",
+        nn(p.mean_force_ev_per_a),
+        nn(p.force_span_ev_per_a),
+        out.display()
+    );
+    Ok(())
+}
+
 /// `config [--preset P]`: the preset's configuration.
 fn parse_config(args: Vec<String>) -> Result<RunConfig, String> {
     let mut it = args.into_iter();
@@ -241,6 +319,12 @@ fn main() -> ExitCode {
             set_threads(threads);
             TensileTest::resume(&dir).and_then(|t| finish(t, quiet))
         }
+        "pullout" => {
+            return match pullout_command(args) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) => bad(e),
+            };
+        }
         "config" => {
             return match parse_config(args) {
                 Ok(cfg) => {
@@ -250,7 +334,7 @@ fn main() -> ExitCode {
                 Err(e) => bad(e),
             };
         }
-        other => return bad(format!("unknown command '{other}' (tension, resume, config)")),
+        other => return bad(format!("unknown command '{other}' (tension, resume, config, pullout)")),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

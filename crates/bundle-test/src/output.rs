@@ -10,7 +10,7 @@ use dem_core::io::atomic_write;
 use dem_core::BondSet;
 
 use crate::assembly::TubeBonds;
-use crate::run::{nn, Observer, RunError, Sample, Summary, TensileTest};
+use crate::run::{nn, Observer, RelaxSample, RunError, Sample, Summary, TensileTest};
 use crate::svg::{line_plot, Series};
 
 fn write(dir: &Path, name: &str, text: &str) -> Result<(), RunError> {
@@ -20,7 +20,7 @@ fn write(dir: &Path, name: &str, text: &str) -> Result<(), RunError> {
 
 const STRESS_STRAIN_HEADER: &str =
     "step,time_ps,strain_percent,stress_GPa,force_left_nN,force_right_nN,crosslinks_intact,crosslinks_broken\n";
-const ENERGY_HEADER: &str = "strain_percent,tube_strain_eV,crosslinks_eV,vdw_eV,end_contacts_eV,kinetic_eV,dissipated_local_eV,dissipated_viscous_eV,released_eV,external_work_eV,balance_error_eV\n";
+const ENERGY_HEADER: &str = "step,time_ps,strain_percent,tube_strain_eV,crosslinks_eV,vdw_eV,end_contacts_eV,kinetic_eV,dissipated_local_eV,dissipated_viscous_eV,released_eV,external_work_eV,balance_error_eV\n";
 
 /// One line of `stress_strain.csv`: sample `s` of a test whose loading
 /// began at step `load0`, with time step `dt_fs`.
@@ -38,10 +38,28 @@ fn stress_strain_line(s: &Sample, load0: u64, dt_fs: f64) -> String {
     )
 }
 
-/// One line of `energy.csv`.
-fn energy_line(s: &Sample) -> String {
+const RELAX_HEADER: &str = "step,time_ps,length_A,tube_strain_eV,vdw_eV,potential_eV,kinetic_eV\n";
+
+/// One line of `relax.csv`: a sample before loading, time from the first step.
+fn relax_line(s: &RelaxSample, dt_fs: f64) -> String {
     format!(
-        "{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6e}\n",
+        "{},{:.3},{:.6},{:.6},{:.6},{:.6},{:.6}\n",
+        s.step,
+        s.step as f64 * dt_fs * 1e-3,
+        s.length_a,
+        s.tube_strain_ev,
+        s.vdw_ev,
+        s.potential_ev,
+        s.kinetic_ev
+    )
+}
+
+/// One line of `energy.csv`, time from the start of loading.
+fn energy_line(s: &Sample, load0: u64, dt_fs: f64) -> String {
+    format!(
+        "{},{:.3},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6e}\n",
+        s.step,
+        (s.step - load0) as f64 * dt_fs * 1e-3,
         s.strain_percent,
         s.tube_strain_ev,
         s.crosslink_ev,
@@ -56,24 +74,44 @@ fn energy_line(s: &Sample) -> String {
     )
 }
 
-/// The two curve files of `t` as they stand: (stress_strain.csv, energy.csv).
-fn curves_csv(t: &TensileTest) -> (String, String) {
+/// The growing curve files: name, header, and the lines of `t`'s samples
+/// from index `from` on (loading samples, or relaxation samples).
+const CURVES: [&str; 3] = ["stress_strain.csv", "energy.csv", "relax.csv"];
+
+fn curve_lines(t: &TensileTest, file: usize, from: usize) -> String {
+    let dt = t.cfg.protocol.dt_fs;
     let load0 = t.state.samples.first().map_or(0, |s| s.step);
-    let mut ss = String::from(STRESS_STRAIN_HEADER);
-    let mut en = String::from(ENERGY_HEADER);
-    for s in &t.state.samples {
-        ss += &stress_strain_line(s, load0, t.cfg.protocol.dt_fs);
-        en += &energy_line(s);
+    let samples = &t.state.samples;
+    match file {
+        0 => samples[from.min(samples.len())..].iter().map(|s| stress_strain_line(s, load0, dt)).collect(),
+        1 => samples[from.min(samples.len())..].iter().map(|s| energy_line(s, load0, dt)).collect(),
+        _ => {
+            let r = &t.state.relax_samples;
+            r[from.min(r.len())..].iter().map(|s| relax_line(s, dt)).collect()
+        }
     }
-    (ss, en)
 }
 
-/// Keeps `stress_strain.csv` and `energy.csv` in the output folder up to
-/// date during the run: rewritten whole at the first step (a resumed run
-/// already has samples), then one line appended and flushed per sample, so
-/// a killed run leaves valid curves up to its last sample.
+fn curve_count(t: &TensileTest, file: usize) -> usize {
+    if file == 2 {
+        t.state.relax_samples.len()
+    } else {
+        t.state.samples.len()
+    }
+}
+
+/// Curve file `file` of `t` as it stands.
+fn curve_csv(t: &TensileTest, file: usize) -> String {
+    let header = [STRESS_STRAIN_HEADER, ENERGY_HEADER, RELAX_HEADER][file];
+    format!("{header}{}", curve_lines(t, file, 0))
+}
+
+/// Keeps `stress_strain.csv`, `energy.csv` and `relax.csv` in the output
+/// folder up to date during the run: rewritten whole at the first step (a
+/// resumed run already has samples), then the new lines appended per
+/// sample, so a killed run leaves valid curves up to its last sample.
 pub struct LiveCurves {
-    written: Option<usize>,
+    written: Option<[usize; 3]>,
 }
 
 impl LiveCurves {
@@ -92,24 +130,22 @@ impl Default for LiveCurves {
 impl Observer for LiveCurves {
     fn after_step(&mut self, t: &TensileTest, _last: bool) -> Result<(), RunError> {
         let Some(dir) = t.out_dir() else { return Ok(()) };
-        let n = t.state.samples.len();
+        let now = [0, 1, 2].map(|f| curve_count(t, f));
         match self.written {
-            Some(k) if k == n => return Ok(()),
-            Some(k) => {
-                let load0 = t.state.samples.first().map_or(0, |s| s.step);
-                let new = &t.state.samples[k..];
-                let ss: String = new.iter().map(|s| stress_strain_line(s, load0, t.cfg.protocol.dt_fs)).collect();
-                let en: String = new.iter().map(energy_line).collect();
-                append(dir, "stress_strain.csv", &ss)?;
-                append(dir, "energy.csv", &en)?;
+            Some(done) => {
+                for f in 0..3 {
+                    if now[f] > done[f] {
+                        append(dir, CURVES[f], &curve_lines(t, f, done[f]))?;
+                    }
+                }
             }
             None => {
-                let (ss, en) = curves_csv(t);
-                write(dir, "stress_strain.csv", &ss)?;
-                write(dir, "energy.csv", &en)?;
+                for (f, name) in CURVES.iter().enumerate() {
+                    write(dir, name, &curve_csv(t, f))?;
+                }
             }
         }
-        self.written = Some(n);
+        self.written = Some(now);
         Ok(())
     }
 }
@@ -156,9 +192,9 @@ pub fn summary_table(s: &Summary, dir: &Path) -> String {
 
 /// Writes every result file into `dir`.
 pub fn write_results(t: &TensileTest, dir: &Path, summary: &Summary) -> Result<(), RunError> {
-    let (ss, en) = curves_csv(t);
-    write(dir, "stress_strain.csv", &ss)?;
-    write(dir, "energy.csv", &en)?;
+    for (f, name) in CURVES.iter().enumerate() {
+        write(dir, name, &curve_csv(t, f))?;
+    }
     if let Some(slip) = t.slip() {
         let el = &t.bundle.sim.elements;
         let l = &t.bundle.layout;

@@ -107,6 +107,8 @@ pub struct ProtocolState {
     pub stage_step: u64,
     /// Samples so far.
     pub samples: Vec<Sample>,
+    /// Samples of the relaxation and equilibration, every `sample_every_ps`.
+    pub relax_samples: Vec<RelaxSample>,
     /// Relaxation report, once relaxed.
     pub relax: Option<RelaxReport>,
     relax_start: Option<(f64, f64, f64)>,
@@ -117,6 +119,23 @@ pub struct ProtocolState {
     pub inherited_steps: u64,
     /// Wall time that run spent on them, s (part of `wall_seconds`).
     pub inherited_wall_seconds: f64,
+}
+
+/// One sample before loading: how the free bundle settles.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RelaxSample {
+    /// Step.
+    pub step: u64,
+    /// Mean row length, Å.
+    pub length_a: f64,
+    /// Tube strain energy (bonds), eV.
+    pub tube_strain_ev: f64,
+    /// vdW energy, eV.
+    pub vdw_ev: f64,
+    /// Total potential energy, eV.
+    pub potential_ev: f64,
+    /// Kinetic energy, eV.
+    pub kinetic_ev: f64,
 }
 
 /// The summary of one test (`summary.json`).
@@ -329,6 +348,7 @@ impl TensileTest {
                 stage: Stage::Relax,
                 stage_step: 0,
                 samples: Vec::new(),
+                relax_samples: Vec::new(),
                 relax: None,
                 relax_start: None,
                 load: None,
@@ -503,6 +523,18 @@ impl TensileTest {
         }
         self.bundle.sim.step().map_err(|e| RunError::Diverged(e.to_string()))?;
         self.state.stage_step += 1;
+        let settling = matches!(self.state.stage, Stage::Relax | Stage::Equilibrate);
+        if settling && self.bundle.sim.step.is_multiple_of(n.sample_every) {
+            let e = energies(&self.bundle);
+            self.state.relax_samples.push(RelaxSample {
+                step: self.bundle.sim.step,
+                length_a: bundle_length(&self.bundle),
+                tube_strain_ev: e[0],
+                vdw_ev: e[2],
+                potential_ev: self.bundle.sim.ledger.potential_total(),
+                kinetic_ev: e[4],
+            });
+        }
         if self.loading() && self.state.stage_step.is_multiple_of(n.sample_every) {
             self.take_sample()?;
         }

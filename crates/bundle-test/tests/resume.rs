@@ -73,7 +73,7 @@ fn killed_runs_resume_to_the_same_bytes_and_folders_take_only_their_run() {
     let cfg = config(&base);
     let whole = base.join("whole");
     assert!(tension(&cfg, &whole, &[]).status().unwrap().success());
-    let files = ["stress_strain.csv", "energy.csv", "slip.csv"];
+    let files = ["stress_strain.csv", "energy.csv", "relax.csv", "slip.csv"];
     let kills: [(&str, &Ready); 3] = [
         ("relaxation", &|o: &Path| o.join("checkpoint.bin").exists()),
         ("early loading", &|o: &Path| lines(&o.join("stress_strain.csv")) >= 3),
