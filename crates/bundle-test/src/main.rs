@@ -1,147 +1,171 @@
 //! `bundle-test`: the cross-linked CNT bundle tensile test.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use bundle_test::config::VdwChoice;
 use bundle_test::output::{summary_table, write_results};
 use bundle_test::{RunConfig, RunError, TensileTest};
+use clap::{Args, Parser, Subcommand};
 use cnt_calib::ModelParams;
 
-const HELP: &str = "\
-bundle-test: tensile test of a cross-linked (10,10) CNT bundle (DEM)
+const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (commit ", env!("CNT_DEM_COMMIT"), ")");
 
-USAGE:
-  bundle-test tension [--gamma G] [--seed S] [--preset paper|small] [--config FILE]
-                      [--params FILE] [--out DIR] [--threads N] [--quiet] [--force]
-  bundle-test resume DIR [--threads N] [--quiet]
-  bundle-test config [--preset paper|small]   the whole configuration as a commented TOML file
-  bundle-test pullout [--law paper|fitted|isotropic] [--segments N] [--distance A]
-                      [--preset P] [--config FILE] [--params FILE] [--out DIR]
-                      the drag force on one tube pulled through a 7-tube bundle
-
-  --gamma G        cross-link density γ in [0, 1]                    [0.2]
-  --seed S         seed of the cross-link placement                   [1]
-  --preset P       paper (19 tubes x 4 x 50 segments) or small        [paper]
-  --config FILE    TOML overriding any parameter (see docs/bundle-test.md)
-  --params FILE    model parameters written by cnt-calib --out        [paper values]
-  --out DIR        output folder        [runs/tension-<preset>-g<G>-s<S>]
-  --threads N      worker threads, 1 to 4 x the cores                 [all cores]
-  --quiet          no progress on stderr
-  --force          start over in a folder that holds a run
-
-  --version        version and git commit of this build
-
-Exit codes: 0 done, 2 bad input (nothing run), 1 failure during the run.
-";
-
+/// Tensile test of a cross-linked (10,10) CNT bundle (mesoscopic DEM).
+#[derive(Parser)]
+#[command(name = "bundle-test", version = VERSION, after_help = "Exit codes: 0 done, 2 bad input (nothing run), 1 failure during the run.\nEvery configuration key, its unit and range: docs/bundle-test.md, or `bundle-test config`.")]
 struct Cli {
-    cfg: RunConfig,
-    params: ModelParams,
-    out: PathBuf,
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Assemble, relax and pull a bundle; results into the output folder.
+    Tension(TensionArgs),
+    /// Continue the interrupted run in a folder from its checkpoint.
+    Resume(ResumeArgs),
+    /// Print the whole configuration as a TOML file, every key commented with its unit and range.
+    Config {
+        /// Preset to print.
+        #[arg(long, value_name = "P", value_parser = ["paper", "small"], default_value = "paper")]
+        preset: String,
+    },
+    /// Pull the central tube of a 7-tube bundle and write the drag force against displacement.
+    Pullout(PulloutArgs),
+}
+
+/// Where the model comes from.
+#[derive(Args)]
+struct ModelArgs {
+    /// Preset: paper (19 tubes x 4 x 50 segments) or small (7 tubes x 2 x 10).
+    #[arg(long, value_name = "P", value_parser = ["paper", "small"], default_value = "paper", help_heading = "Model")]
+    preset: String,
+    /// TOML overriding any key of the preset (`bundle-test config` prints them all).
+    #[arg(long, value_name = "FILE", help_heading = "Model")]
+    config: Option<PathBuf>,
+    /// Model parameters written by `cnt-calib --out` [default: the paper's values].
+    #[arg(long, value_name = "FILE", help_heading = "Model")]
+    params: Option<PathBuf>,
+}
+
+/// Where the results go and how the run uses the machine.
+#[derive(Args)]
+struct RunArgs {
+    /// Output folder [default: runs/tension-<preset>-g<G>-s<S>].
+    #[arg(long, value_name = "DIR", value_parser = folder, help_heading = "Run")]
+    out: Option<PathBuf>,
+    /// Worker threads, 1 to 4 per core [default: all cores].
+    #[arg(long, value_name = "N", value_parser = threads, help_heading = "Run")]
     threads: Option<usize>,
+    /// No progress on stderr (log.txt still gets it).
+    #[arg(long, help_heading = "Run")]
     quiet: bool,
+    /// Start over in a folder that holds a run.
+    #[arg(long, help_heading = "Run")]
     force: bool,
 }
 
-fn value(flag: &str, v: Option<String>) -> Result<String, String> {
-    v.ok_or_else(|| format!("{flag} needs a value"))
+#[derive(Args)]
+struct TensionArgs {
+    /// Cross-link density γ, 0 to 1 [default: the preset's, 0.2].
+    #[arg(long, value_name = "G", value_parser = gamma, help_heading = "Cross-links")]
+    gamma: Option<f64>,
+    /// Seed of the cross-link placement [default: 1].
+    #[arg(long, value_name = "S", value_parser = seed, help_heading = "Cross-links")]
+    seed: Option<u64>,
+    #[command(flatten)]
+    model: ModelArgs,
+    #[command(flatten)]
+    run: RunArgs,
 }
 
-/// The most worker threads allowed: four per core.
-fn max_threads() -> usize {
-    4 * std::thread::available_parallelism().map_or(1, |n| n.get())
+#[derive(Args)]
+struct ResumeArgs {
+    /// The run folder.
+    dir: PathBuf,
+    /// Worker threads, 1 to 4 per core [default: all cores].
+    #[arg(long, value_name = "N", value_parser = threads)]
+    threads: Option<usize>,
+    /// No progress on stderr.
+    #[arg(long)]
+    quiet: bool,
 }
 
-fn parse_threads(v: &str) -> Result<usize, String> {
-    let most = max_threads();
+#[derive(Args)]
+struct PulloutArgs {
+    /// vdW law between the tubes.
+    #[arg(long, value_name = "L", value_parser = ["paper", "fitted", "isotropic"], default_value = "paper", help_heading = "Pull-out")]
+    law: String,
+    /// Segments of the pulled tube, 4 to 1000.
+    #[arg(long, value_name = "N", default_value_t = 20, value_parser = clap::value_parser!(u32).range(4..=1000), help_heading = "Pull-out")]
+    segments: u32,
+    /// Pull distance, Å (> 0 to 1000) [default: three segments].
+    #[arg(long, value_name = "A", value_parser = distance, help_heading = "Pull-out")]
+    distance: Option<f64>,
+    #[command(flatten)]
+    model: ModelArgs,
+    /// Output folder [default: runs/pullout-<law>].
+    #[arg(long, value_name = "DIR", value_parser = folder, help_heading = "Run")]
+    out: Option<PathBuf>,
+}
+
+fn gamma(v: &str) -> Result<f64, String> {
+    let g: f64 = v.parse().map_err(|_| format!("'{v}' is not a number"))?;
+    if (0.0..=1.0).contains(&g) {
+        Ok(g)
+    } else {
+        Err(format!("{g} is out of range; allowed 0 to 1"))
+    }
+}
+
+fn seed(v: &str) -> Result<u64, String> {
+    v.parse::<u64>()
+        .ok()
+        .filter(|&s| s <= i64::MAX as u64)
+        .ok_or(format!("'{v}' is out of range; allowed a whole number from 0 to {}", i64::MAX))
+}
+
+fn threads(v: &str) -> Result<usize, String> {
+    let most = 4 * std::thread::available_parallelism().map_or(1, |n| n.get());
     v.parse::<usize>()
         .ok()
         .filter(|n| (1..=most).contains(n))
-        .ok_or(format!("--threads: '{v}' is out of range; allowed a whole number from 1 to {most} (4 per core)"))
+        .ok_or(format!("'{v}' is out of range; allowed a whole number from 1 to {most} (4 per core)"))
 }
 
-/// The flags of `tension`, before any file is read.
-#[derive(Default)]
-struct Flags {
-    gamma: Option<f64>,
-    seed: Option<u64>,
-    preset: Option<String>,
-    config: Option<PathBuf>,
-    params: Option<PathBuf>,
-    out: Option<PathBuf>,
-    threads: Option<usize>,
-    quiet: bool,
-    force: bool,
-}
-
-fn parse_flags(args: Vec<String>) -> Result<Flags, String> {
-    let mut f = Flags::default();
-    let mut it = args.into_iter();
-    while let Some(a) = it.next() {
-        match a.as_str() {
-            "--gamma" => {
-                let v = value(&a, it.next())?;
-                f.gamma = Some(v.parse::<f64>().map_err(|_| format!("--gamma: '{v}' is not a number"))?);
-            }
-            "--seed" => {
-                let v = value(&a, it.next())?;
-                f.seed =
-                    Some(v.parse::<u64>().ok().filter(|&s| s <= i64::MAX as u64).ok_or(format!(
-                        "--seed: '{v}' is out of range; allowed a whole number from 0 to {}",
-                        i64::MAX
-                    ))?);
-            }
-            "--preset" => f.preset = Some(value(&a, it.next())?),
-            "--config" => f.config = Some(PathBuf::from(value(&a, it.next())?)),
-            "--params" => f.params = Some(PathBuf::from(value(&a, it.next())?)),
-            "--out" => {
-                let v = value(&a, it.next())?;
-                if v.trim().is_empty() {
-                    return Err("--out needs a folder, not an empty name".into());
-                }
-                f.out = Some(PathBuf::from(v));
-            }
-            "--threads" => f.threads = Some(parse_threads(&value(&a, it.next())?)?),
-            "--quiet" => f.quiet = true,
-            "--force" => f.force = true,
-            other => return Err(format!("unknown argument '{other}' (see bundle-test --help)")),
-        }
+fn folder(v: &str) -> Result<PathBuf, String> {
+    if v.trim().is_empty() {
+        Err("needs a folder, not an empty name".into())
+    } else {
+        Ok(PathBuf::from(v))
     }
-    Ok(f)
 }
 
-fn parse_tension(args: Vec<String>) -> Result<Cli, String> {
-    let f = parse_flags(args)?;
-    let preset = f.preset.clone().unwrap_or_else(|| "paper".into());
-    let mut cfg = RunConfig::preset(&preset).map_err(|e| e.to_string())?;
-    if let Some(path) = &f.config {
+fn distance(v: &str) -> Result<f64, String> {
+    v.parse::<f64>()
+        .ok()
+        .filter(|d| *d > 0.0 && *d <= 1000.0)
+        .ok_or(format!("'{v}' is out of range; allowed > 0 to 1000 Å"))
+}
+
+/// The preset, overridden by the config file, validated.
+fn model(m: &ModelArgs) -> Result<(RunConfig, ModelParams), String> {
+    let mut cfg = RunConfig::preset(&m.preset).map_err(|e| e.to_string())?;
+    if let Some(path) = &m.config {
         let text = std::fs::read_to_string(path).map_err(|e| format!("--config {}: {e}", path.display()))?;
         cfg = RunConfig::from_toml_over(&cfg, &text).map_err(|e| format!("{}: {e}", path.display()))?;
         cfg.validate().map_err(|e| format!("{}: {e}", path.display()))?;
     }
-    if let Some(g) = f.gamma {
-        cfg.crosslinks.gamma = g;
-    }
-    if let Some(s) = f.seed {
-        cfg.crosslinks.seed = s;
-    }
-    cfg.validate().map_err(|e| match e.key.as_str() {
-        "crosslinks.gamma" if f.gamma.is_some() => format!("--gamma: {}", e.msg),
-        _ => e.to_string(),
-    })?;
-    let params = match &f.params {
+    let params = match &m.params {
         Some(p) => ModelParams::read(p).map_err(|e| format!("--params: {e}"))?,
         None => ModelParams::paper_defaults(),
     };
-    let out = f.out.unwrap_or_else(|| {
-        PathBuf::from(format!("runs/tension-{preset}-g{}-s{}", cfg.crosslinks.gamma, cfg.crosslinks.seed))
-    });
-    Ok(Cli { cfg, params, out, threads: f.threads, quiet: f.quiet, force: f.force })
+    Ok((cfg, params))
 }
 
 /// Refuses to start over in a folder holding a run unless `force`.
-fn check_folder(out: &std::path::Path, force: bool) -> Result<(), String> {
+fn check_folder(out: &Path, force: bool) -> Result<(), String> {
     if force {
         return Ok(());
     }
@@ -158,22 +182,21 @@ fn check_folder(out: &std::path::Path, force: bool) -> Result<(), String> {
     Ok(())
 }
 
-/// `resume DIR [--threads N] [--quiet]`: (folder, threads, quiet).
-fn parse_resume(args: Vec<String>) -> Result<(PathBuf, Option<usize>, bool), String> {
-    let (mut dir, mut threads, mut quiet) = (None, None, false);
-    let mut it = args.into_iter();
-    while let Some(a) = it.next() {
-        match a.as_str() {
-            "--threads" => threads = Some(parse_threads(&value(&a, it.next())?)?),
-            "--quiet" => quiet = true,
-            f if f.starts_with("--") => {
-                return Err(format!("resume: '{f}' is not used by resume (the run keeps its own configuration; allowed: --threads N, --quiet)"))
-            }
-            d if dir.is_none() => dir = Some(PathBuf::from(d)),
-            d => return Err(format!("resume: a second folder '{d}'; give one run folder")),
-        }
+/// The test `tension` asks for, and its output folder.
+fn tension(a: &TensionArgs) -> Result<(RunConfig, ModelParams, PathBuf), String> {
+    let (mut cfg, params) = model(&a.model)?;
+    if let Some(g) = a.gamma {
+        cfg.crosslinks.gamma = g;
     }
-    Ok((dir.ok_or("resume needs the run folder")?, threads, quiet))
+    if let Some(s) = a.seed {
+        cfg.crosslinks.seed = s;
+    }
+    cfg.validate().map_err(|e| e.to_string())?;
+    let out = a.run.out.clone().unwrap_or_else(|| {
+        PathBuf::from(format!("runs/tension-{}-g{}-s{}", a.model.preset, cfg.crosslinks.gamma, cfg.crosslinks.seed))
+    });
+    check_folder(&out, a.run.force)?;
+    Ok((cfg, params, out))
 }
 
 fn finish(mut test: TensileTest, quiet: bool) -> Result<(), RunError> {
@@ -192,91 +215,37 @@ fn finish(mut test: TensileTest, quiet: bool) -> Result<(), RunError> {
     Ok(())
 }
 
-/// `pullout [--law L] [--segments N] [--distance A] [--preset P] [--config FILE] [--params FILE] [--out DIR]`:
-/// pulls the central tube of a 7-tube bundle and writes its drag-force curve.
-fn pullout_command(args: Vec<String>) -> Result<(), String> {
-    let (mut law, mut segments, mut distance, mut rest) = (VdwChoice::Paper, 20u32, 3.0 * 13.56, Vec::new());
-    let mut it = args.into_iter();
-    while let Some(a) = it.next() {
-        match a.as_str() {
-            "--law" => {
-                let v = value(&a, it.next())?;
-                law = toml::Value::String(v.clone())
-                    .try_into()
-                    .map_err(|_| format!("--law: '{v}' is not one of paper, fitted, isotropic"))?;
-            }
-            "--segments" => {
-                let v = value(&a, it.next())?;
-                segments = v
-                    .parse()
-                    .ok()
-                    .filter(|n| (4..=1000).contains(n))
-                    .ok_or(format!("--segments: '{v}' is out of range; allowed a whole number from 4 to 1000"))?;
-            }
-            "--distance" => {
-                let v = value(&a, it.next())?;
-                distance = v
-                    .parse::<f64>()
-                    .ok()
-                    .filter(|d| *d > 0.0 && *d <= 1000.0)
-                    .ok_or(format!("--distance: '{v}' is out of range; allowed > 0 to 1000 Å"))?;
-            }
-            _ => rest.push(a),
-        }
-    }
-    let f = parse_flags(rest)?;
-    let preset = f.preset.clone().unwrap_or_else(|| "paper".into());
-    let mut cfg = RunConfig::preset(&preset).map_err(|e| e.to_string())?;
-    if let Some(path) = &f.config {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("--config {}: {e}", path.display()))?;
-        cfg = RunConfig::from_toml_over(&cfg, &text).map_err(|e| format!("{}: {e}", path.display()))?;
-    }
-    let params = match &f.params {
-        Some(p) => ModelParams::read(p).map_err(|e| format!("--params: {e}"))?,
-        None => ModelParams::paper_defaults(),
-    };
-    let law_name = bundle_test::config::choice_name(&law);
-    let out = f.out.unwrap_or_else(|| PathBuf::from(format!("runs/pullout-{law_name}")));
+/// `pullout`: runs it and writes `pullout.csv` and `pullout.svg`.
+fn pullout(a: &PulloutArgs) -> Result<(), String> {
+    let (cfg, params) = model(&a.model)?;
+    let law: VdwChoice = toml::Value::String(a.law.clone()).try_into().map_err(|e| format!("--law: {e}"))?;
+    let distance = a.distance.unwrap_or(3.0 * params.segment.length_a);
+    let out = a.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/pullout-{}", a.law)));
     let speed = cfg.protocol.grip_speed_a_per_fs;
-    let p = bundle_test::pullout::pullout(&cfg, &params, law, segments, speed, distance).map_err(|e| e.to_string())?;
+    let p =
+        bundle_test::pullout::pullout(&cfg, &params, law, a.segments, speed, distance).map_err(|e| e.to_string())?;
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     let nn = bundle_test::run::nn;
-    let mut csv = String::from("displacement_A,force_nN\n");
-    for (u, force) in &p.samples {
-        csv += &format!("{u:.4},{:.6}\n", nn(*force));
-    }
     let curve: Vec<(f64, f64)> = p.samples.iter().map(|&(u, force)| (u, nn(force))).collect();
-    let title = format!("Pulling one tube through a 7-tube bundle ({law_name} vdW)");
-    let svg = bundle_test::svg::line_plot(
-        &title,
-        "displacement (Å)",
-        "drag force (nN)",
-        &[bundle_test::svg::Series { label: &law_name, points: &curve }],
-    );
+    let csv: String = std::iter::once("displacement_A,force_nN\n".to_string())
+        .chain(curve.iter().map(|(u, f)| format!("{u:.4},{f:.6}\n")))
+        .collect();
+    let title = format!("Pulling one tube through a 7-tube bundle ({} vdW)", a.law);
+    let series = [bundle_test::svg::Series { label: &a.law, points: &curve }];
+    let svg = bundle_test::svg::line_plot(&title, "displacement (Å)", "drag force (nN)", &series);
     for (name, text) in [("pullout.csv", csv), ("pullout.svg", svg)] {
-        dem_core::io::atomic_write(&out.join(name), text.as_bytes())
-            .map_err(|e| format!("{}: {e}", out.join(name).display()))?;
+        let path = out.join(name);
+        dem_core::io::atomic_write(&path, text.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
     }
     println!(
-        "bundle-test pullout ({law_name} vdW, {segments}-segment tube, {distance} Å at {speed} Å/fs): mean drag {:.3} nN, peak-to-peak {:.3} nN over the second half\n  results in {}",
+        "bundle-test pullout ({} vdW, {}-segment tube, {distance} Å at {speed} Å/fs): mean drag {:.3} nN, peak-to-peak {:.3} nN over the second half\n  results in {}",
+        a.law,
+        a.segments,
         nn(p.mean_force_ev_per_a),
         nn(p.force_span_ev_per_a),
         out.display()
     );
     Ok(())
-}
-
-/// `config [--preset P]`: the preset's configuration.
-fn parse_config(args: Vec<String>) -> Result<RunConfig, String> {
-    let mut it = args.into_iter();
-    let mut preset = "paper".to_string();
-    while let Some(a) = it.next() {
-        match a.as_str() {
-            "--preset" => preset = value(&a, it.next())?,
-            other => return Err(format!("config: unknown argument '{other}' (allowed: --preset paper|small)")),
-        }
-    }
-    RunConfig::preset(&preset).map_err(|e| e.to_string())
 }
 
 fn set_threads(n: Option<usize>) {
@@ -286,55 +255,39 @@ fn set_threads(n: Option<usize>) {
 }
 
 fn main() -> ExitCode {
-    let mut args: Vec<String> = std::env::args().skip(1).collect();
-    if args.is_empty() || args.iter().any(|a| a == "-h" || a == "--help") {
-        print!("{HELP}");
-        return if args.is_empty() { ExitCode::from(2) } else { ExitCode::SUCCESS };
-    }
-    if args.iter().any(|a| a == "-V" || a == "--version") {
-        println!("bundle-test {}", bundle_test::provenance::version_line());
-        return ExitCode::SUCCESS;
-    }
-    let cmd = args.remove(0);
+    let cli = Cli::parse();
     let bad = |e: String| {
         eprintln!("bundle-test: {e}");
         ExitCode::from(2)
     };
-    let result = match cmd.as_str() {
-        "tension" => {
-            let cli = match parse_tension(args).and_then(|c| check_folder(&c.out, c.force).map(|()| c)) {
-                Ok(c) => c,
-                Err(e) => return bad(e),
-            };
-            set_threads(cli.threads);
-            TensileTest::new(cli.cfg, cli.params)
-                .and_then(|t| t.with_output(&cli.out))
-                .and_then(|t| finish(t, cli.quiet))
-        }
-        "resume" => {
-            let (dir, threads, quiet) = match parse_resume(args) {
+    let result = match &cli.cmd {
+        Cmd::Tension(a) => {
+            let (cfg, params, out) = match tension(a) {
                 Ok(x) => x,
                 Err(e) => return bad(e),
             };
-            set_threads(threads);
-            TensileTest::resume(&dir).and_then(|t| finish(t, quiet))
+            set_threads(a.run.threads);
+            TensileTest::new(cfg, params).and_then(|t| t.with_output(&out)).and_then(|t| finish(t, a.run.quiet))
         }
-        "pullout" => {
-            return match pullout_command(args) {
-                Ok(()) => ExitCode::SUCCESS,
-                Err(e) => bad(e),
-            };
+        Cmd::Resume(a) => {
+            set_threads(a.threads);
+            TensileTest::resume(&a.dir).and_then(|t| finish(t, a.quiet))
         }
-        "config" => {
-            return match parse_config(args) {
+        Cmd::Config { preset } => {
+            return match RunConfig::preset(preset) {
                 Ok(cfg) => {
                     print!("{}", bundle_test::config::commented_toml(&cfg));
                     ExitCode::SUCCESS
                 }
+                Err(e) => bad(e.to_string()),
+            };
+        }
+        Cmd::Pullout(a) => {
+            return match pullout(a) {
+                Ok(()) => ExitCode::SUCCESS,
                 Err(e) => bad(e),
             };
         }
-        other => return bad(format!("unknown command '{other}' (tension, resume, config, pullout)")),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -7,5 +7,5 @@ mod harness;
 #[test]
 fn bad_inputs_are_refused_by_name() {
     let n = harness::run_cases("bundle-test", env!("CARGO_BIN_EXE_bundle-test"));
-    assert!(n >= 45, "{n} cases");
+    assert!(n >= 46, "{n} cases");
 }
