@@ -4,112 +4,103 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use cnt_calib::{run, CalibError, CalibInputs, Chirality};
+use clap::Parser;
+use cnt_calib::lj::LjParams;
+use cnt_calib::{run, CalibInputs, Chirality};
 
-const HELP: &str = "\
-cnt-calib: DEM parameters of a CNT from atomistic constants (no simulation)
+const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (commit ", env!("CNT_DEM_COMMIT"), ")");
 
-USAGE: cnt-calib [FLAGS]
-
-OUTPUT
-  --json                 print one JSON object instead of the table
-  --out FILE             write the model parameter file (TOML) for bundle-test --params
-  --no-fit               skip the vdW fit (faster)
-  --version              version and git commit of this build
-
-ATOMISTIC INPUTS (defaults: the paper's)
-  --chirality N,M        tube chirality                       [10,10]
-  --acc A                C-C bond length, Å                   [1.42]
-  --wall A               wall thickness, Å                    [3.35]
-  --segment-length A     segment length, Å                    [2R]
-  --young GPA            wall Young's modulus E, GPa          [1029]
-  --shear GPA            wall shear modulus G, GPa            [459]
-  --l0 A                 cross-link rest gap, Å               [3.35]
-  --eps-c X              critical bond strain of the link     [0.5]
-  --eb EV                covalent bond energy E_b, eV         [3.6]
-  --lj-eps MEV           LJ well depth, meV                   [2.84]
-  --lj-sigma A           LJ sigma, Å                          [3.40]
-  --lj-cutoff A          LJ atom-atom cutoff, Å               [50]
-";
-
+/// DEM parameters of a CNT from atomistic constants (no simulation).
+/// Defaults are the paper's inputs; every range is checked before any work.
+#[derive(Parser)]
+#[command(name = "cnt-calib", version = VERSION, allow_negative_numbers = true, after_help = "Exit codes: 0 done, 2 bad input, 1 a file could not be written.")]
 struct Cli {
-    inputs: CalibInputs,
+    /// Print one JSON object instead of the table.
+    #[arg(long, help_heading = "Output")]
     json: bool,
+    /// Write the model parameter file (TOML) for `bundle-test --params`.
+    #[arg(long, value_name = "FILE", help_heading = "Output")]
     out: Option<PathBuf>,
+    /// Skip the vdW fit (faster).
+    #[arg(long, help_heading = "Output")]
+    no_fit: bool,
+    /// Tube chirality N,M (each 0 to 60).
+    #[arg(long, value_name = "N,M", default_value = "10,10", value_parser = chirality, help_heading = "Atomistic inputs")]
+    chirality: Chirality,
+    /// C-C bond length, Å.
+    #[arg(long, value_name = "A", default_value_t = 1.42, help_heading = "Atomistic inputs")]
+    acc: f64,
+    /// Wall thickness, Å.
+    #[arg(long, value_name = "A", default_value_t = 3.35, help_heading = "Atomistic inputs")]
+    wall: f64,
+    /// Segment length, Å [default: 2R].
+    #[arg(long, value_name = "A", help_heading = "Atomistic inputs")]
+    segment_length: Option<f64>,
+    /// Wall Young's modulus E, GPa.
+    #[arg(long, value_name = "GPA", default_value_t = 1029.0, help_heading = "Atomistic inputs")]
+    young: f64,
+    /// Wall shear modulus G, GPa.
+    #[arg(long, value_name = "GPA", default_value_t = 459.0, help_heading = "Atomistic inputs")]
+    shear: f64,
+    /// Cross-link rest gap, Å.
+    #[arg(long, value_name = "A", default_value_t = 3.35, help_heading = "Atomistic inputs")]
+    l0: f64,
+    /// Critical bond strain of the link.
+    #[arg(long, value_name = "X", default_value_t = 0.5, help_heading = "Atomistic inputs")]
+    eps_c: f64,
+    /// Covalent bond energy E_b, eV.
+    #[arg(long, value_name = "EV", default_value_t = 3.6, help_heading = "Atomistic inputs")]
+    eb: f64,
+    /// LJ well depth, meV.
+    #[arg(long, value_name = "MEV", default_value_t = 2.84, help_heading = "Atomistic inputs")]
+    lj_eps: f64,
+    /// LJ sigma, Å.
+    #[arg(long, value_name = "A", default_value_t = 3.40, help_heading = "Atomistic inputs")]
+    lj_sigma: f64,
+    /// LJ atom-atom cutoff, Å.
+    #[arg(long, value_name = "A", default_value_t = 50.0, help_heading = "Atomistic inputs")]
+    lj_cutoff: f64,
 }
 
-fn number(flag: &str, v: Option<String>) -> Result<f64, CalibError> {
-    let v = v.ok_or_else(|| CalibError::input(flag, "needs a value"))?;
-    v.parse::<f64>().map_err(|_| CalibError::input(flag, format!("'{v}' is not a number")))
+fn chirality(v: &str) -> Result<Chirality, String> {
+    let bad = || format!("'{v}': give two whole numbers N,M from 0 to 60, e.g. 10,10");
+    let (n, m) = v.split_once(',').ok_or_else(bad)?;
+    let (n, m): (u32, u32) = (n.trim().parse().map_err(|_| bad())?, m.trim().parse().map_err(|_| bad())?);
+    if n > 60 || m > 60 || n + m == 0 {
+        return Err(bad());
+    }
+    Ok(Chirality { n, m })
 }
 
-fn parse(args: Vec<String>) -> Result<Option<Cli>, CalibError> {
-    let mut cli = Cli { inputs: CalibInputs::default(), json: false, out: None };
-    let mut it = args.into_iter();
-    while let Some(a) = it.next() {
-        let x = &mut cli.inputs;
-        match a.as_str() {
-            "-h" | "--help" => return Ok(None),
-            "--json" => cli.json = true,
-            "--no-fit" => x.fit = false,
-            "--out" => {
-                cli.out = Some(PathBuf::from(it.next().ok_or_else(|| CalibError::input("--out", "needs a file"))?))
-            }
-            "--chirality" => {
-                let v = it.next().ok_or_else(|| CalibError::input("--chirality", "needs N,M"))?;
-                let parts: Vec<&str> = v.split(',').collect();
-                let bad = || CalibError::input("--chirality", format!("'{v}': give two integers N,M ≥ 0, e.g. 10,10"));
-                if parts.len() != 2 {
-                    return Err(bad());
-                }
-                let n = parts[0].trim().parse::<u32>().map_err(|_| bad())?;
-                let m = parts[1].trim().parse::<u32>().map_err(|_| bad())?;
-                if n > 60 || m > 60 {
-                    return Err(CalibError::input("--chirality", format!("({n},{m}): n, m must be ≤ 60")));
-                }
-                x.chirality = Chirality { n, m };
-            }
-            "--acc" => x.a_cc_a = number(&a, it.next())?,
-            "--wall" => x.wall_a = number(&a, it.next())?,
-            "--segment-length" => x.segment_length_a = Some(number(&a, it.next())?),
-            "--young" => x.young_gpa = number(&a, it.next())?,
-            "--shear" => x.shear_gpa = number(&a, it.next())?,
-            "--l0" => x.l0_a = number(&a, it.next())?,
-            "--eps-c" => x.eps_c = number(&a, it.next())?,
-            "--eb" => x.e_b_ev = number(&a, it.next())?,
-            "--lj-eps" => x.lj.eps_ev = number(&a, it.next())? * 1e-3,
-            "--lj-sigma" => x.lj.sigma_a = number(&a, it.next())?,
-            "--lj-cutoff" => x.lj.cutoff_a = number(&a, it.next())?,
-            other => return Err(CalibError::input(other, "unknown flag (see --help)")),
+impl Cli {
+    fn inputs(&self) -> CalibInputs {
+        CalibInputs {
+            chirality: self.chirality,
+            a_cc_a: self.acc,
+            wall_a: self.wall,
+            segment_length_a: self.segment_length,
+            young_gpa: self.young,
+            shear_gpa: self.shear,
+            l0_a: self.l0,
+            eps_c: self.eps_c,
+            e_b_ev: self.eb,
+            lj: LjParams { eps_ev: self.lj_eps * 1e-3, sigma_a: self.lj_sigma, cutoff_a: self.lj_cutoff },
+            fit: !self.no_fit,
         }
     }
-    Ok(Some(cli))
 }
 
 fn main() -> ExitCode {
-    if std::env::args().skip(1).any(|a| a == "-V" || a == "--version") {
-        println!("cnt-calib {} (commit {})", env!("CARGO_PKG_VERSION"), env!("CNT_DEM_COMMIT"));
-        return ExitCode::SUCCESS;
-    }
-    let cli = match parse(std::env::args().skip(1).collect()) {
-        Ok(Some(c)) => c,
-        Ok(None) => {
-            print!("{HELP}");
-            return ExitCode::SUCCESS;
-        }
-        Err(e) => {
-            eprintln!("cnt-calib: {e}");
-            return ExitCode::from(2);
-        }
-    };
-    if let Err(e) = cli.inputs.validate() {
+    let cli = Cli::parse();
+    let inputs = cli.inputs();
+    if let Err(e) = inputs.validate() {
         eprintln!("cnt-calib: {e}");
         return ExitCode::from(2);
     }
     if !cli.json {
-        eprintln!("cnt-calib: computing (LJ sums{}) ...", if cli.inputs.fit { " and vdW fit" } else { "" });
+        eprintln!("cnt-calib: computing (LJ sums{}) ...", if inputs.fit { " and vdW fit" } else { "" });
     }
-    let report = match run(&cli.inputs) {
+    let report = match run(&inputs) {
         Ok(r) => r,
         Err(e) => {
             eprintln!("cnt-calib: {e}");
