@@ -223,6 +223,9 @@ pub struct ProtocolConfig {
     pub lammps_dump: bool,
     /// Interval between checkpoints, ps.
     pub checkpoint_every_ps: f64,
+    /// Strain at which the grips reverse (over the ramp's duration) and
+    /// unload the bundle until it carries no tension, %; 0 = no unloading.
+    pub unload_at_strain_percent: f64,
     /// Largest number of steps a run may take, in every stage; a protocol
     /// that needs more is refused before it starts.
     pub max_steps: u64,
@@ -248,6 +251,7 @@ impl Default for ProtocolConfig {
             vtk_every_ps: 0.0,
             lammps_dump: false,
             checkpoint_every_ps: 100.0,
+            unload_at_strain_percent: 0.0,
             max_steps: 100_000_000,
         }
     }
@@ -453,6 +457,15 @@ impl RunConfig {
         interval("protocol.sample_every_ps", p.sample_every_ps, p.dt_fs, false)?;
         interval("protocol.vtk_every_ps", p.vtk_every_ps, p.dt_fs, true)?;
         interval("protocol.checkpoint_every_ps", p.checkpoint_every_ps, p.dt_fs, false)?;
+        if p.unload_at_strain_percent >= p.final_strain_percent {
+            return Err(err(
+                "protocol.unload_at_strain_percent",
+                format!(
+                    "{} % is not below protocol.final_strain_percent = {} %; allowed 0 (no unloading) or below the final strain",
+                    p.unload_at_strain_percent, p.final_strain_percent
+                ),
+            ));
+        }
         self.validate_duration()?;
         self.validate_memory()
     }
@@ -641,6 +654,7 @@ pub const CONFIG_LIMITS: &[Limit] = &[
     Limit::above("protocol.sample_every_ps", "ps", 0.0, 1e6),
     Limit::closed("protocol.vtk_every_ps", "ps", 0.0, 1e6),
     Limit::above("protocol.checkpoint_every_ps", "ps", 0.0, 1e6),
+    Limit::closed("protocol.unload_at_strain_percent", "%", 0.0, 100.0),
     Limit::closed("protocol.max_steps", "", 1.0, 1e12),
 ];
 

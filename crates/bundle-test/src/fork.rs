@@ -104,6 +104,7 @@ pub fn comparable(cfg: &RunConfig, before_loading: bool) -> RunConfig {
         p.sample_every_ps = 0.0;
         p.final_strain_percent = 0.0;
         p.stop_fraction = 0.0;
+        p.unload_at_strain_percent = 0.0;
     }
     c
 }

@@ -175,6 +175,10 @@ pub fn summary_table(s: &Summary, dir: &Path) -> String {
     t += &format!("  strain at peak eps_c       {:>10.3} %\n", s.eps_c_percent);
     t += &format!("  cross-links (broken)       {:>10} ({})\n", s.crosslinks, s.crosslinks_broken);
     t += &format!("  energy balance max error   {:>10.2e} of external work\n", s.energy_balance_max_rel_error);
+    if let (Some(r), Some(h)) = (s.residual_strain_percent, s.hysteresis_mj_per_m3) {
+        t += &format!("  residual strain            {r:>10.3} %  (after unloading)\n");
+        t += &format!("  hysteresis (loop work)     {h:>10.2} MJ/m³\n");
+    }
     t += &format!("  temperature rise           {:>10.1} K\n", s.temperature_rise_K);
     if let Some(r) = &s.relaxation {
         t += &format!(

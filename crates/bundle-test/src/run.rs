@@ -32,6 +32,8 @@ pub enum Stage {
     Pull,
     /// Finished.
     Done,
+    /// Grips reversing, then moving back at v (`protocol.unload_at_strain_percent`).
+    Unload,
 }
 
 /// One stress–strain sample with the energy accounts (eV, changes since the start of loading).
@@ -109,6 +111,8 @@ pub struct ProtocolState {
     pub samples: Vec<Sample>,
     /// Samples of the relaxation and equilibration, every `sample_every_ps`.
     pub relax_samples: Vec<RelaxSample>,
+    /// Index in `samples` of the first sample of the unloading, if it began.
+    pub unload_from: Option<usize>,
     /// Relaxation report, once relaxed.
     pub relax: Option<RelaxReport>,
     relax_start: Option<(f64, f64, f64)>,
@@ -197,6 +201,13 @@ pub struct Summary {
     pub relaxation: Option<RelaxReport>,
     /// Energy terms at the end, eV (changes since the start of loading).
     pub final_energy: Option<Sample>,
+    /// With unloading: the strain where the stress first fell to zero on the
+    /// way back, % (None without unloading, or if it never did).
+    #[serde(default)]
+    pub residual_strain_percent: Option<f64>,
+    /// With unloading: the work per volume the loop took in, ∮σ dε, MJ/m³.
+    #[serde(default)]
+    pub hysteresis_mj_per_m3: Option<f64>,
     /// Version of bundle-test that made it (empty in files older than the key).
     #[serde(default)]
     pub version: String,
@@ -349,6 +360,7 @@ impl TensileTest {
                 stage_step: 0,
                 samples: Vec::new(),
                 relax_samples: Vec::new(),
+                unload_from: None,
                 relax: None,
                 relax_start: None,
                 load: None,
@@ -519,6 +531,11 @@ impl TensileTest {
                 self.set_grip_speed(p.grip_speed_a_per_fs * (self.state.stage_step + 1) as f64 / n.ramp as f64)
             }
             Stage::Pull => self.set_grip_speed(p.grip_speed_a_per_fs),
+            // From +v to −v over the ramp's duration, then −v.
+            Stage::Unload => {
+                let f = ((self.state.stage_step + 1) as f64 / n.ramp.max(1) as f64).min(1.0);
+                self.set_grip_speed(p.grip_speed_a_per_fs * (1.0 - 2.0 * f))
+            }
             _ => {}
         }
         self.bundle.sim.step().map_err(|e| RunError::Diverged(e.to_string()))?;
@@ -610,11 +627,45 @@ impl TensileTest {
         }
         // The final strain ends the test in any stage (a fast ramp may pass it).
         let past_final = s.strain_percent >= self.cfg.protocol.final_strain_percent;
+        let unload_at = self.cfg.protocol.unload_at_strain_percent;
+        let (strain, stress) = (s.strain_percent, s.stress_gpa);
         self.state.samples.push(s);
-        if past_final || (self.state.stage == Stage::Pull && self.should_stop()) {
+        if self.state.stage == Stage::Unload {
+            // Done once the bundle carries no tension, or is back at its length.
+            if stress <= 0.0 || strain <= 0.0 {
+                self.state.stage = Stage::Done;
+            }
+        } else if unload_at > 0.0 && strain >= unload_at {
+            self.state.unload_from = Some(self.state.samples.len());
+            self.enter(Stage::Unload);
+        } else if past_final || (self.state.stage == Stage::Pull && self.should_stop()) {
             self.state.stage = Stage::Done;
         }
         Ok(())
+    }
+
+    /// Strain at the first unloading sample with zero or negative stress, %.
+    fn residual_strain(&self) -> Option<f64> {
+        let k = self.state.unload_from?;
+        self.state.samples[k..].iter().find(|s| s.stress_gpa <= 0.0).map(|s| s.strain_percent)
+    }
+
+    /// ∮σ dε over loading and unloading (trapezoids), MJ/m³ (GPa × 1 = 1000 MJ/m³ per unit strain).
+    fn hysteresis(&self) -> Option<f64> {
+        self.state.unload_from?;
+        let w: f64 = self
+            .state
+            .samples
+            .windows(2)
+            .map(|p| 0.5 * (p[0].stress_gpa + p[1].stress_gpa) * (p[1].strain_percent - p[0].strain_percent) / 100.0)
+            .sum();
+        Some(1000.0 * w)
+    }
+
+    /// The stress–strain curve of the loading (without any unloading), (%, GPa).
+    pub fn loading_curve(&self) -> Vec<(f64, f64)> {
+        let n = self.state.unload_from.unwrap_or(self.state.samples.len());
+        self.state.samples[..n].iter().map(|s| (s.strain_percent, s.stress_gpa)).collect()
     }
 
     fn should_stop(&self) -> bool {
@@ -622,7 +673,7 @@ impl TensileTest {
         if s.strain_percent >= self.cfg.protocol.final_strain_percent {
             return true;
         }
-        let curve: Vec<(f64, f64)> = self.state.samples.iter().map(|s| (s.strain_percent, s.stress_gpa)).collect();
+        let curve = self.loading_curve();
         let (eps_c, sig_c) = peak(&curve).unwrap_or((0.0, 0.0));
         sig_c > 0.0 && s.strain_percent > 1.5 * eps_c && s.stress_gpa < self.cfg.protocol.stop_fraction * sig_c
     }
@@ -651,7 +702,7 @@ impl TensileTest {
 
     /// Summary of the results so far.
     pub fn summary(&self) -> Summary {
-        let curve: Vec<(f64, f64)> = self.state.samples.iter().map(|s| (s.strain_percent, s.stress_gpa)).collect();
+        let curve = self.loading_curve();
         let (eps_c, sig_c) = peak(&curve).unwrap_or((0.0, 0.0));
         let e = modulus(&curve);
         let w_final = self.state.samples.last().map_or(0.0, |s| s.external_work_ev);
@@ -690,6 +741,8 @@ impl TensileTest {
             final_strain_percent: last.as_ref().map_or(0.0, |s| s.strain_percent),
             relaxation: self.state.relax.clone(),
             final_energy: last,
+            residual_strain_percent: self.residual_strain(),
+            hysteresis_mj_per_m3: self.hysteresis(),
             version: provenance::VERSION.into(),
             commit: provenance::COMMIT.into(),
             schema_version: provenance::SCHEMA_VERSION,
@@ -704,7 +757,7 @@ impl TensileTest {
 
     /// True while the grips move (ramp and pull).
     pub fn loading(&self) -> bool {
-        matches!(self.state.stage, Stage::Ramp | Stage::Pull)
+        matches!(self.state.stage, Stage::Ramp | Stage::Pull | Stage::Unload)
     }
 
     /// The output folder, if any.

@@ -456,3 +456,26 @@ fn grip_force_at_the_start_of_loading_decays_with_equilibration() {
     println!("grip stress at the start of loading: {short:.5} GPa after 2 ps, {long:.5} GPa after 20 ps");
     assert!(long.abs() < short.abs(), "{long} after 20 ps against {short} after 2 ps");
 }
+
+/// Unloading leaves the loading branch bit for bit as a plain run has it,
+/// returns to zero stress at a positive residual strain below the largest
+/// strain reached, and the loop takes in work (the dampers dissipate).
+#[test]
+fn unloading_follows_the_plain_run_then_returns_to_a_residual_strain() {
+    let p = ModelParams::paper_defaults();
+    let mut plain = small(0.5);
+    plain.protocol.final_strain_percent = 4.0;
+    let mut unload = plain.clone();
+    unload.protocol.unload_at_strain_percent = 2.0;
+    let mut a = TensileTest::new(plain, p.clone()).unwrap();
+    a.run().unwrap();
+    let mut b = TensileTest::new(unload, p).unwrap();
+    let s = b.run().unwrap();
+    let k = b.state.unload_from.expect("unloading began");
+    assert_eq!(format!("{:?}", &b.state.samples[..k]), format!("{:?}", &a.state.samples[..k]));
+    let max = b.state.samples.iter().map(|x| x.strain_percent).fold(0.0, f64::max);
+    let r = s.residual_strain_percent.expect("stress reached zero on the way back");
+    assert!(r > 0.0 && r < max, "residual {r} % of {max} %");
+    assert!(s.hysteresis_mj_per_m3.unwrap() > 0.0);
+    println!("unloaded from {max:.2} %: residual {r:.3} %, loop {:.2} MJ/m³", s.hysteresis_mj_per_m3.unwrap());
+}
