@@ -529,9 +529,12 @@ fn check_spacing(cfg: &RunConfig, params: &ModelParams) -> Result<(), ConfigErro
     Err(ConfigError {
         key: "bundle.spacing_a".into(),
         msg: format!(
-            "{r0} Å puts the walls of tubes of radius {r:.3} Å within {:.2} Å of each other; allowed ≥ 2R + 2 Å = {:.2} Å (cnt-calib's table gives the tubes' equilibrium distance)",
+            "{r0} Å puts the walls of tubes of radius {r:.3} Å within {:.2} Å of each other; allowed ≥ 2R + 2 Å = {:.2} Å{}",
             r0 - 2.0 * r,
-            2.0 * r + 2.0
+            2.0 * r + 2.0,
+            params.tube_spacing_a.map_or(" (cnt-calib's table gives the tubes' equilibrium distance)".into(), |d| format!(
+                " (the parameter file's equilibrium distance of two tubes is {d:.3} Å)"
+            ))
         ),
     })
 }

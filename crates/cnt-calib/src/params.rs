@@ -33,6 +33,12 @@ pub struct ModelParams {
     pub vdw_fitted: Option<AnisoVdwParams>,
     /// Isotropic vdW set.
     pub vdw_isotropic: IsoVdwParams,
+    /// Equilibrium centre distance of two parallel tubes, Å: under the
+    /// fitted set, else from the atomistic sums (what `bundle.spacing_a`
+    /// should be for this tube). None in the paper defaults, whose bundle
+    /// uses the paper's 17.1 Å.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tube_spacing_a: Option<f64>,
 }
 
 /// The allowed range of every number in a parameter file (the vdW limits
@@ -82,6 +88,7 @@ pub const PARAM_LIMITS: &[Limit] = &[
     Limit::above("vdw.taper_start_a", "Å", 0.0, 500.0),
     Limit::above("vdw.cutoff_a", "Å", 0.0, 500.0),
     Limit::above("vdw.core_d", "Å", 0.0, 100.0),
+    Limit::closed("tube_spacing_a", "Å", 2.0, 400.0),
 ];
 
 /// The markdown table of [`PARAM_LIMITS`] (docs/calibration.md holds it; a
@@ -140,6 +147,7 @@ impl ModelParams {
             vdw_paper: AnisoVdwParams::default(),
             vdw_fitted: None,
             vdw_isotropic: IsoVdwParams::default(),
+            tube_spacing_a: None,
         }
     }
 

@@ -243,6 +243,7 @@ pub fn run(inputs: &CalibInputs) -> Result<CalibReport, CalibError> {
         vdw_paper: paper,
         vdw_fitted: fit_report.as_ref().map(|f| f.report.params),
         vdw_isotropic: IsoVdwParams { radius_a: r, taper_start_a: 6.0 * r, cutoff_a: 8.0 * r, ..IsoVdwParams::default() },
+        tube_spacing_a: Some(tt_fitted.map_or(d_at, |e| e.d_eq_a)),
     };
     Ok(CalibReport {
         inputs: inputs.clone(),
