@@ -280,6 +280,17 @@ pub fn steps_of(ps: f64, dt_fs: f64) -> u64 {
 }
 
 impl ProtocolConfig {
+    /// Steps of the whole protocol for a bundle `length_a` (Å) long:
+    /// relaxation, equilibration, the ramp and the pull to the final strain.
+    pub fn total_steps(&self, length_a: f64) -> u64 {
+        let u_final = self.final_strain_percent / 100.0 * length_a / 2.0;
+        let n = self.steps();
+        let per_step = self.grip_speed_a_per_fs * self.dt_fs;
+        let u_ramp = per_step * n.ramp as f64 / 2.0;
+        let pull = ((u_final - u_ramp).max(0.0) / per_step).ceil().min(1e18) as u64;
+        n.relax + n.equilibrate + n.ramp + pull
+    }
+
     /// The step counts at this Δt (durations rounded to whole steps).
     pub fn steps(&self) -> StepCounts {
         let n = |ps: f64| steps_of(ps, self.dt_fs);
@@ -503,16 +514,10 @@ impl RunConfig {
 
     /// Steps of the whole protocol: relaxation, equilibration, the ramp and
     /// the pull to the final strain (the test may stop earlier, past its peak).
+    /// Before the parameters are known: with the (10,10) segment length.
     pub fn estimated_steps(&self) -> u64 {
-        let p = &self.protocol;
         let b = &self.bundle;
-        let length_a = (b.segments_per_tube * b.tubes_per_row) as f64 * SEGMENT_LENGTH_NOMINAL_A;
-        let u_final = p.final_strain_percent / 100.0 * length_a / 2.0;
-        let n = p.steps();
-        let per_step = p.grip_speed_a_per_fs * p.dt_fs;
-        let u_ramp = per_step * n.ramp as f64 / 2.0;
-        let pull = ((u_final - u_ramp).max(0.0) / per_step).ceil().min(1e18) as u64;
-        n.relax + n.equilibrate + n.ramp + pull
+        self.protocol.total_steps((b.segments_per_tube * b.tubes_per_row) as f64 * SEGMENT_LENGTH_NOMINAL_A)
     }
 
     /// Elements of the bundle.

@@ -2,10 +2,10 @@
 //! [`TensileTest::run`], which runs a test with them and its VTK frames.
 
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
-use crate::output::{summary_table, LiveCurves};
+use crate::output::{append, summary_table, LiveCurves};
 use crate::provenance;
 use crate::run::{Observer, RunError, Summary, TensileTest};
 use crate::trajectory::Trajectory;
@@ -77,7 +77,7 @@ impl Progress {
             rayon::current_num_threads(),
             utc_now()
         );
-        append_log(&path, &header)?;
+        append(&path, &header)?;
         Ok(Some(Self { tty: false, log: Some(path), ..Self::new(t) }))
     }
 
@@ -103,7 +103,7 @@ impl Observer for Progress {
         let pct = (frac * 100.0) as i64;
         if let Some(path) = &self.log {
             if pct / 5 > self.last_percent / 5 || last {
-                append_log(path, &format!("{}\n", self.line(t, frac)))?;
+                append(path, &format!("{}\n", self.line(t, frac)))?;
                 self.last_percent = pct;
             }
         } else if self.tty && self.last_draw.elapsed().as_millis() > 250 {
@@ -119,7 +119,7 @@ impl Observer for Progress {
 
     fn at_end(&mut self, t: &TensileTest) -> Result<(), RunError> {
         match (&self.log, t.out_dir()) {
-            (Some(path), Some(dir)) => append_log(path, &summary_table(&t.summary(), dir)),
+            (Some(path), Some(dir)) => append(path, &summary_table(&t.summary(), dir)),
             _ => {
                 if self.tty {
                     eprintln!();
@@ -128,15 +128,6 @@ impl Observer for Progress {
             }
         }
     }
-}
-
-/// Appends `text` to the log file at `path`.
-fn append_log(path: &Path, text: &str) -> Result<(), RunError> {
-    use std::io::Write as _;
-    let io = |source| RunError::Io { path: path.display().to_string(), source };
-    dem_core::io::check_replaceable(path).map_err(io)?;
-    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(path).map_err(io)?;
-    f.write_all(text.as_bytes()).map_err(io)
 }
 
 /// The present time, UTC, as "YYYY-MM-DD hh:mm:ss".

@@ -13,9 +13,19 @@ use crate::assembly::TubeBonds;
 use crate::run::{nn, Observer, RelaxSample, RunError, Sample, Summary, TensileTest};
 use crate::svg::{line_plot, Series};
 
-fn write(dir: &Path, name: &str, text: &str) -> Result<(), RunError> {
-    let p = dir.join(name);
-    atomic_write(&p, text.as_bytes()).map_err(|source| RunError::Io { path: p.display().to_string(), source })
+fn write_in(dir: &Path, name: &str, text: &str) -> Result<(), RunError> {
+    write(&dir.join(name), text)
+}
+
+/// Writes `path` atomically.
+pub(crate) fn write(path: &Path, text: &str) -> Result<(), RunError> {
+    atomic_write(path, text.as_bytes()).map_err(|source| RunError::Io { path: path.display().to_string(), source })
+}
+
+/// Appends `text` to `path` in one write (creating it).
+pub(crate) fn append(path: &Path, text: &str) -> Result<(), RunError> {
+    dem_core::io::append(path, text.as_bytes())
+        .map_err(|source| RunError::Io { path: path.display().to_string(), source })
 }
 
 const STRESS_STRAIN_HEADER: &str =
@@ -135,29 +145,19 @@ impl Observer for LiveCurves {
             Some(done) => {
                 for f in 0..3 {
                     if now[f] > done[f] {
-                        append(dir, CURVES[f], &curve_lines(t, f, done[f]))?;
+                        append(&dir.join(CURVES[f]), &curve_lines(t, f, done[f]))?;
                     }
                 }
             }
             None => {
                 for (f, name) in CURVES.iter().enumerate() {
-                    write(dir, name, &curve_csv(t, f))?;
+                    write_in(dir, name, &curve_csv(t, f))?;
                 }
             }
         }
         self.written = Some(now);
         Ok(())
     }
-}
-
-/// Appends `text` to `dir/name` in one write.
-fn append(dir: &Path, name: &str, text: &str) -> Result<(), RunError> {
-    use std::io::Write as _;
-    let p = dir.join(name);
-    let io = |source| RunError::Io { path: p.display().to_string(), source };
-    dem_core::io::check_replaceable(&p).map_err(io)?;
-    let mut f = std::fs::OpenOptions::new().append(true).open(&p).map_err(io)?;
-    f.write_all(text.as_bytes()).map_err(io)
 }
 
 /// The summary as the terminal and `log.txt` show it, units with every number.
@@ -197,7 +197,7 @@ pub fn summary_table(s: &Summary, dir: &Path) -> String {
 /// Writes every result file into `dir`.
 pub fn write_results(t: &TensileTest, dir: &Path, summary: &Summary) -> Result<(), RunError> {
     for (f, name) in CURVES.iter().enumerate() {
-        write(dir, name, &curve_csv(t, f))?;
+        write_in(dir, name, &curve_csv(t, f))?;
     }
     if let Some(slip) = t.slip() {
         let el = &t.bundle.sim.elements;
@@ -217,17 +217,17 @@ pub fn write_results(t: &TensileTest, dir: &Path, summary: &Summary) -> Result<(
                 d.norm()
             );
         }
-        write(dir, "slip.csv", &sl)?;
+        write_in(dir, "slip.csv", &sl)?;
     }
     let curve: Vec<(f64, f64)> = t.state.samples.iter().map(|s| (s.strain_percent, s.stress_gpa)).collect();
     let label = format!("γ = {}", t.cfg.crosslinks.gamma);
-    write(
+    write_in(
         dir,
         "stress_strain.svg",
         &line_plot("Stress–strain", "strain (%)", "stress (GPa)", &[Series { label: &label, points: &curve }]),
     )?;
-    write(dir, "energy.svg", &energy_plot(t))?;
-    write(dir, "summary.json", &serde_json::to_string_pretty(summary).expect("summary serialises"))?;
+    write_in(dir, "energy.svg", &energy_plot(t))?;
+    write_in(dir, "summary.json", &serde_json::to_string_pretty(summary).expect("summary serialises"))?;
     Ok(())
 }
 

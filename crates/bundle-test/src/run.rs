@@ -503,13 +503,7 @@ impl TensileTest {
 
     /// Estimated total steps of the whole test.
     pub fn estimated_steps(&self) -> u64 {
-        let p = &self.cfg.protocol;
-        let l = self.bundle.layout.nominal_length_a;
-        let u_final = p.final_strain_percent / 100.0 * l / 2.0;
-        let n = p.steps();
-        let u_ramp = p.grip_speed_a_per_fs * p.dt_fs * n.ramp as f64 / 2.0;
-        let pull = ((u_final - u_ramp).max(0.0) / (p.grip_speed_a_per_fs * p.dt_fs)).ceil() as u64;
-        n.relax + n.equilibrate + n.ramp + pull
+        self.cfg.protocol.total_steps(self.bundle.layout.nominal_length_a)
     }
 
     /// Advances one step of the protocol. Returns false when done.

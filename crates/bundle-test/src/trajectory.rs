@@ -8,10 +8,9 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use dem_contacts::crosslink;
-use dem_core::io::atomic_write;
 use dem_core::{BondSet, Vec3};
 
-use crate::output::bond_axial_forces;
+use crate::output::{append, bond_axial_forces, write};
 use crate::run::{nn, Observer, RunError, TensileTest};
 
 /// Writes the frames of a run into `vtk/` of its output folder.
@@ -64,18 +63,6 @@ impl Observer for Trajectory {
     fn at_end(&mut self, t: &TensileTest) -> Result<(), RunError> {
         self.frame(t)
     }
-}
-
-fn write(path: &Path, text: &str) -> Result<(), RunError> {
-    atomic_write(path, text.as_bytes()).map_err(|source| RunError::Io { path: path.display().to_string(), source })
-}
-
-fn append(path: &Path, text: &str) -> Result<(), RunError> {
-    use std::io::Write as _;
-    let io = |source| RunError::Io { path: path.display().to_string(), source };
-    dem_core::io::check_replaceable(path).map_err(io)?;
-    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(path).map_err(io)?;
-    f.write_all(text.as_bytes()).map_err(io)
 }
 
 /// Time of the present state since the start of the run, ps.

@@ -33,6 +33,13 @@ pub fn check_replaceable(path: &Path) -> std::io::Result<()> {
     }
 }
 
+/// Appends `bytes` to `path` in one write, creating it; refuses a target
+/// that is not a regular file, as [`atomic_write`] does.
+pub fn append(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    check_replaceable(path)?;
+    fs::OpenOptions::new().create(true).append(true).open(path)?.write_all(bytes)
+}
+
 /// True for the name of a temporary file of [`atomic_write`]: `.NAME.tmpPID`.
 fn is_temporary(name: &str) -> bool {
     name.starts_with('.')
