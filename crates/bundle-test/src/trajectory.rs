@@ -22,13 +22,21 @@ pub struct Trajectory {
 
 impl Trajectory {
     /// The frames of `t`'s protocol. A resumed run first drops the dump
-    /// frames its killed predecessor wrote past the checkpoint.
+    /// frames its killed predecessor wrote past the checkpoint, and writes
+    /// the checkpoint's own frame if one is due there (the predecessor may
+    /// have died between saving the checkpoint and writing that frame).
     pub fn new(t: &TensileTest) -> Result<Self, RunError> {
         let p = &t.cfg.protocol;
+        let mut me = Self { every_steps: p.steps().vtk_every, dump: p.lammps_dump, last_written: None };
+        let step = t.bundle.sim.step;
+        let frame_due = step > 0 && me.every_steps > 0 && step.is_multiple_of(me.every_steps);
         if let (true, Some(dir)) = (p.lammps_dump, t.out_dir()) {
-            trim_dump(&dir.join("dump.lammpstrj"), t.bundle.sim.step)?;
+            trim_dump(&dir.join("dump.lammpstrj"), if frame_due { step - 1 } else { step })?;
         }
-        Ok(Self { every_steps: p.steps().vtk_every, dump: p.lammps_dump, last_written: None })
+        if frame_due {
+            me.frame(t)?;
+        }
+        Ok(me)
     }
 
     fn frame(&mut self, t: &TensileTest) -> Result<(), RunError> {
@@ -255,19 +263,19 @@ fn lammps_frame(t: &TensileTest) -> String {
 /// its last checkpoint), so a resumed run appends where its state is.
 fn trim_dump(path: &Path, step: u64) -> Result<(), RunError> {
     let Ok(text) = std::fs::read_to_string(path) else { return Ok(()) };
-    let mut keep = 0;
-    let mut pos = 0;
-    for frame in text.split_inclusive("ITEM: TIMESTEP\n").skip(1) {
-        let frame_step: u64 = frame.lines().next().and_then(|l| l.trim().parse().ok()).unwrap_or(u64::MAX);
-        if frame_step > step {
-            break;
+    write(path, kept_dump(&text, step))
+}
+
+/// The frames of a dump up to and including `step`, whole.
+fn kept_dump(text: &str, step: u64) -> &str {
+    const HEAD: &str = "ITEM: TIMESTEP\n";
+    for (start, _) in text.match_indices(HEAD) {
+        let frame_step = text[start + HEAD.len()..].lines().next().and_then(|l| l.trim().parse::<u64>().ok());
+        if frame_step.is_none_or(|f| f > step) {
+            return &text[..start];
         }
-        pos += frame.len();
-        keep = pos;
     }
-    let head = text.find("ITEM: TIMESTEP\n").unwrap_or(0);
-    let kept = if keep == 0 { String::new() } else { text[..head + keep].to_string() };
-    write(path, &kept)
+    text
 }
 
 /// Standard base64 with padding.
@@ -291,6 +299,16 @@ fn base64(bytes: &[u8]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_resumed_dump_keeps_whole_frames_up_to_its_step() {
+        let frame = |step: u64| format!("ITEM: TIMESTEP\n{step}\nITEM: NUMBER OF ATOMS\n1\n");
+        let text = format!("{}{}{}", frame(400), frame(800), frame(1200));
+        assert_eq!(kept_dump(&text, 800), format!("{}{}", frame(400), frame(800)));
+        assert_eq!(kept_dump(&text, 799), frame(400));
+        assert_eq!(kept_dump(&text, 1200), text);
+        assert_eq!(kept_dump(&text, 0), "");
+    }
 
     #[test]
     fn base64_matches_the_standard_alphabet_and_padding() {

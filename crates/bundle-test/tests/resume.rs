@@ -15,11 +15,12 @@ fn folder(name: &str) -> PathBuf {
     d
 }
 
-/// A config with checkpoints every 2 ps, so a kill finds one.
+/// A config with checkpoints every 2 ps, so a kill finds one, and
+/// trajectory frames with the LAMMPS dump every 1 ps.
 fn config(dir: &Path) -> PathBuf {
     std::fs::create_dir_all(dir).unwrap();
     let p = dir.join("ck.toml");
-    std::fs::write(&p, "[protocol]\ncheckpoint_every_ps = 2\n").unwrap();
+    std::fs::write(&p, "[protocol]\ncheckpoint_every_ps = 2\nvtk_every_ps = 1\nlammps_dump = true\n").unwrap();
     p
 }
 
@@ -73,7 +74,7 @@ fn killed_runs_resume_to_the_same_bytes_and_folders_take_only_their_run() {
     let cfg = config(&base);
     let whole = base.join("whole");
     assert!(tension(&cfg, &whole, &[]).status().unwrap().success());
-    let files = ["stress_strain.csv", "energy.csv", "relax.csv", "slip.csv"];
+    let files = ["stress_strain.csv", "energy.csv", "relax.csv", "slip.csv", "dump.lammpstrj", "vtk/elements.pvd"];
     let kills: [(&str, &Ready); 3] = [
         ("relaxation", &|o: &Path| o.join("checkpoint.bin").exists()),
         ("early loading", &|o: &Path| lines(&o.join("stress_strain.csv")) >= 3),
