@@ -136,26 +136,33 @@ pub struct CalibReport {
     pub wall_seconds: f64,
 }
 
+/// Radius of the tube the configuration design was made for, the (10,10), Å.
+pub const DESIGN_RADIUS_A: f64 = 6.78;
+
 /// Designed segment–segment configurations: face to face over distance,
 /// axial offsets at several distances, and crossing angles.
+///
+/// Distances are the (10,10) design's wall-to-wall gaps added to this
+/// tube's 2R, so every tube is sampled across the same well (the LJ well
+/// is a few Å wide whatever the radius); offsets scale with the segment.
 pub fn design_configs(t_a: f64, r_a: f64) -> Vec<SegmentConfig> {
-    let s = r_a / 6.78; // scale the (10,10) design with the tube radius
+    let d = |d_design: f64| d_design + 2.0 * (r_a - DESIGN_RADIUS_A);
     let mut v = Vec::new();
-    for d in [15.4, 15.8, 16.2, 16.6, 17.0, 17.5, 18.0, 19.0, 20.5, 22.5] {
-        v.push(SegmentConfig { distance_a: d * s, offset_a: 0.0, crossing_rad: 0.0 });
+    for d0 in [15.4, 15.8, 16.2, 16.6, 17.0, 17.5, 18.0, 19.0, 20.5, 22.5] {
+        v.push(SegmentConfig { distance_a: d(d0), offset_a: 0.0, crossing_rad: 0.0 });
     }
-    for d in [16.5, 17.0, 17.5, 18.5] {
+    for d0 in [16.5, 17.0, 17.5, 18.5] {
         for f in [0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0] {
-            v.push(SegmentConfig { distance_a: d * s, offset_a: f * t_a, crossing_rad: 0.0 });
+            v.push(SegmentConfig { distance_a: d(d0), offset_a: f * t_a, crossing_rad: 0.0 });
         }
     }
     // Coaxial, end to end (θ = 0): pins Θ(0°), which no side-by-side pair reaches.
     for gap in [3.2, 3.6, 4.2, 5.5] {
-        v.push(SegmentConfig { distance_a: 0.0, offset_a: t_a + gap * s, crossing_rad: 0.0 });
+        v.push(SegmentConfig { distance_a: 0.0, offset_a: t_a + gap, crossing_rad: 0.0 });
     }
     for g in [30f64, 60.0, 90.0] {
-        for d in [16.0, 16.6, 17.2, 18.0] {
-            v.push(SegmentConfig { distance_a: d * s, offset_a: 0.0, crossing_rad: g.to_radians() });
+        for d0 in [16.0, 16.6, 17.2, 18.0] {
+            v.push(SegmentConfig { distance_a: d(d0), offset_a: 0.0, crossing_rad: g.to_radians() });
         }
     }
     v
@@ -174,20 +181,39 @@ pub fn build_fit_data(lj: &LjParams, tube: &TubeGeometry, t: f64, d_at: f64) -> 
         .collect();
     let tube_tube: Vec<(f64, f64)> = [-0.7, -0.4, -0.2, 0.0, 0.2, 0.5, 1.0, 1.8]
         .iter()
-        .map(|&dd| {
-            let d = d_at + dd * r / 6.78;
-            (d, tube_tube_energy(lj, tube, d, 4))
-        })
+        .map(|&dd| (d_at + dd, tube_tube_energy(lj, tube, d_at + dd, 4)))
         .collect();
     FitData { segment_length_a: t, segments, tube_tube, seg_sigma: (0.01, 0.05), tt_sigma: 5e-4 }
 }
+
+/// Wall-to-wall gaps (Å) between which two parallel tubes' energy minimum
+/// is searched: the graphitic gap, about 3.4 Å, whatever the radius.
+pub const GAP_BRACKET_A: (f64, f64) = (1.0, 7.0);
 
 /// Segment configurations more repulsive than this (eV) are not fitted.
 pub const MAX_FIT_ENERGY_EV: f64 = 3.0;
 
 fn law_entry(p: &AnisoVdwParams, t_a: f64, r_a: f64) -> TubeTubeEntry {
-    let (d, e) = golden_min(&|d| law_tube_tube(p, d, t_a), 2.2 * r_a, 3.0 * r_a, 1e-5);
+    let (d, e) =
+        golden_min(&|d| law_tube_tube(p, d, t_a), 2.0 * r_a + GAP_BRACKET_A.0, 2.0 * r_a + GAP_BRACKET_A.1, 1e-5);
     TubeTubeEntry { d_eq_a: d, e_min_ev_per_a: e }
+}
+
+/// The fit's start for a tube of radius `r_a` (Å): the published (10,10)
+/// set with V kept the same function of the wall gap R·D, so the well sits
+/// at the same gap in Å (A and B scale as (R₀/R)^α and (R₀/R)^β, the core
+/// gap as R₀/R), and the taper and cutoff at 6R and 8R.
+pub fn start_params(paper: &AnisoVdwParams, r_a: f64) -> AnisoVdwParams {
+    let k = paper.radius_a / r_a;
+    AnisoVdwParams {
+        a: paper.a * k.powf(paper.alpha),
+        b: paper.b * k.powf(paper.beta),
+        core_d: paper.core_d * k,
+        radius_a: r_a,
+        taper_start_a: 6.0 * r_a,
+        cutoff_a: 8.0 * r_a,
+        ..*paper
+    }
 }
 
 /// Runs the calibration.
@@ -203,14 +229,23 @@ pub fn run(inputs: &CalibInputs) -> Result<CalibReport, CalibError> {
     let r = tube.radius_a;
     let t = segment.length_a;
 
-    let (d_at, e_at) = golden_min(&|d| tube_tube_energy(&inputs.lj, &tube, d, 4), 2.1 * r, 3.0 * r, 1e-4);
+    let (d_at, e_at) = golden_min(
+        &|d| tube_tube_energy(&inputs.lj, &tube, d, 4),
+        2.0 * r + GAP_BRACKET_A.0,
+        2.0 * r + GAP_BRACKET_A.1,
+        1e-4,
+    );
     let nu = tube.atoms_per_length / (std::f64::consts::TAU * r);
-    let (d_co, e_co) = golden_min(&|d| continuum_tube_tube(&inputs.lj, r, nu, d, 256), 2.1 * r, 3.0 * r, 1e-4);
+    let (d_co, e_co) = golden_min(
+        &|d| continuum_tube_tube(&inputs.lj, r, nu, d, 256),
+        2.0 * r + GAP_BRACKET_A.0,
+        2.0 * r + GAP_BRACKET_A.1,
+        1e-4,
+    );
     let paper = AnisoVdwParams::default();
     let tt_paper = law_entry(&paper, paper.radius_a * 2.0, paper.radius_a);
 
-    // The law for this tube starts from the paper set, scaled to its radius.
-    let start = AnisoVdwParams { radius_a: r, taper_start_a: 6.0 * r, cutoff_a: 8.0 * r, ..paper };
+    let start = start_params(&paper, r);
     let (fit_report, fit_data, tt_fitted) = if inputs.fit {
         let data = build_fit_data(&inputs.lj, &tube, t, d_at);
         let rep = calibrate(&start, &data, d_at)?;

@@ -177,19 +177,35 @@ fn fit_rejects_undetermined_parameters() {
 #[test]
 fn default_calibration_meets_the_targets() {
     let rep = run(&CalibInputs::default()).unwrap();
-    let at = rep.tt_atomistic;
-    let fit = rep.tt_fitted.unwrap();
-    let paper = rep.tt_paper;
-    println!("atomistic {at:?}\npaper {paper:?}\nfitted {fit:?}\n({:.2} s)", rep.wall_seconds);
-    assert!((fit.d_eq_a - at.d_eq_a).abs() / at.d_eq_a < 0.005);
-    assert!((fit.e_min_ev_per_a - at.e_min_ev_per_a).abs() / at.e_min_ev_per_a.abs() < 0.05);
+    let (at, paper) = (rep.tt_atomistic, rep.tt_paper);
+    println!("atomistic {at:?}\npaper {paper:?}\n({:.2} s)", rep.wall_seconds);
+    fitted_law_meets_the_targets(&rep);
     // The paper set binds about twice as strongly as this LJ reference.
     let ratio = paper.e_min_ev_per_a / at.e_min_ev_per_a;
     assert!(ratio > 1.8 && ratio < 2.2, "paper/atomistic adhesion {ratio}");
-    // The fitted Θ stays positive for every angle.
-    let c = rep.fit.unwrap().report.params.c;
+}
+
+/// The fitted law reproduces the atomistic tube–tube distance within 0.5 %
+/// and adhesion within 5 %, and its Θ stays positive at every angle.
+fn fitted_law_meets_the_targets(rep: &cnt_calib::CalibReport) {
+    let (at, fit) = (rep.tt_atomistic, rep.tt_fitted.unwrap());
+    let (n, m) = (rep.inputs.chirality.n, rep.inputs.chirality.m);
+    println!("({n},{m}) atomistic {at:?}, fitted {fit:?}");
+    assert!((fit.d_eq_a - at.d_eq_a).abs() / at.d_eq_a < 0.005, "({n},{m}) distance");
+    assert!((fit.e_min_ev_per_a - at.e_min_ev_per_a).abs() / at.e_min_ev_per_a.abs() < 0.05, "({n},{m}) energy");
+    let c = rep.fit.as_ref().unwrap().report.params.c;
     for k in 0..=100 {
         let (th, _) = dem_contacts::vdw_aniso::theta_norm(&c, k as f64 / 100.0);
-        assert!(th > 0.5, "Θ({}) = {th}", k as f64 / 100.0);
+        assert!(th > 0.5, "({n},{m}) Θ({}) = {th}", k as f64 / 100.0);
+    }
+    assert_eq!(rep.model.tube_spacing_a, Some(fit.d_eq_a));
+}
+
+#[test]
+fn calibration_fits_thin_and_thick_tubes() {
+    // Radii 5.4 to 16.9 Å: the design samples the same wall gaps for each.
+    for (n, m) in [(8, 8), (11, 11), (14, 14), (17, 0), (12, 6), (20, 20), (25, 25)] {
+        let inputs = CalibInputs { chirality: Chirality { n, m }, ..CalibInputs::default() };
+        fitted_law_meets_the_targets(&run(&inputs).unwrap_or_else(|e| panic!("({n},{m}): {e}")));
     }
 }
