@@ -6,7 +6,6 @@ use std::path::Path;
 
 use bundle_test::config::VdwChoice;
 use bundle_test::pullout::Pullout;
-use bundle_test::run::nn;
 use bundle_test::svg::{line_plot, line_plot_with, Markers, Series, Thin};
 use bundle_test::RunConfig;
 
@@ -167,7 +166,7 @@ fn figures(out: &Path, done: &[Done], pulls: &[Pullout], paper: &[[f64; 4]]) -> 
         }
     }
     let in_nn: Vec<Vec<(f64, f64)>> =
-        pulls.iter().map(|p| p.samples.iter().map(|&(u, f)| (u, nn(f))).collect()).collect();
+        pulls.iter().map(|p| p.samples.iter().map(|s| (s.displacement_a, s.force_nn)).collect()).collect();
     let pull_series: Vec<Series> =
         pulls.iter().zip(&in_nn).map(|(p, pts)| Series { label: law_name(p), points: pts }).collect();
     write(
@@ -286,8 +285,8 @@ fn pullout_section(r: &mut String, pulls: &[Pullout]) {
             r,
             "- {}: mean drag {:.3} nN, peak-to-peak {:.3} nN over the second half",
             law_name(p),
-            nn(p.mean_force_ev_per_a),
-            nn(p.force_span_ev_per_a)
+            p.mean_force_nn,
+            p.force_span_nn
         );
     }
 }

@@ -1,6 +1,7 @@
 //! Run configuration: every model and protocol parameter, TOML-settable,
 //! validated with errors that name the key and the allowed range.
 
+use cnt_calib::params::ModelParams;
 use dem_core::limits::{check_tree, Limit};
 use serde::{Deserialize, Serialize};
 
@@ -385,6 +386,19 @@ fn unknown_key(key: &str) -> ConfigError {
     }
 }
 
+/// Whether the TOML `text` sets the dotted `key` (for example
+/// `bundle.spacing_a`); false for text that does not parse.
+pub fn sets_key(text: &str, key: &str) -> bool {
+    let Ok(mut v) = toml::from_str::<toml::Value>(text) else { return false };
+    for part in key.split('.') {
+        match v.get(part) {
+            Some(next) => v = next.clone(),
+            None => return false,
+        }
+    }
+    true
+}
+
 impl RunConfig {
     /// The paper's bundle and protocol.
     pub fn paper() -> Self {
@@ -425,6 +439,27 @@ impl RunConfig {
             "small" => Ok(Self::small()),
             other => Err(err("--preset", format!("'{other}' is not one of paper, small"))),
         }
+    }
+
+    /// Takes from a calibrated parameter file what the config file
+    /// `config_text` leaves unset: the row spacing (`tube_spacing_a`), and
+    /// the fitted vdW set when the published one is for another tube.
+    /// Returns one note per key taken, for the user.
+    pub fn adopt_from_params(&mut self, params: &ModelParams, config_text: &str) -> Vec<String> {
+        let mut notes = Vec::new();
+        if let (false, Some(d)) = (sets_key(config_text, "bundle.spacing_a"), params.tube_spacing_a) {
+            self.bundle.spacing_a = d;
+            notes.push(format!("bundle.spacing_a = {d:.4} Å from the parameter file's tube_spacing_a"));
+        }
+        let other_tube = (params.vdw_paper.radius_a - params.segment.radius_a).abs() > 1e-3 * params.segment.radius_a;
+        if other_tube && params.vdw_fitted.is_some() && !sets_key(config_text, "model.vdw") {
+            self.model.vdw = VdwChoice::Fitted;
+            notes.push(format!(
+                "model.vdw = \"fitted\": the published set is for radius {} Å, this tube's is {:.3} Å",
+                params.vdw_paper.radius_a, params.segment.radius_a
+            ));
+        }
+        notes
     }
 
     /// Parses TOML on top of `base`: keys present override it; unknown keys are errors.

@@ -44,7 +44,8 @@ struct ModelArgs {
     /// TOML overriding any key of the preset (`bundle-test config` prints them all).
     #[arg(long, value_name = "FILE", help_heading = "Model")]
     config: Option<PathBuf>,
-    /// Model parameters written by `cnt-calib --out` [default: the paper's values].
+    /// Model parameters written by `cnt-calib --out` [default: the paper's values]; their
+    /// `tube_spacing_a` sets `bundle.spacing_a` unless the config file sets it.
     #[arg(long, value_name = "FILE", help_heading = "Model")]
     params: Option<PathBuf>,
 }
@@ -152,8 +153,9 @@ fn distance(v: &str) -> Result<f64, String> {
 /// The preset, overridden by the config file, validated.
 fn model(m: &ModelArgs) -> Result<(RunConfig, ModelParams), String> {
     let mut cfg = RunConfig::preset(&m.preset).map_err(|e| e.to_string())?;
+    let mut text = String::new();
     if let Some(path) = &m.config {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("--config {}: {e}", path.display()))?;
+        text = std::fs::read_to_string(path).map_err(|e| format!("--config {}: {e}", path.display()))?;
         cfg = RunConfig::from_toml_over(&cfg, &text).map_err(|e| format!("{}: {e}", path.display()))?;
         cfg.validate().map_err(|e| format!("{}: {e}", path.display()))?;
     }
@@ -161,6 +163,9 @@ fn model(m: &ModelArgs) -> Result<(RunConfig, ModelParams), String> {
         Some(p) => ModelParams::read(p).map_err(|e| format!("--params: {e}"))?,
         None => ModelParams::paper_defaults(),
     };
+    for note in cfg.adopt_from_params(&params, &text) {
+        eprintln!("bundle-test: {note}");
+    }
     Ok((cfg, params))
 }
 
@@ -225,8 +230,7 @@ fn pullout(a: &PulloutArgs) -> Result<(), String> {
     let p =
         bundle_test::pullout::pullout(&cfg, &params, law, a.segments, speed, distance).map_err(|e| e.to_string())?;
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let nn = bundle_test::run::nn;
-    let curve: Vec<(f64, f64)> = p.samples.iter().map(|&(u, force)| (u, nn(force))).collect();
+    let curve: Vec<(f64, f64)> = p.samples.iter().map(|s| (s.displacement_a, s.force_nn)).collect();
     let csv: String = std::iter::once("displacement_A,force_nN\n".to_string())
         .chain(curve.iter().map(|(u, f)| format!("{u:.4},{f:.6}\n")))
         .collect();
@@ -241,8 +245,8 @@ fn pullout(a: &PulloutArgs) -> Result<(), String> {
         "bundle-test pullout ({} vdW, {}-segment tube, {distance} Å at {speed} Å/fs): mean drag {:.3} nN, peak-to-peak {:.3} nN over the second half\n  results in {}",
         a.law,
         a.segments,
-        nn(p.mean_force_ev_per_a),
-        nn(p.force_span_ev_per_a),
+        p.mean_force_nn,
+        p.force_span_nn,
         out.display()
     );
     Ok(())

@@ -84,12 +84,15 @@ impl Progress {
     fn line(&self, t: &TensileTest, frac: f64) -> String {
         let step = t.bundle.sim.step;
         let rate = self.started.elapsed().as_secs_f64() / (step - self.first_step).max(1) as f64;
-        let eta = rate * self.total_steps.saturating_sub(step) as f64;
+        // The estimate is made before relaxation shortens the bundle; a
+        // run may need a few more steps to reach its final strain.
+        let total = self.total_steps.max(step);
+        let eta = rate * total.saturating_sub(step) as f64;
         let (e, s) = t.state.samples.last().map_or((0.0, 0.0), |s| (s.strain_percent, s.stress_gpa));
         format!(
             "{:>3}% step {step}/{} {:?} strain {e:.3} % stress {s:.3} GPa, {:.2} ms/step, ETA {}",
             (frac * 100.0) as i64,
-            self.total_steps,
+            total,
             t.state.stage,
             rate * 1e3,
             fmt_eta(eta)

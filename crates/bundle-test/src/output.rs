@@ -41,8 +41,8 @@ fn stress_strain_line(s: &Sample, load0: u64, dt_fs: f64) -> String {
         (s.step - load0) as f64 * dt_fs * 1e-3,
         s.strain_percent,
         s.stress_gpa,
-        nn(s.force_left_ev_per_a),
-        nn(s.force_right_ev_per_a),
+        s.force_left_nn,
+        s.force_right_nn,
         s.links_intact,
         s.links_broken
     )

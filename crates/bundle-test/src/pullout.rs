@@ -9,19 +9,33 @@ use dem_core::Dof;
 use serde::{Deserialize, Serialize};
 
 use crate::assembly::build;
-use crate::config::{ConfigError, RunConfig, Stagger, VdwChoice};
+use crate::config::{RunConfig, Stagger, VdwChoice};
+use crate::run::{nn, RunError};
 
-/// Force–displacement record of one pull-out.
+/// Force–displacement record of one pull-out, in report units.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Pullout {
     /// vdW law.
     pub law: VdwChoice,
-    /// (displacement Å, drag force eV/Å) samples.
-    pub samples: Vec<(f64, f64)>,
-    /// Mean force over the second half, eV/Å.
-    pub mean_force_ev_per_a: f64,
-    /// Peak-to-peak force over the second half, eV/Å.
-    pub force_span_ev_per_a: f64,
+    /// The drag force against the displacement, every 10 steps.
+    pub samples: Vec<PullSample>,
+    /// Mean force over the second half, nN.
+    #[serde(rename = "mean_force_nN")]
+    pub mean_force_nn: f64,
+    /// Peak-to-peak force over the second half, nN.
+    #[serde(rename = "force_span_nN")]
+    pub force_span_nn: f64,
+}
+
+/// One point of a pull-out curve.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+pub struct PullSample {
+    /// Displacement of the pulled tube, Å.
+    #[serde(rename = "displacement_A")]
+    pub displacement_a: f64,
+    /// Drag force on it, nN.
+    #[serde(rename = "force_nN")]
+    pub force_nn: f64,
 }
 
 /// Pulls the central tube of `segments` segments by `distance_a` (Å) at
@@ -33,7 +47,7 @@ pub fn pullout(
     segments: u32,
     speed_a_per_fs: f64,
     distance_a: f64,
-) -> Result<Pullout, ConfigError> {
+) -> Result<Pullout, RunError> {
     let mut cfg = base.clone();
     cfg.bundle.tubes_per_side = 2;
     cfg.bundle.tubes_per_row = 1;
@@ -52,9 +66,7 @@ pub fn pullout(
     let moving: Vec<usize> = (0..b.sim.elements.len()).filter(|&i| b.layout.row_of(i) == centre).collect();
     let sim = &mut b.sim;
     // Let the cross-section settle first.
-    for _ in 0..1000 {
-        let _ = sim.step();
-    }
+    sim.run(1000).map_err(|e| RunError::Diverged(format!("pull-out, settling: {e}")))?;
     let n = sim.elements.len();
     for i in 0..n {
         sim.elements.trans_dof[i][0] = Dof::Fixed;
@@ -70,17 +82,15 @@ pub fn pullout(
         for &i in &moving {
             sim.elements.trans_dof[i][0] = Dof::Driven(v);
         }
-        if sim.step().is_err() {
-            break;
-        }
+        sim.step().map_err(|e| RunError::Diverged(format!("pull-out, pulling: {e}")))?;
         if k % 10 == 0 {
             let x: f64 = moving.iter().map(|&i| sim.elements.pos[i].x).sum::<f64>() / moving.len() as f64;
             let f: f64 = moving.iter().map(|&i| sim.elements.reaction_force[i].x).sum();
-            samples.push((x - x0, f));
+            samples.push(PullSample { displacement_a: x - x0, force_nn: nn(f) });
         }
     }
-    let half: Vec<f64> = samples[samples.len() / 2..].iter().map(|s| s.1).collect();
+    let half: Vec<f64> = samples[samples.len() / 2..].iter().map(|s| s.force_nn).collect();
     let mean = half.iter().sum::<f64>() / half.len().max(1) as f64;
     let span = half.iter().cloned().fold(f64::MIN, f64::max) - half.iter().cloned().fold(f64::MAX, f64::min);
-    Ok(Pullout { law, samples, mean_force_ev_per_a: mean, force_span_ev_per_a: span })
+    Ok(Pullout { law, samples, mean_force_nn: mean, force_span_nn: span })
 }

@@ -36,7 +36,8 @@ pub enum Stage {
     Unload,
 }
 
-/// One stress–strain sample with the energy accounts (eV, changes since the start of loading).
+/// One stress–strain sample with the energy accounts (eV, changes since
+/// the start of loading), in report units; the serialised keys carry them.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Sample {
     /// Step number.
@@ -44,34 +45,49 @@ pub struct Sample {
     /// Nominal strain 2u/L, %.
     pub strain_percent: f64,
     /// Stress F/S, GPa.
+    #[serde(rename = "stress_GPa")]
     pub stress_gpa: f64,
-    /// Pull of the left grip (positive = tension), eV/Å.
-    pub force_left_ev_per_a: f64,
-    /// Pull of the right grip, eV/Å.
-    pub force_right_ev_per_a: f64,
+    /// Pull of the left grip (positive = tension), nN.
+    #[serde(rename = "force_left_nN")]
+    pub force_left_nn: f64,
+    /// Pull of the right grip, nN.
+    #[serde(rename = "force_right_nN")]
+    pub force_right_nn: f64,
     /// Intact cross-links.
+    #[serde(rename = "crosslinks_intact")]
     pub links_intact: usize,
     /// Broken cross-links.
+    #[serde(rename = "crosslinks_broken")]
     pub links_broken: usize,
     /// Δ strain energy of the tubes (all bond modes), eV.
+    #[serde(rename = "tube_strain_eV")]
     pub tube_strain_ev: f64,
     /// Δ cross-link energy, eV.
+    #[serde(rename = "crosslinks_eV")]
     pub crosslink_ev: f64,
     /// Δ vdW energy, eV.
+    #[serde(rename = "vdw_eV")]
     pub vdw_ev: f64,
     /// Δ end-contact energy, eV.
+    #[serde(rename = "end_contacts_eV")]
     pub end_contact_ev: f64,
     /// Δ kinetic energy, eV.
+    #[serde(rename = "kinetic_eV")]
     pub kinetic_ev: f64,
     /// Local-damping dissipation, eV.
+    #[serde(rename = "dissipated_local_eV")]
     pub dissipated_local_ev: f64,
     /// Viscous dissipation, eV.
+    #[serde(rename = "dissipated_viscous_eV")]
     pub dissipated_viscous_ev: f64,
     /// Energy of broken links, eV.
+    #[serde(rename = "released_eV")]
     pub released_ev: f64,
     /// External work of the grips, eV.
+    #[serde(rename = "external_work_eV")]
     pub external_work_ev: f64,
     /// Balance error, eV.
+    #[serde(rename = "balance_error_eV")]
     pub balance_error_ev: f64,
 }
 
@@ -79,14 +95,18 @@ pub struct Sample {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RelaxReport {
     /// Bundle length before, Å.
+    #[serde(rename = "length_before_A")]
     pub length_before_a: f64,
     /// Bundle length after, Å.
+    #[serde(rename = "length_after_A")]
     pub length_after_a: f64,
     /// Length change, %.
     pub length_change_percent: f64,
     /// Change of the tubes' strain energy per mass, kJ/kg.
+    #[serde(rename = "strain_energy_change_kJ_per_kg")]
     pub strain_energy_change_kj_per_kg: f64,
     /// Change of the total potential energy per mass, kJ/kg.
+    #[serde(rename = "potential_change_kJ_per_kg")]
     pub potential_change_kj_per_kg: f64,
 }
 
@@ -206,7 +226,7 @@ pub struct Summary {
     #[serde(default)]
     pub residual_strain_percent: Option<f64>,
     /// With unloading: the work per volume the loop took in, ∮σ dε, MJ/m³.
-    #[serde(default)]
+    #[serde(default, rename = "hysteresis_MJ_per_m3")]
     pub hysteresis_mj_per_m3: Option<f64>,
     /// Version of bundle-test that made it (empty in files older than the key).
     #[serde(default)]
@@ -484,8 +504,8 @@ impl TensileTest {
             step: b.sim.step,
             strain_percent: 100.0 * u / ld.length_a,
             stress_gpa: ev_per_a3_to_gpa(0.5 * (fr + fl) / l.stress_area_a2),
-            force_left_ev_per_a: fl,
-            force_right_ev_per_a: fr,
+            force_left_nn: nn(fl),
+            force_right_nn: nn(fr),
             links_intact: links.pairs().len(),
             links_broken: links.broken().len(),
             tube_strain_ev: e[0] - ld.energies[0],

@@ -65,6 +65,8 @@ fn small_run_writes_every_output() {
     ] {
         assert!(!v[k].is_null(), "summary.json lacks {k}");
     }
+    assert_unit_style(&v, "");
+    assert!(v["final_energy"]["force_left_nN"].as_f64().unwrap() > 0.0);
     let frames = std::fs::read_dir(out.join("vtk"))
         .unwrap()
         .filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().starts_with("elements_0"))
@@ -120,4 +122,61 @@ fn bad_input_names_the_problem_and_writes_nothing() {
     );
     expect_failure(&["tension", "--preset", "huge", "--out", o], &out, "--preset");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn another_chirality_runs_from_its_calibration_alone() {
+    // What `cnt-calib --chirality 14,14 --out params.toml` writes.
+    let inputs = cnt_calib::CalibInputs { chirality: cnt_calib::Chirality { n: 14, m: 14 }, ..Default::default() };
+    let model = cnt_calib::run(&inputs).unwrap().model;
+    let out = tmp("chirality");
+    let params = out.with_extension("params.toml");
+    model.write(&params).unwrap();
+    let o = bt(&["tension", "--preset", "small", "--params", params.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    // The run takes the spacing and the fitted vdW set from the file, and says so.
+    let d = model.tube_spacing_a.unwrap();
+    assert!(stderr.contains(&format!("bundle.spacing_a = {d:.4} Å")) && stderr.contains("model.vdw = \"fitted\""));
+    let used: toml::Value = toml::from_str(&std::fs::read_to_string(out.join("config.toml")).unwrap()).unwrap();
+    assert_eq!(used["bundle"]["spacing_a"].as_float(), Some(d));
+    assert_eq!(used["model"]["vdw"].as_str(), Some("fitted"));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let (e, s) = (v["E_GPa"].as_f64().unwrap(), v["sigma_c_GPa"].as_f64().unwrap());
+    assert!(e > 0.0 && s > 0.0 && v["energy_balance_max_rel_error"].as_f64().unwrap() < 0.01, "{v}");
+    // A config that sets the spacing keeps it.
+    let cfg = out.with_extension("toml");
+    std::fs::write(&cfg, format!("[bundle]\nspacing_a = {}\n", d + 0.5)).unwrap();
+    let o = bt(&[
+        "tension",
+        "--preset",
+        "small",
+        "--params",
+        params.to_str().unwrap(),
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--force",
+        "--quiet",
+    ]);
+    assert!(o.status.success() && !String::from_utf8_lossy(&o.stderr).contains("bundle.spacing_a ="));
+    let used: toml::Value = toml::from_str(&std::fs::read_to_string(out.join("config.toml")).unwrap()).unwrap();
+    assert_eq!(used["bundle"]["spacing_a"].as_float(), Some(d + 0.5));
+    for f in [&params, &cfg] {
+        std::fs::remove_file(f).ok();
+    }
+    std::fs::remove_dir_all(&out).ok();
+}
+
+/// Every key names its unit as the unit is written (`_GPa`, `_nN`, `_eV`,
+/// `_A`), never in the lower-case field style of the code.
+fn assert_unit_style(v: &serde_json::Value, path: &str) {
+    let Some(map) = v.as_object() else { return };
+    for (k, x) in map {
+        let lower = ["_gpa", "_ev", "_ev_per_a", "_nn", "_kj_per_kg", "_mj_per_m3", "_a", "_a2"];
+        assert!(!lower.iter().any(|u| k.ends_with(u)), "summary.json key {path}{k} is not in the unit style");
+        assert_unit_style(x, &format!("{path}{k}."));
+    }
 }
