@@ -12,6 +12,7 @@
 
 pub mod checkpoint;
 pub mod elements;
+pub mod exact;
 pub mod integrate;
 pub mod interaction;
 pub mod io;
@@ -29,7 +30,7 @@ pub use interaction::{
 };
 pub use ledger::Ledger;
 pub use neighbour::VerletList;
-pub use sim::{BondSetId, RotationScheme, SimError, Simulation, StepParams, MAX_CHUNK};
+pub use sim::{BondSetId, RotationScheme, SimError, Simulation, StepParams, BLOCK_ELEMENTS, MAX_CHUNK};
 
 /// 3-vector of f64; its unit is given where it is used.
 pub type Vec3 = nalgebra::Vector3<f64>;

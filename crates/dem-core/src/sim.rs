@@ -6,10 +6,15 @@
 //!    by RK4 over Δt;
 //! 2. **rebuild** the Verlet list if some element moved more than skin/2;
 //! 3. **evaluate** every pair law over the list and every bond list, in
-//!    fixed-size chunks on rayon; each chunk sums its forces into its own
-//!    block of per-element accumulators (one per element the chunk touches);
+//!    chunks on rayon: the pairs whose first element lies in one block of
+//!    [`BLOCK_ELEMENTS`] consecutive elements, and fixed-size runs of each
+//!    bond list; each chunk sums its forces into its own block of
+//!    per-element accumulators (one per element the chunk touches);
 //! 4. **reduce**: each element adds its accumulators in chunk order (a fixed
-//!    order, so any thread count gives identical bits);
+//!    order, so any thread count gives identical bits). Energies, work and
+//!    dissipation are summed over fixed element blocks and totalled exactly
+//!    ([`crate::exact`]): the totals do not depend on how the blocks are
+//!    shared out, between threads or between processes;
 //!    broken bonds are removed in ascending order and their energy booked;
 //! 5. **damp**: local damping F ← F − α|F|sign(v) per free component, using
 //!    the mid-step velocity v(t + Δt/2) and ω likewise;
@@ -29,6 +34,7 @@ use crate::integrate::{
     RotLanes, ROT_LANES,
 };
 use crate::interaction::{BondLaw, BondList, BondSet, Energies, ForceSums as Acc, PairLaw, PairOut, PairSink, RUN};
+use crate::exact::{add_energies_exact, energies_value, ExactEnergies, ExactSum};
 use crate::simd::{self, Isa};
 use crate::{checkpoint, io, Dof, Elements, Ledger, Quat, Vec3, VerletList, MAX_ENERGY_SLOTS};
 
@@ -167,6 +173,8 @@ struct ReductionPlan {
     slot_start: Vec<u32>,
     /// Accumulator indices per element, in block order.
     slots: Vec<u32>,
+    /// Starts of the pair-list chunks in the list, and its length at the end.
+    pair_starts: Vec<u32>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -186,11 +194,47 @@ struct Snapshot {
 /// block-local indices must fit in 16 bits.
 pub const MAX_CHUNK: usize = 32_768;
 
-/// Per-chunk sums of booked energies: (external work, local, interaction).
+/// Elements per block: the unit of the pair chunks and of the element
+/// loops' partial sums. Fixed, so every result is the same for any split of
+/// the blocks between threads or processes; a multiple of [`ROT_LANES`].
+pub const BLOCK_ELEMENTS: usize = 64;
+const _: () = assert!(BLOCK_ELEMENTS % ROT_LANES == 0);
+
+/// One block's sums of booked energies: (external work, local, interaction).
 type Flows = (f64, f64, f64);
 
 fn add_flows(a: Flows, b: Flows) -> Flows {
     (a.0 + b.0, a.1 + b.1, a.2 + b.2)
+}
+
+/// The exact total of per-block flows.
+fn total_flows(parts: Vec<Flows>) -> Flows {
+    let mut t = [ExactSum::ZERO; 3];
+    for p in parts {
+        t[0].add(p.0);
+        t[1].add(p.1);
+        t[2].add(p.2);
+    }
+    (t[0].value(), t[1].value(), t[2].value())
+}
+
+/// Starts of the pair list's chunks: a new chunk where the first element's
+/// block changes, and every [`MAX_CHUNK`] pairs within a block. The list is
+/// sorted by its first element, so a chunk depends on the pairs alone.
+fn pair_chunk_starts(pairs: &[(u32, u32)]) -> Vec<u32> {
+    let mut starts = Vec::with_capacity(pairs.len() / 1024 + 2);
+    let mut block = usize::MAX;
+    let mut start = 0usize;
+    for (k, &(i, _)) in pairs.iter().enumerate() {
+        let b = i as usize / BLOCK_ELEMENTS;
+        if b != block || k - start == MAX_CHUNK {
+            block = b;
+            start = k;
+            starts.push(k as u32);
+        }
+    }
+    starts.push(pairs.len() as u32);
+    starts
 }
 
 impl Simulation {
@@ -374,34 +418,37 @@ impl Simulation {
         plan.block_start.push(0);
         // Chunk boundaries restart at every interaction set so a chunk never
         // spans a pair list and a bond list.
-        let mut sets: Vec<&[(u32, u32)]> = vec![&self.neighbours.pairs];
-        sets.extend(self.bonds.iter().map(|b| b.pairs()));
+        let pair_list = &self.neighbours.pairs;
+        plan.pair_starts = pair_chunk_starts(pair_list);
+        let pair_chunks = plan.pair_starts.windows(2).map(|w| &pair_list[w[0] as usize..w[1] as usize]);
+        let mut chunks: Vec<&[(u32, u32)]> = pair_chunks.collect();
+        for b in &self.bonds {
+            chunks.extend(b.pairs().chunks(chunk));
+        }
         // Exact capacity: grown by doubling, the list could hold up to twice
         // its size for the whole run.
-        plan.local.reserve_exact(sets.iter().map(|s| s.len()).sum());
+        plan.local.reserve_exact(pair_list.len() + self.bonds.iter().map(|b| b.pairs().len()).sum::<usize>());
         let mut owners: Vec<u32> = Vec::new();
-        for set in sets {
-            for pairs in set.chunks(chunk) {
-                let b = (plan.block_start.len() - 1) as u32;
-                let base = *plan.block_start.last().unwrap_or(&0);
-                let mut count = 0u32;
-                let mut local = |e: u32, owners: &mut Vec<u32>| -> u16 {
-                    let e = e as usize;
-                    if block_of[e] != b {
-                        block_of[e] = b;
-                        local_of[e] = count;
-                        owners.push(e as u32);
-                        count += 1;
-                    }
-                    local_of[e] as u16 // < 2 × MAX_CHUNK = 65,536
-                };
-                for &(i, j) in pairs {
-                    let li = local(i, &mut owners);
-                    let lj = local(j, &mut owners);
-                    plan.local.push((li, lj));
+        for pairs in chunks {
+            let b = (plan.block_start.len() - 1) as u32;
+            let base = *plan.block_start.last().unwrap_or(&0);
+            let mut count = 0u32;
+            let mut local = |e: u32, owners: &mut Vec<u32>| -> u16 {
+                let e = e as usize;
+                if block_of[e] != b {
+                    block_of[e] = b;
+                    local_of[e] = count;
+                    owners.push(e as u32);
+                    count += 1;
                 }
-                plan.block_start.push(base + count);
+                local_of[e] as u16 // < 2 × MAX_CHUNK = 65,536
+            };
+            for &(i, j) in pairs {
+                let li = local(i, &mut owners);
+                let lj = local(j, &mut owners);
+                plan.local.push((li, lj));
             }
+            plan.block_start.push(base + count);
         }
         // Element → accumulator slots, in block order (a fixed order).
         let mut start = vec![0u32; n + 1];
@@ -429,8 +476,8 @@ impl Simulation {
     ///
     /// Every chunk of the pair list and of each bond list is one work item of
     /// a single parallel pass (one synchronisation instead of one per list,
-    /// and small bond lists no longer run alone on one thread). Partial
-    /// energies are then added in item order: pairs, then each bond list.
+    /// and small bond lists no longer run alone on one thread). A pair
+    /// chunk's energy and each bond's are then totalled exactly.
     fn compute_forces(&mut self) {
         if self.csr_dirty {
             self.rebuild_plan();
@@ -446,11 +493,17 @@ impl Simulation {
         let np = self.neighbours.pairs.len();
         let (pair_local, mut bond_local) = plan.local.split_at(np);
         let mut items: Vec<WorkItem> = Vec::with_capacity(plan.block_start.len());
-        items.extend(pair_local.chunks(chunk).enumerate().map(|(c, local)| WorkItem { set: None, c, local }));
+        items.extend(plan.pair_starts.windows(2).map(|w| WorkItem {
+            set: None,
+            start: w[0] as usize,
+            local: &pair_local[w[0] as usize..w[1] as usize],
+        }));
         for (s, set) in self.bonds.iter().enumerate() {
             let (mine, tail) = bond_local.split_at(set.pairs().len());
             bond_local = tail;
-            items.extend(mine.chunks(chunk).enumerate().map(|(c, local)| WorkItem { set: Some(s), c, local }));
+            items.extend(
+                mine.chunks(chunk).enumerate().map(|(c, local)| WorkItem { set: Some(s), start: c * chunk, local }),
+            );
         }
         // One accumulator block per item, handed out in order.
         let mut blocks: Vec<&mut [Acc]> = Vec::with_capacity(items.len());
@@ -466,25 +519,29 @@ impl Simulation {
         let partial: Vec<_> = blocks
             .into_par_iter()
             .zip(items)
-            .map(|(acc, WorkItem { set, c, local })| {
+            .map(|(acc, WorkItem { set, start, local })| {
                 acc.fill(Acc::default());
                 let (e, broken) = match set {
-                    None => (
-                        law.map_or([0.0; MAX_ENERGY_SLOTS], |law| {
-                            eval_pair_chunk(law, el, &pairs[c * chunk..c * chunk + local.len()], local, cut2, acc)
-                        }),
-                        Vec::new(),
-                    ),
-                    Some(s) => eval_bond_chunk(bonds[s].as_ref(), el, c * chunk, local, acc),
+                    None => {
+                        let mut e = ExactEnergies::default();
+                        if let Some(law) = law {
+                            let chunk_pairs = &pairs[start..start + local.len()];
+                            add_energies_exact(&mut e, &eval_pair_chunk(law, el, chunk_pairs, local, cut2, acc));
+                        }
+                        (e, Vec::new())
+                    }
+                    Some(s) => eval_bond_chunk(bonds[s].as_ref(), el, start, local, acc),
                 };
                 (set, e, broken)
             })
             .collect();
-        // Sum in item order; broken bonds grouped by set, ascending.
-        let mut energy: Energies = [0.0; MAX_ENERGY_SLOTS];
+        // Broken bonds grouped by set, ascending.
+        let mut energy = ExactEnergies::default();
         let mut broken_all: Vec<(usize, Vec<usize>, Vec<f64>)> = Vec::new();
         for (set, e, b) in partial {
-            add_energies(&mut energy, &e);
+            for (a, x) in energy.iter_mut().zip(&e) {
+                a.merge(x);
+            }
             let Some(s) = set.filter(|_| !b.is_empty()) else { continue };
             match broken_all.last_mut() {
                 Some((last, ks, es)) if *last == s => {
@@ -496,7 +553,7 @@ impl Simulation {
                 _ => broken_all.push((s, b.iter().map(|x| x.0).collect(), b.iter().map(|x| x.1).collect())),
             }
         }
-        self.ledger.potential = energy;
+        self.ledger.potential = energies_value(&energy);
         self.gather();
         for (s, ks, es) in broken_all {
             self.ledger.released += es.iter().sum::<f64>();
@@ -565,7 +622,7 @@ impl Simulation {
     fn kick(&mut self, h: f64, first: bool) {
         let dt = self.params.dt_fs;
         let split = self.params.rotation == RotationScheme::SplitRk4;
-        let chunk = self.chunk();
+        let chunk = BLOCK_ELEMENTS;
         let isa = self.isa;
         let el = &mut self.elements;
         let flows: Vec<Flows> = (
@@ -635,7 +692,7 @@ impl Simulation {
                 fl
             })
             .collect();
-        let sum = flows.into_iter().fold((0.0, 0.0, 0.0), add_flows);
+        let sum = total_flows(flows);
         self.ledger.external_work += sum.0;
         self.ledger.dissipated_local += sum.1;
         self.ledger.dissipated_interactions += sum.2;
@@ -643,7 +700,7 @@ impl Simulation {
 
     fn drift(&mut self, dt: f64) {
         let split = self.params.rotation == RotationScheme::SplitRk4;
-        let chunk = self.chunk();
+        let chunk = BLOCK_ELEMENTS;
         let isa = self.isa;
         let el = &mut self.elements;
         el.pos.par_iter_mut().zip(el.vel.par_iter()).for_each(|(x, v)| *x += v * dt);
@@ -688,26 +745,29 @@ impl Simulation {
                 fl
             })
             .collect();
-        let sum = flows.into_iter().fold((0.0, 0.0, 0.0), add_flows);
+        let sum = total_flows(flows);
         self.ledger.external_work += sum.0;
         self.ledger.dissipated_local += sum.1;
         self.ledger.dissipated_interactions += sum.2;
     }
 
     fn update_kinetic(&mut self) {
-        let chunk = self.chunk();
         let el = &self.elements;
         let parts: Vec<(f64, f64)> = (0..el.len())
             .collect::<Vec<_>>()
-            .par_chunks(chunk)
+            .par_chunks(BLOCK_ELEMENTS)
             .map(|ids| {
                 ids.iter()
                     .fold((0.0, 0.0), |acc, &i| (acc.0 + el.kinetic_translational(i), acc.1 + el.kinetic_rotational(i)))
             })
             .collect();
-        let (kt, kr) = parts.into_iter().fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
-        self.ledger.kinetic_translational = kt;
-        self.ledger.kinetic_rotational = kr;
+        let (mut kt, mut kr) = (ExactSum::ZERO, ExactSum::ZERO);
+        for (t, r) in parts {
+            kt.add(t);
+            kr.add(r);
+        }
+        self.ledger.kinetic_translational = kt.value();
+        self.ledger.kinetic_rotational = kr.value();
     }
 
     /// The full state (and the caller's `user` bytes) as a checksummed
@@ -773,7 +833,8 @@ impl Simulation {
 /// index `c` in that list and its interactions' block-local indices.
 struct WorkItem<'a> {
     set: Option<usize>,
-    c: usize,
+    /// Index in its list of the item's first interaction.
+    start: usize,
     local: &'a [(u16, u16)],
 }
 
@@ -795,15 +856,16 @@ fn eval_pair_chunk(
 
 /// One chunk of a bond list, bonds `k0..k0 + local.len()`: runs of RUN go to
 /// the law at once; each bond's energy stays separate until it is known not
-/// to break. Returns the chunk's energy and its breaking bonds with their energy.
+/// to break, and is then added exactly (a chunk may span processes).
+/// Returns the chunk's energy and its breaking bonds with their energy.
 fn eval_bond_chunk(
     set: &dyn BondSet,
     el: &Elements,
     k0: usize,
     local: &[(u16, u16)],
     acc: &mut [Acc],
-) -> (Energies, Vec<(usize, f64)>) {
-    let mut e = [0.0; MAX_ENERGY_SLOTS];
+) -> (ExactEnergies, Vec<(usize, f64)>) {
+    let mut e = ExactEnergies::default();
     let mut broken = Vec::new();
     let mut eb = [[0.0; MAX_ENERGY_SLOTS]; RUN];
     let mut outs = [(PairOut::ZERO, false); RUN];
@@ -816,7 +878,7 @@ fn eval_bond_chunk(
             if *is_broken {
                 broken.push((k1 + m, eb[m].iter().sum()));
             } else {
-                add_energies(&mut e, &eb[m]);
+                add_energies_exact(&mut e, &eb[m]);
                 acc[li as usize].add_i(out);
                 acc[lj as usize].add_j(out);
             }
@@ -844,9 +906,3 @@ fn sign(x: f64) -> f64 {
     }
 }
 
-#[inline]
-fn add_energies(a: &mut Energies, b: &Energies) {
-    for k in 0..MAX_ENERGY_SLOTS {
-        a[k] += b[k];
-    }
-}
