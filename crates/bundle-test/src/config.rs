@@ -432,12 +432,27 @@ impl RunConfig {
         }
     }
 
+    /// A fibre for scaling studies, built and loaded like the paper's
+    /// bundle: 271 tubes across (10 per side of the hexagon), rows of 8
+    /// tubes of 50 segments, 108,400 elements, 2.17 µm long. Its size is
+    /// set by the `bundle` keys of a config file.
+    pub fn fibre() -> Self {
+        Self {
+            bundle: BundleConfig { tubes_per_side: 10, tubes_per_row: 8, ..BundleConfig::default() },
+            ..Self::default()
+        }
+    }
+
+    /// The names [`RunConfig::preset`] knows.
+    pub const PRESETS: [&'static str; 3] = ["paper", "small", "fibre"];
+
     /// A preset by name.
     pub fn preset(name: &str) -> Result<Self, ConfigError> {
         match name {
             "paper" => Ok(Self::paper()),
             "small" => Ok(Self::small()),
-            other => Err(err("--preset", format!("'{other}' is not one of paper, small"))),
+            "fibre" => Ok(Self::fibre()),
+            other => Err(err("--preset", format!("'{other}' is not one of {}", Self::PRESETS.join(", ")))),
         }
     }
 
@@ -669,7 +684,7 @@ fn available_memory_bytes() -> Option<u64> {
 /// (grip layers against the row, durations in whole steps, the number of
 /// samples, the step count, memory) are in [`RunConfig::validate`].
 pub const CONFIG_LIMITS: &[Limit] = &[
-    Limit::closed("bundle.tubes_per_side", "", 2.0, 12.0),
+    Limit::closed("bundle.tubes_per_side", "", 2.0, 60.0),
     Limit::closed("bundle.tubes_per_row", "", 1.0, 1000.0),
     Limit::closed("bundle.segments_per_tube", "", 4.0, 10_000.0),
     Limit::closed("bundle.spacing_a", "Å", 5.0, 200.0),

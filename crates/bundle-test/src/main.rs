@@ -8,6 +8,7 @@ use bundle_test::output::{summary_table, write_results};
 use bundle_test::{RunConfig, RunError, TensileTest};
 use clap::{Args, Parser, Subcommand};
 use cnt_calib::ModelParams;
+use dem_core::domain::Comm;
 
 const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (commit ", env!("CNT_DEM_COMMIT"), ")");
 
@@ -28,7 +29,7 @@ enum Cmd {
     /// Print the whole configuration as a TOML file, every key commented with its unit and range.
     Config {
         /// Preset to print.
-        #[arg(long, value_name = "P", value_parser = ["paper", "small"], default_value = "paper")]
+        #[arg(long, value_name = "P", value_parser = RunConfig::PRESETS, default_value = "paper")]
         preset: String,
     },
     /// Pull the central tube of a 7-tube bundle and write the drag force against displacement.
@@ -38,8 +39,8 @@ enum Cmd {
 /// Where the model comes from.
 #[derive(Args)]
 struct ModelArgs {
-    /// Preset: paper (19 tubes x 4 x 50 segments) or small (7 tubes x 2 x 10).
-    #[arg(long, value_name = "P", value_parser = ["paper", "small"], default_value = "paper", help_heading = "Model")]
+    /// Preset: paper (19 tubes x 4 x 50 segments), small (7 tubes x 2 x 10) or fibre (271 tubes x 8 x 50).
+    #[arg(long, value_name = "P", value_parser = RunConfig::PRESETS, default_value = "paper", help_heading = "Model")]
     preset: String,
     /// TOML overriding any key of the preset (`bundle-test config` prints them all).
     #[arg(long, value_name = "FILE", help_heading = "Model")]
@@ -187,8 +188,9 @@ fn check_folder(out: &Path, force: bool) -> Result<(), String> {
     Ok(())
 }
 
-/// The test `tension` asks for, and its output folder.
-fn tension(a: &TensionArgs) -> Result<(RunConfig, ModelParams, PathBuf), String> {
+/// The test `tension` asks for, and its output folder (checked by the
+/// `lead` process, the one that writes).
+fn tension(a: &TensionArgs, lead: bool) -> Result<(RunConfig, ModelParams, PathBuf), String> {
     let (mut cfg, params) = model(&a.model)?;
     if let Some(g) = a.gamma {
         cfg.crosslinks.gamma = g;
@@ -200,7 +202,9 @@ fn tension(a: &TensionArgs) -> Result<(RunConfig, ModelParams, PathBuf), String>
     let out = a.run.out.clone().unwrap_or_else(|| {
         PathBuf::from(format!("runs/tension-{}-g{}-s{}", a.model.preset, cfg.crosslinks.gamma, cfg.crosslinks.seed))
     });
-    check_folder(&out, a.run.force)?;
+    if lead {
+        check_folder(&out, a.run.force)?;
+    }
     Ok((cfg, params, out))
 }
 
@@ -258,20 +262,57 @@ fn set_threads(n: Option<usize>) {
     }
 }
 
+/// A tensile test shared between the ranks of `comm` when there are
+/// several: rank 0 writes the outputs, the others only compute.
+fn tension_run(test: TensileTest, comm: Option<Box<dyn Comm>>, out: &Path, quiet: bool) -> Result<(), RunError> {
+    let mut test = test;
+    let lead = comm.as_ref().is_none_or(|c| c.rank() == 0);
+    if let Some(c) = comm {
+        test.decompose(c);
+    }
+    if lead {
+        finish(test.with_output(out)?, quiet)
+    } else {
+        test.run_with(&mut []).map(|_| ())
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let bad = |e: String| {
         eprintln!("bundle-test: {e}");
         ExitCode::from(2)
     };
+    // Under mpirun with several processes, each is one rank of the run.
+    #[cfg(feature = "mpi")]
+    let _universe;
+    #[cfg(feature = "mpi")]
+    let comm: Option<Box<dyn Comm>> = match dem_core::mpi_comm::init() {
+        Some((u, c)) => {
+            _universe = Some(u);
+            (c.size() > 1).then(|| Box::new(c) as Box<dyn Comm>)
+        }
+        None => {
+            _universe = None;
+            None
+        }
+    };
+    #[cfg(not(feature = "mpi"))]
+    let comm: Option<Box<dyn Comm>> = None;
+    let lead = comm.as_ref().is_none_or(|c| c.rank() == 0);
     let result = match &cli.cmd {
         Cmd::Tension(a) => {
-            let (cfg, params, out) = match tension(a) {
+            let (cfg, params, out) = match tension(a, lead) {
                 Ok(x) => x,
                 Err(e) => return bad(e),
             };
             set_threads(a.run.threads);
-            TensileTest::new(cfg, params).and_then(|t| t.with_output(&out)).and_then(|t| finish(t, a.run.quiet))
+            TensileTest::new(cfg, params).and_then(|t| tension_run(t, comm, &out, a.run.quiet || !lead))
+        }
+        Cmd::Resume(_) if comm.is_some() => {
+            return bad(
+                "resume runs on one process: start it without mpirun (it continues an MPI run's checkpoint too)".into(),
+            )
         }
         Cmd::Resume(a) => {
             set_threads(a.threads);

@@ -521,6 +521,15 @@ impl TensileTest {
         }
     }
 
+    /// Shares the run between the ranks of `comm` ([`dem_core::domain`]):
+    /// slabs along the bundle axis with equal numbers of element blocks.
+    /// Every rank must build the same test and call this; each then
+    /// steps its own part, and all hold the same samples and summary.
+    pub fn decompose(&mut self, comm: Box<dyn dem_core::domain::Comm>) {
+        let slabs = dem_core::domain::Slabs::balanced(&self.bundle.sim.elements.pos, 0, comm.size());
+        self.bundle.sim.decompose(comm, Box::new(slabs));
+    }
+
     /// Estimated total steps of the whole test.
     pub fn estimated_steps(&self) -> u64 {
         self.cfg.protocol.total_steps(self.bundle.layout.nominal_length_a)
@@ -554,6 +563,9 @@ impl TensileTest {
         }
         self.bundle.sim.step().map_err(|e| RunError::Diverged(e.to_string()))?;
         self.state.stage_step += 1;
+        if self.reads_state_now() {
+            self.bundle.sim.sync_view();
+        }
         let settling = matches!(self.state.stage, Stage::Relax | Stage::Equilibrate);
         if settling && self.bundle.sim.step.is_multiple_of(n.sample_every) {
             let e = energies(&self.bundle);
@@ -570,6 +582,33 @@ impl TensileTest {
             self.take_sample()?;
         }
         Ok(self.state.stage != Stage::Done)
+    }
+
+    /// Whether anything reads the elements' states after this step (a
+    /// sample, a trajectory frame, a checkpoint, a stage change): a
+    /// decomposed run then makes them current on every rank first. Every
+    /// rank answers the same, with or without output.
+    fn reads_state_now(&self) -> bool {
+        let n = self.cfg.protocol.steps();
+        let step = self.bundle.sim.step;
+        let every = |k: u64| k > 0 && step.is_multiple_of(k);
+        every(n.sample_every)
+            || self.state.stage_step.is_multiple_of(n.sample_every)
+            || every(n.vtk_every)
+            || every(n.checkpoint_every)
+            || self.transition_due()
+    }
+
+    /// Whether [`TensileTest::next_stage_if_due`] has a transition to make.
+    fn transition_due(&self) -> bool {
+        let n = self.cfg.protocol.steps();
+        let s = &self.state;
+        match s.stage {
+            Stage::Relax => (s.stage_step == 0 && s.relax_start.is_none()) || s.stage_step >= n.relax,
+            Stage::Equilibrate => s.stage_step >= n.equilibrate,
+            Stage::Ramp => s.stage_step >= n.ramp,
+            _ => false,
+        }
     }
 
     /// Makes the transition due before the next step, if any (recording
@@ -701,6 +740,9 @@ impl TensileTest {
         loop {
             let more = self.advance()?;
             self.state.wall_seconds = wall0 + t0.elapsed().as_secs_f64();
+            if !more {
+                self.bundle.sim.sync_view();
+            }
             for o in observers.iter_mut() {
                 o.after_step(self, !more)?;
             }

@@ -316,6 +316,8 @@ pub trait BondSet: Send + Sync {
     fn pairs(&self) -> &[(u32, u32)];
     /// Evaluates bonds `start..start + out.len()` as [`BondLaw::eval_many`] does.
     fn eval_range(&self, elements: &Elements, start: usize, energy: &mut [Energies], out: &mut [(PairOut, bool)]);
+    /// Evaluates the bonds at indices `ks` as [`BondLaw::eval_many`] does.
+    fn eval_indices(&self, elements: &Elements, ks: &[u32], energy: &mut [Energies], out: &mut [(PairOut, bool)]);
     /// Removes bonds at the given ascending indices and logs them as broken.
     fn remove(&mut self, ks: &[usize], energies_ev: &[f64], step: u64);
     /// Bonds broken so far.
@@ -386,6 +388,11 @@ impl<L: BondLaw> BondSet for BondList<L> {
     fn eval_range(&self, elements: &Elements, start: usize, energy: &mut [Energies], out: &mut [(PairOut, bool)]) {
         let r = start..start + out.len();
         self.law.eval_many(elements, &self.pairs[r.clone()], &self.states[r], energy, out);
+    }
+    fn eval_indices(&self, elements: &Elements, ks: &[u32], energy: &mut [Energies], out: &mut [(PairOut, bool)]) {
+        let pairs: Vec<(u32, u32)> = ks.iter().map(|&k| self.pairs[k as usize]).collect();
+        let states: Vec<L::State> = ks.iter().map(|&k| self.states[k as usize].clone()).collect();
+        self.law.eval_many(elements, &pairs, &states, energy, out);
     }
     fn remove(&mut self, ks: &[usize], energies_ev: &[f64], step: u64) {
         for (&k, &e) in ks.iter().zip(energies_ev) {

@@ -11,6 +11,7 @@
 //! from outside through [`PairLaw`] and [`BondLaw`].
 
 pub mod checkpoint;
+pub mod domain;
 pub mod elements;
 pub mod exact;
 pub mod integrate;
@@ -18,6 +19,8 @@ pub mod interaction;
 pub mod io;
 pub mod ledger;
 pub mod limits;
+#[cfg(feature = "mpi")]
+pub mod mpi_comm;
 pub mod neighbour;
 pub mod sim;
 pub mod simd;

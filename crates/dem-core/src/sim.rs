@@ -29,12 +29,13 @@ use std::marker::PhantomData;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::domain::Domain;
+use crate::exact::{add_energies_exact, energies_value, ExactEnergies, ExactSum};
 use crate::integrate::{
     all_free, kick_free_rotation_lanes, kick_rotation, kick_translation, rk4_free_rotation_lanes, rk4_rotation,
     RotLanes, ROT_LANES,
 };
 use crate::interaction::{BondLaw, BondList, BondSet, Energies, ForceSums as Acc, PairLaw, PairOut, PairSink, RUN};
-use crate::exact::{add_energies_exact, energies_value, ExactEnergies, ExactSum};
 use crate::simd::{self, Isa};
 use crate::{checkpoint, io, Dof, Elements, Ledger, Quat, Vec3, VerletList, MAX_ENERGY_SLOTS};
 
@@ -145,16 +146,18 @@ pub struct Simulation {
     /// Numerical parameters (read with [`Simulation::params`], changed with
     /// [`Simulation::set_params`] so the pair list follows).
     params: StepParams,
-    neighbours: VerletList,
+    pub(crate) neighbours: VerletList,
     /// Energy accounts.
     pub ledger: Ledger,
     /// Steps done.
     pub step: u64,
-    pair_law: Option<Box<dyn PairLaw>>,
-    bonds: Vec<Box<dyn BondSet>>,
+    pub(crate) pair_law: Option<Box<dyn PairLaw>>,
+    pub(crate) bonds: Vec<Box<dyn BondSet>>,
     initialized: bool,
     ledger_started: bool,
-    csr_dirty: bool,
+    pub(crate) csr_dirty: bool,
+    /// This rank's part when the run is decomposed ([`crate::domain`]).
+    pub(crate) domain: Option<Box<Domain>>,
     plan: ReductionPlan,
     acc: Vec<Acc>,
     /// Instruction set of the multi-lane rotation kernels (detected once).
@@ -175,6 +178,53 @@ struct ReductionPlan {
     slots: Vec<u32>,
     /// Starts of the pair-list chunks in the list, and its length at the end.
     pair_starts: Vec<u32>,
+    /// The bond lists' chunks, in set order.
+    bond_chunks: Vec<BondChunk>,
+}
+
+/// A chunk of a bond list: `len` bonds from `start`, or, when decomposed,
+/// the bonds `ks` of that run that touch this rank's elements.
+#[derive(Clone, Debug, Default)]
+struct BondChunk {
+    set: usize,
+    start: usize,
+    len: usize,
+    ks: Option<Vec<u32>>,
+}
+
+/// Gives each chunk its dense block of accumulators.
+#[derive(Default)]
+struct PlanBuilder {
+    plan: ReductionPlan,
+    block_of: Vec<u32>,
+    local_of: Vec<u32>,
+    owners: Vec<u32>,
+}
+
+impl PlanBuilder {
+    /// Adds one chunk of interactions.
+    fn chunk(&mut self, pairs: impl Iterator<Item = (u32, u32)>) {
+        let b = (self.plan.block_start.len() - 1) as u32;
+        let base = *self.plan.block_start.last().unwrap_or(&0);
+        let mut count = 0u32;
+        let (block_of, local_of, owners) = (&mut self.block_of, &mut self.local_of, &mut self.owners);
+        let mut local = |e: u32| -> u16 {
+            let e = e as usize;
+            if block_of[e] != b {
+                block_of[e] = b;
+                local_of[e] = count;
+                owners.push(e as u32);
+                count += 1;
+            }
+            local_of[e] as u16 // < 2 × MAX_CHUNK = 65,536
+        };
+        for (i, j) in pairs {
+            let li = local(i);
+            let lj = local(j);
+            self.plan.local.push((li, lj));
+        }
+        self.plan.block_start.push(base + count);
+    }
 }
 
 #[derive(Serialize, Deserialize)]
@@ -198,7 +248,7 @@ pub const MAX_CHUNK: usize = 32_768;
 /// loops' partial sums. Fixed, so every result is the same for any split of
 /// the blocks between threads or processes; a multiple of [`ROT_LANES`].
 pub const BLOCK_ELEMENTS: usize = 64;
-const _: () = assert!(BLOCK_ELEMENTS % ROT_LANES == 0);
+const _: () = assert!(BLOCK_ELEMENTS.is_multiple_of(ROT_LANES));
 
 /// One block's sums of booked energies: (external work, local, interaction).
 type Flows = (f64, f64, f64);
@@ -208,14 +258,31 @@ fn add_flows(a: Flows, b: Flows) -> Flows {
 }
 
 /// The exact total of per-block flows.
-fn total_flows(parts: Vec<Flows>) -> Flows {
+fn total_flows(parts: Vec<Flows>) -> ExactFlows {
     let mut t = [ExactSum::ZERO; 3];
     for p in parts {
         t[0].add(p.0);
         t[1].add(p.1);
         t[2].add(p.2);
     }
-    (t[0].value(), t[1].value(), t[2].value())
+    t
+}
+
+/// Exact totals of (external work, local, interaction dissipation), eV.
+pub(crate) type ExactFlows = [ExactSum; 3];
+
+/// What one step (or a refresh) books in the ledger, in booking order:
+/// this rank's exact parts of it when the run is decomposed.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct StepParts {
+    /// Work and dissipation of the kicks and the drift, in order.
+    pub(crate) flows: Vec<ExactFlows>,
+    /// Potential energy by slot.
+    pub(crate) energy: ExactEnergies,
+    /// Translational and rotational kinetic energy.
+    pub(crate) kinetic: [ExactSum; 2],
+    /// Bonds breaking now: (set, index, energy eV), ascending.
+    pub(crate) broken: Vec<(u32, u32, f64)>,
 }
 
 /// Starts of the pair list's chunks: a new chunk where the first element's
@@ -255,6 +322,7 @@ impl Simulation {
             plan: ReductionPlan::default(),
             acc: Vec::new(),
             isa: Isa::detect(),
+            domain: None,
         }
     }
 
@@ -343,9 +411,11 @@ impl Simulation {
         // Positions the grid cannot hold leave the list unbuilt; the next
         // step() then reports them.
         let _ = self.rebuild_if_needed();
-        self.compute_forces();
+        let mut parts = StepParts::default();
+        (parts.energy, parts.broken) = self.compute_forces();
         self.apply_local_damping();
-        self.update_kinetic();
+        parts.kinetic = self.update_kinetic();
+        self.book(parts);
         for e in self.elements.reaction_force.iter_mut().chain(self.elements.reaction_torque.iter_mut()) {
             *e = Vec3::zeros();
         }
@@ -370,13 +440,18 @@ impl Simulation {
             self.refresh();
         }
         let dt = self.params.dt_fs;
-        self.kick(0.5 * dt, true);
-        self.drift(dt);
+        let mut parts = StepParts::default();
+        parts.flows.push(self.kick(0.5 * dt, true));
+        parts.flows.push(self.drift(dt));
+        if self.domain.is_some() {
+            self.exchange_ghosts();
+        }
         self.rebuild_if_needed().map_err(|what| SimError::NonFinite { step: self.step + 1, what })?;
-        self.compute_forces();
+        (parts.energy, parts.broken) = self.compute_forces();
         self.apply_local_damping();
-        self.kick(0.5 * dt, false);
-        self.update_kinetic();
+        parts.flows.push(self.kick(0.5 * dt, false));
+        parts.kinetic = self.update_kinetic();
+        self.book(parts);
         self.step += 1;
         if !self.ledger.kinetic().is_finite() {
             return Err(SimError::NonFinite { step: self.step, what: "kinetic energy" });
@@ -391,65 +466,88 @@ impl Simulation {
     /// refuses positions the cell grid cannot hold (non-finite, or beyond
     /// 1e12 Å, where the grid's cell count would overflow).
     fn rebuild_if_needed(&mut self) -> Result<(), &'static str> {
-        if !self.neighbours.needs_rebuild(&self.elements.pos) {
+        let mut due = self.neighbours.needs_rebuild(&self.elements.pos);
+        let mut bad = due && !self.elements.pos.iter().all(|p| p.iter().all(|c| c.abs() < 1e12));
+        if let Some(d) = &self.domain {
+            // Every rank takes the same decision.
+            (due, bad) = (d.any(due), d.any(bad));
+        }
+        if !due {
             return Ok(());
         }
-        let el = &self.elements;
-        if !el.pos.iter().all(|p| p.iter().all(|c| c.abs() < 1e12)) {
+        if bad {
             return Err("an element position (non-finite or beyond 1e12 Å)");
         }
+        if self.domain.is_some() {
+            self.redistribute();
+        }
+        let el = &self.elements;
+        let local = self.domain.as_deref().map(|d| (&d.owned, &d.active));
+        // A rank lists the pairs that touch its own elements.
+        let here = |i: usize, j: usize| local.is_none_or(|(o, a)| a[i] && a[j] && (o[i] || o[j]));
         match self.pair_law.as_deref() {
-            Some(law) => self.neighbours.build(&el.pos, &|i, j| law.is_candidate(el, i, j)),
+            Some(law) => self.neighbours.build(&el.pos, &|i, j| here(i, j) && law.is_candidate(el, i, j)),
             None => self.neighbours.build(&el.pos, &|_, _| false),
         }
         self.csr_dirty = true;
         Ok(())
     }
 
+    /// Books a step's parts in the ledger (combined over the ranks first
+    /// when decomposed) and removes the bonds that broke.
+    fn book(&mut self, parts: StepParts) {
+        let parts = match &self.domain {
+            Some(d) => d.combine(&parts),
+            None => parts,
+        };
+        for f in &parts.flows {
+            self.ledger.external_work += f[0].value();
+            self.ledger.dissipated_local += f[1].value();
+            self.ledger.dissipated_interactions += f[2].value();
+        }
+        self.ledger.potential = energies_value(&parts.energy);
+        let mut k = 0;
+        while k < parts.broken.len() {
+            let set = parts.broken[k].0;
+            let run: Vec<_> = parts.broken[k..].iter().take_while(|b| b.0 == set).collect();
+            k += run.len();
+            let ks: Vec<usize> = run.iter().map(|b| b.1 as usize).collect();
+            let es: Vec<f64> = run.iter().map(|b| b.2).collect();
+            self.ledger.released += es.iter().sum::<f64>();
+            self.bonds[set as usize].remove(&ks, &es, self.step);
+            self.csr_dirty = true;
+        }
+        self.ledger.kinetic_translational = parts.kinetic[0].value();
+        self.ledger.kinetic_rotational = parts.kinetic[1].value();
+    }
+
     /// Cuts the interactions into fixed chunks and gives each chunk a dense
     /// block of accumulators for the elements it touches, so the evaluation
     /// writes into cache-sized blocks instead of one record per interaction.
     fn rebuild_plan(&mut self) {
-        let chunk = self.chunk();
         let n = self.elements.len();
-        let mut block_of = vec![u32::MAX; n];
-        let mut local_of = vec![0u32; n];
-        let mut plan = ReductionPlan::default();
-        plan.block_start.push(0);
+        let mut pb = PlanBuilder { block_of: vec![u32::MAX; n], local_of: vec![0u32; n], ..Default::default() };
+        pb.plan.block_start.push(0);
         // Chunk boundaries restart at every interaction set so a chunk never
         // spans a pair list and a bond list.
         let pair_list = &self.neighbours.pairs;
-        plan.pair_starts = pair_chunk_starts(pair_list);
-        let pair_chunks = plan.pair_starts.windows(2).map(|w| &pair_list[w[0] as usize..w[1] as usize]);
-        let mut chunks: Vec<&[(u32, u32)]> = pair_chunks.collect();
-        for b in &self.bonds {
-            chunks.extend(b.pairs().chunks(chunk));
-        }
+        pb.plan.pair_starts = pair_chunk_starts(pair_list);
+        let bond_chunks = self.bond_chunks();
         // Exact capacity: grown by doubling, the list could hold up to twice
         // its size for the whole run.
-        plan.local.reserve_exact(pair_list.len() + self.bonds.iter().map(|b| b.pairs().len()).sum::<usize>());
-        let mut owners: Vec<u32> = Vec::new();
-        for pairs in chunks {
-            let b = (plan.block_start.len() - 1) as u32;
-            let base = *plan.block_start.last().unwrap_or(&0);
-            let mut count = 0u32;
-            let mut local = |e: u32, owners: &mut Vec<u32>| -> u16 {
-                let e = e as usize;
-                if block_of[e] != b {
-                    block_of[e] = b;
-                    local_of[e] = count;
-                    owners.push(e as u32);
-                    count += 1;
-                }
-                local_of[e] as u16 // < 2 × MAX_CHUNK = 65,536
-            };
-            for &(i, j) in pairs {
-                let li = local(i, &mut owners);
-                let lj = local(j, &mut owners);
-                plan.local.push((li, lj));
-            }
-            plan.block_start.push(base + count);
+        pb.plan.local.reserve_exact(pair_list.len() + bond_chunks.iter().map(|c| c.len).sum::<usize>());
+        for w in pb.plan.pair_starts.clone().windows(2) {
+            pb.chunk(pair_list[w[0] as usize..w[1] as usize].iter().copied());
         }
+        for c in &bond_chunks {
+            let pairs = self.bonds[c.set].pairs();
+            match &c.ks {
+                None => pb.chunk(pairs[c.start..c.start + c.len].iter().copied()),
+                Some(ks) => pb.chunk(ks.iter().map(|&k| pairs[k as usize])),
+            }
+        }
+        pb.plan.bond_chunks = bond_chunks;
+        let (mut plan, owners) = (pb.plan, pb.owners);
         // Element → accumulator slots, in block order (a fixed order).
         let mut start = vec![0u32; n + 1];
         for &e in &owners {
@@ -472,38 +570,61 @@ impl Simulation {
         self.csr_dirty = false;
     }
 
-    /// Evaluates all interactions and reduces them onto the elements.
+    /// The bond lists cut into runs of `chunk` bonds; when decomposed, each
+    /// run keeps only the bonds that touch this rank's elements.
+    fn bond_chunks(&self) -> Vec<BondChunk> {
+        let chunk = self.chunk();
+        let owned = self.domain.as_deref().map(|d| &d.owned);
+        let mut out = Vec::new();
+        for (set, b) in self.bonds.iter().enumerate() {
+            let pairs = b.pairs();
+            for start in (0..pairs.len()).step_by(chunk) {
+                let len = chunk.min(pairs.len() - start);
+                let ks = owned.map(|o| {
+                    (start..start + len)
+                        .filter(|&k| o[pairs[k].0 as usize] || o[pairs[k].1 as usize])
+                        .map(|k| k as u32)
+                        .collect::<Vec<u32>>()
+                });
+                let len = ks.as_ref().map_or(len, |k| k.len());
+                out.push(BondChunk { set, start, len, ks });
+            }
+        }
+        out
+    }
+
+    /// Evaluates all interactions and reduces them onto the elements;
+    /// returns the energy and the bonds breaking now (set, index, energy).
     ///
     /// Every chunk of the pair list and of each bond list is one work item of
     /// a single parallel pass (one synchronisation instead of one per list,
     /// and small bond lists no longer run alone on one thread). A pair
-    /// chunk's energy and each bond's are then totalled exactly.
-    fn compute_forces(&mut self) {
+    /// chunk's energy and each bond's are totalled exactly; when decomposed,
+    /// a rank counts those whose first element is its own.
+    fn compute_forces(&mut self) -> (ExactEnergies, Vec<(u32, u32, f64)>) {
         if self.csr_dirty {
             self.rebuild_plan();
         }
-        let chunk = self.chunk();
         if let Some(law) = self.pair_law.as_deref_mut() {
             law.prepare(&self.elements);
         }
         let el = &self.elements;
         let cut2 = self.params.cutoff_a * self.params.cutoff_a;
         let plan = &self.plan;
+        let owned = self.domain.as_deref().map(|d| d.owned.as_slice());
         // Work items in block order; set None is the pair list.
         let np = self.neighbours.pairs.len();
         let (pair_local, mut bond_local) = plan.local.split_at(np);
         let mut items: Vec<WorkItem> = Vec::with_capacity(plan.block_start.len());
         items.extend(plan.pair_starts.windows(2).map(|w| WorkItem {
-            set: None,
+            bonds: None,
             start: w[0] as usize,
             local: &pair_local[w[0] as usize..w[1] as usize],
         }));
-        for (s, set) in self.bonds.iter().enumerate() {
-            let (mine, tail) = bond_local.split_at(set.pairs().len());
+        for c in &plan.bond_chunks {
+            let (mine, tail) = bond_local.split_at(c.len);
             bond_local = tail;
-            items.extend(
-                mine.chunks(chunk).enumerate().map(|(c, local)| WorkItem { set: Some(s), start: c * chunk, local }),
-            );
+            items.push(WorkItem { bonds: Some(c), start: c.start, local: mine });
         }
         // One accumulator block per item, handed out in order.
         let mut blocks: Vec<&mut [Acc]> = Vec::with_capacity(items.len());
@@ -519,47 +640,35 @@ impl Simulation {
         let partial: Vec<_> = blocks
             .into_par_iter()
             .zip(items)
-            .map(|(acc, WorkItem { set, start, local })| {
+            .map(|(acc, WorkItem { bonds: chunk, start, local })| {
                 acc.fill(Acc::default());
-                let (e, broken) = match set {
+                match chunk {
                     None => {
                         let mut e = ExactEnergies::default();
                         if let Some(law) = law {
                             let chunk_pairs = &pairs[start..start + local.len()];
-                            add_energies_exact(&mut e, &eval_pair_chunk(law, el, chunk_pairs, local, cut2, acc));
+                            let chunk_e = eval_pair_chunk(law, el, chunk_pairs, local, cut2, acc);
+                            let mine = chunk_pairs.first().is_none_or(|p| owned.is_none_or(|o| o[p.0 as usize]));
+                            if mine {
+                                add_energies_exact(&mut e, &chunk_e);
+                            }
                         }
                         (e, Vec::new())
                     }
-                    Some(s) => eval_bond_chunk(bonds[s].as_ref(), el, start, local, acc),
-                };
-                (set, e, broken)
+                    Some(c) => eval_bond_chunk(bonds[c.set].as_ref(), c, el, local, acc, owned),
+                }
             })
             .collect();
-        // Broken bonds grouped by set, ascending.
         let mut energy = ExactEnergies::default();
-        let mut broken_all: Vec<(usize, Vec<usize>, Vec<f64>)> = Vec::new();
-        for (set, e, b) in partial {
+        let mut broken: Vec<(u32, u32, f64)> = Vec::new();
+        for (e, b) in partial {
             for (a, x) in energy.iter_mut().zip(&e) {
                 a.merge(x);
             }
-            let Some(s) = set.filter(|_| !b.is_empty()) else { continue };
-            match broken_all.last_mut() {
-                Some((last, ks, es)) if *last == s => {
-                    for (k, eb) in b {
-                        ks.push(k);
-                        es.push(eb);
-                    }
-                }
-                _ => broken_all.push((s, b.iter().map(|x| x.0).collect(), b.iter().map(|x| x.1).collect())),
-            }
+            broken.extend(b);
         }
-        self.ledger.potential = energies_value(&energy);
         self.gather();
-        for (s, ks, es) in broken_all {
-            self.ledger.released += es.iter().sum::<f64>();
-            self.bonds[s].remove(&ks, &es, self.step);
-            self.csr_dirty = true;
-        }
+        (energy, broken)
     }
 
     fn gather(&mut self) {
@@ -619,11 +728,13 @@ impl Simulation {
             });
     }
 
-    fn kick(&mut self, h: f64, first: bool) {
+    /// Kicks this rank's blocks by `h`; returns their work and dissipation.
+    fn kick(&mut self, h: f64, first: bool) -> ExactFlows {
         let dt = self.params.dt_fs;
         let split = self.params.rotation == RotationScheme::SplitRk4;
         let chunk = BLOCK_ELEMENTS;
         let isa = self.isa;
+        let dom = self.domain.as_deref();
         let el = &mut self.elements;
         let flows: Vec<Flows> = (
             el.vel.par_chunks_mut(chunk),
@@ -635,6 +746,9 @@ impl Simulation {
             .enumerate()
             .map(|(c, (vs, ws, rfs, rts))| {
                 let mut fl: Flows = (0.0, 0.0, 0.0);
+                if dom.is_some_and(|d| !d.owns_block(c)) {
+                    return fl;
+                }
                 // New ω of the current block of ROT_LANES elements when all are free.
                 let mut block: Option<[[f64; ROT_LANES]; 3]> = None;
                 for m in 0..vs.len() {
@@ -692,23 +806,30 @@ impl Simulation {
                 fl
             })
             .collect();
-        let sum = total_flows(flows);
-        self.ledger.external_work += sum.0;
-        self.ledger.dissipated_local += sum.1;
-        self.ledger.dissipated_interactions += sum.2;
+        total_flows(flows)
     }
 
-    fn drift(&mut self, dt: f64) {
+    /// Drifts this rank's blocks by `dt`; returns the constraint work and
+    /// dissipation of the rotation.
+    fn drift(&mut self, dt: f64) -> ExactFlows {
         let split = self.params.rotation == RotationScheme::SplitRk4;
         let chunk = BLOCK_ELEMENTS;
         let isa = self.isa;
+        let dom = self.domain.as_deref();
         let el = &mut self.elements;
-        el.pos.par_iter_mut().zip(el.vel.par_iter()).for_each(|(x, v)| *x += v * dt);
+        el.pos.par_chunks_mut(chunk).zip(el.vel.par_chunks(chunk)).enumerate().for_each(|(c, (xs, vs))| {
+            if dom.is_none_or(|d| d.owns_block(c)) {
+                xs.iter_mut().zip(vs).for_each(|(x, v)| *x += v * dt);
+            }
+        });
         let flows: Vec<Flows> = (el.orient.par_chunks_mut(chunk), el.omega.par_chunks_mut(chunk))
             .into_par_iter()
             .enumerate()
             .map(|(c, (qs, ws))| {
                 let mut fl: Flows = (0.0, 0.0, 0.0);
+                if dom.is_some_and(|d| !d.owns_block(c)) {
+                    return fl;
+                }
                 let mut m = 0;
                 while m < qs.len() {
                     // Torque-free drift of ROT_LANES free elements at once
@@ -745,18 +866,21 @@ impl Simulation {
                 fl
             })
             .collect();
-        let sum = total_flows(flows);
-        self.ledger.external_work += sum.0;
-        self.ledger.dissipated_local += sum.1;
-        self.ledger.dissipated_interactions += sum.2;
+        total_flows(flows)
     }
 
-    fn update_kinetic(&mut self) {
+    /// Translational and rotational kinetic energy of this rank's blocks.
+    fn update_kinetic(&mut self) -> [ExactSum; 2] {
         let el = &self.elements;
+        let dom = self.domain.as_deref();
         let parts: Vec<(f64, f64)> = (0..el.len())
             .collect::<Vec<_>>()
             .par_chunks(BLOCK_ELEMENTS)
-            .map(|ids| {
+            .enumerate()
+            .map(|(c, ids)| {
+                if dom.is_some_and(|d| !d.owns_block(c)) {
+                    return (0.0, 0.0);
+                }
                 ids.iter()
                     .fold((0.0, 0.0), |acc, &i| (acc.0 + el.kinetic_translational(i), acc.1 + el.kinetic_rotational(i)))
             })
@@ -766,18 +890,23 @@ impl Simulation {
             kt.add(t);
             kr.add(r);
         }
-        self.ledger.kinetic_translational = kt.value();
-        self.ledger.kinetic_rotational = kr.value();
+        [kt, kr]
     }
 
     /// The full state (and the caller's `user` bytes) as a checksummed
     /// byte image: what [`Simulation::save_checkpoint`] writes to a file.
+    /// When decomposed, call [`Simulation::sync_view`] first (on every rank).
     pub fn state_bytes(&self, user: &[u8]) -> Result<Vec<u8>, String> {
         let bond_states = self.bonds.iter().map(|b| b.save_state()).collect::<Result<Vec<_>, _>>()?;
         let snap = Snapshot {
             elements: self.elements.clone(),
             params: self.params.clone(),
-            neighbours: self.neighbours.clone(),
+            // A rank's list holds only its pairs: a decomposed run's image
+            // leaves the list to be rebuilt by whoever resumes it.
+            neighbours: match self.domain {
+                Some(_) => VerletList::new(self.params.cutoff_a, self.params.skin_a),
+                None => self.neighbours.clone(),
+            },
             ledger: self.ledger.clone(),
             step: self.step,
             initialized: self.initialized,
@@ -832,7 +961,8 @@ impl Simulation {
 /// One chunk of the pair list (`set` None) or of bond list `set`: its
 /// index `c` in that list and its interactions' block-local indices.
 struct WorkItem<'a> {
-    set: Option<usize>,
+    /// None for a chunk of the pair list.
+    bonds: Option<&'a BondChunk>,
     /// Index in its list of the item's first interaction.
     start: usize,
     local: &'a [(u16, u16)],
@@ -854,31 +984,44 @@ fn eval_pair_chunk(
     e
 }
 
-/// One chunk of a bond list, bonds `k0..k0 + local.len()`: runs of RUN go to
-/// the law at once; each bond's energy stays separate until it is known not
-/// to break, and is then added exactly (a chunk may span processes).
-/// Returns the chunk's energy and its breaking bonds with their energy.
+/// One chunk of a bond list (`chunk`, with chunk-local indices `local`):
+/// runs of RUN go to the law at once; each bond's energy stays separate
+/// until it is known not to break, and is then added exactly (counted, when
+/// decomposed, by the rank of its first element). Returns the chunk's
+/// energy and its breaking bonds (set, index, energy).
 fn eval_bond_chunk(
     set: &dyn BondSet,
+    chunk: &BondChunk,
     el: &Elements,
-    k0: usize,
     local: &[(u16, u16)],
     acc: &mut [Acc],
-) -> (ExactEnergies, Vec<(usize, f64)>) {
+    owned: Option<&[bool]>,
+) -> (ExactEnergies, Vec<(u32, u32, f64)>) {
     let mut e = ExactEnergies::default();
     let mut broken = Vec::new();
     let mut eb = [[0.0; MAX_ENERGY_SLOTS]; RUN];
     let mut outs = [(PairOut::ZERO, false); RUN];
+    let pairs = set.pairs();
     for (r, run) in local.chunks(RUN).enumerate() {
-        let k1 = k0 + r * RUN;
         let (eb, outs) = (&mut eb[..run.len()], &mut outs[..run.len()]);
         eb.fill([0.0; MAX_ENERGY_SLOTS]);
-        set.eval_range(el, k1, eb, outs);
+        let ks: &[u32] = match &chunk.ks {
+            None => &[],
+            Some(ks) => &ks[r * RUN..r * RUN + run.len()],
+        };
+        if chunk.ks.is_none() {
+            set.eval_range(el, chunk.start + r * RUN, eb, outs);
+        } else {
+            set.eval_indices(el, ks, eb, outs);
+        }
         for (m, (&(li, lj), (out, is_broken))) in run.iter().zip(outs.iter()).enumerate() {
+            let k = if chunk.ks.is_none() { chunk.start + r * RUN + m } else { ks[m] as usize };
             if *is_broken {
-                broken.push((k1 + m, eb[m].iter().sum()));
+                broken.push((chunk.set as u32, k as u32, eb[m].iter().sum()));
             } else {
-                add_energies_exact(&mut e, &eb[m]);
+                if owned.is_none_or(|o| o[pairs[k].0 as usize]) {
+                    add_energies_exact(&mut e, &eb[m]);
+                }
                 acc[li as usize].add_i(out);
                 acc[lj as usize].add_j(out);
             }
@@ -905,4 +1048,3 @@ fn sign(x: f64) -> f64 {
         0.0
     }
 }
-

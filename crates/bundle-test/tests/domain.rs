@@ -1,0 +1,106 @@
+//! A bundle decomposed into slabs over 2 and 3 ranks (threads of this
+//! process) steps to the same bits as one undivided simulation, while it
+//! drifts along its axis (blocks change ranks) and its grips pull it apart
+//! fast enough that bonds break.
+
+use bundle_test::{build, RunConfig};
+use cnt_calib::ModelParams;
+use dem_core::domain::{Slabs, ThreadComm};
+use dem_core::{Dof, Simulation};
+
+fn pulled_bundle() -> Simulation {
+    let mut cfg = RunConfig::small();
+    cfg.bundle.tubes_per_side = 3;
+    cfg.crosslinks.gamma = 0.5;
+    let b = build(&cfg, &ModelParams::paper_defaults()).unwrap();
+    let mut sim = b.sim;
+    // A drift along the axis carries blocks across the slab boundaries.
+    for v in &mut sim.elements.vel {
+        v.x += 0.03;
+    }
+    for (ids, v) in [(&b.layout.grip_left, 0.03 - 0.01), (&b.layout.grip_right, 0.03 + 0.01)] {
+        for &g in ids {
+            sim.elements.trans_dof[g][0] = Dof::Driven(v);
+        }
+    }
+    sim
+}
+
+/// Bits of everything that evolves, after `steps`, in 4 stages.
+fn fingerprint(sim: &mut Simulation) -> Vec<u64> {
+    sim.sync_view();
+    let el = &sim.elements;
+    let mut v: Vec<u64> = Vec::new();
+    for e in 0..el.len() {
+        let q = el.orient[e].quaternion();
+        for x in el.pos[e].iter().chain(el.vel[e].iter()).chain(el.omega[e].iter()).chain(el.force[e].iter()) {
+            v.push(x.to_bits());
+        }
+        v.extend([q.w, q.i, q.j, q.k].map(f64::to_bits));
+        v.extend(el.reaction_force[e].iter().map(|x| x.to_bits()));
+    }
+    let l = &sim.ledger;
+    v.extend(l.potential.iter().map(|x| x.to_bits()));
+    for x in [
+        l.kinetic_translational,
+        l.kinetic_rotational,
+        l.external_work,
+        l.dissipated_local,
+        l.dissipated_interactions,
+        l.released,
+    ] {
+        v.push(x.to_bits());
+    }
+    for k in 0..sim.bond_set_count() {
+        v.push(sim.bond_set(k).pairs().len() as u64);
+    }
+    v
+}
+
+fn run_stages(sim: &mut Simulation) -> Vec<Vec<u64>> {
+    (0..4)
+        .map(|_| {
+            sim.run(600).unwrap();
+            fingerprint(sim)
+        })
+        .collect()
+}
+
+#[test]
+fn slabs_on_two_and_three_ranks_give_the_undivided_bits() {
+    let reference = run_stages(&mut pulled_bundle());
+    let broken = {
+        let mut s = pulled_bundle();
+        s.run(2400).unwrap();
+        (0..s.bond_set_count()).map(|k| s.bond_set(k).broken().len()).sum::<usize>()
+    };
+    assert!(broken > 0, "no bond broke: the test would not cover breaking");
+    for ranks in [1, 2, 3] {
+        let comms = ThreadComm::group(ranks);
+        let results: Vec<(Vec<Vec<u64>>, usize, bool)> = std::thread::scope(|s| {
+            let handles: Vec<_> = comms
+                .into_iter()
+                .map(|c| {
+                    s.spawn(move || {
+                        let mut sim = pulled_bundle();
+                        let slabs = Slabs::balanced(&sim.elements.pos, 0, ranks);
+                        sim.decompose(Box::new(c), Box::new(slabs));
+                        let before = sim.owned_blocks();
+                        let stages = run_stages(&mut sim);
+                        (stages, sim.neighbours().builds as usize, sim.owned_blocks() != before)
+                    })
+                })
+                .collect();
+            handles.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        if ranks > 1 {
+            assert!(results.iter().any(|r| r.2), "{ranks} ranks: no block changed rank");
+        }
+        for (r, (stages, builds, _)) in results.iter().enumerate() {
+            assert!(*builds > 1, "rank {r}: the list was never rebuilt");
+            for (k, (a, b)) in stages.iter().zip(&reference).enumerate() {
+                assert!(a == b, "{ranks} ranks, rank {r}: stage {k} differs from the undivided run");
+            }
+        }
+    }
+}

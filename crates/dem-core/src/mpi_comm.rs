@@ -1,0 +1,103 @@
+//! [`Comm`] over MPI (the `mpi` feature: rsmpi on the system's MPI library).
+
+use mpi::datatype::{Partition, PartitionMut};
+use mpi::environment::Universe;
+use mpi::topology::SimpleCommunicator;
+use mpi::traits::*;
+use mpi::Count;
+
+use crate::domain::Comm;
+
+/// The world communicator of an MPI run. It holds no handle: each call
+/// takes MPI's world communicator, so it may live in a simulation that
+/// rayon's workers share (only the stepping thread calls MPI; it is
+/// initialised with funnelled threading).
+pub struct MpiComm(());
+
+/// Initialises MPI; the universe must live until the end of the program
+/// (dropping it finalises MPI). None when MPI is already initialised.
+pub fn init() -> Option<(Universe, MpiComm)> {
+    let (universe, _) = mpi::initialize_with_threading(mpi::Threading::Funneled)?;
+    Some((universe, MpiComm(())))
+}
+
+fn world() -> SimpleCommunicator {
+    SimpleCommunicator::world()
+}
+
+fn displacements(counts: &[Count]) -> Vec<Count> {
+    counts
+        .iter()
+        .scan(0, |acc, &c| {
+            let d = *acc;
+            *acc += c;
+            Some(d)
+        })
+        .collect()
+}
+
+/// A buffer of `len` zero bytes whose pointer is a real allocation even
+/// when empty: an empty Vec<u8>'s dangling pointer is 0x1, which OpenMPI
+/// takes for MPI_IN_PLACE.
+fn buffer(len: usize) -> Vec<u8> {
+    let mut v = Vec::with_capacity(len.max(1));
+    v.resize(len, 0);
+    v
+}
+
+/// `data` in a buffer from [`buffer`].
+fn owned(data: &[u8]) -> Vec<u8> {
+    let mut v = buffer(0);
+    v.extend_from_slice(data);
+    v
+}
+
+fn split(buf: &[u8], counts: &[Count]) -> Vec<Vec<u8>> {
+    let mut at = 0;
+    counts
+        .iter()
+        .map(|&c| {
+            let v = buf[at..at + c as usize].to_vec();
+            at += c as usize;
+            v
+        })
+        .collect()
+}
+
+impl Comm for MpiComm {
+    fn rank(&self) -> usize {
+        world().rank() as usize
+    }
+
+    fn size(&self) -> usize {
+        world().size() as usize
+    }
+
+    fn all_gather(&self, data: &[u8]) -> Vec<Vec<u8>> {
+        let mut counts = vec![0 as Count; self.size()];
+        world().all_gather_into(&(data.len() as Count), &mut counts[..]);
+        let displs = displacements(&counts);
+        let mut buf = buffer(counts.iter().map(|&c| c as usize).sum());
+        let data = owned(data);
+        {
+            let mut part = PartitionMut::new(&mut buf[..], counts.clone(), &displs[..]);
+            world().all_gather_varcount_into(&data[..], &mut part);
+        }
+        split(&buf, &counts)
+    }
+
+    fn all_to_all(&self, data: Vec<Vec<u8>>) -> Vec<Vec<u8>> {
+        let send_counts: Vec<Count> = data.iter().map(|d| d.len() as Count).collect();
+        let mut recv_counts = vec![0 as Count; self.size()];
+        world().all_to_all_into(&send_counts[..], &mut recv_counts[..]);
+        let send: Vec<u8> = owned(&data.concat());
+        let (sd, rd) = (displacements(&send_counts), displacements(&recv_counts));
+        let mut buf = buffer(recv_counts.iter().map(|&c| c as usize).sum());
+        {
+            let spart = Partition::new(&send[..], send_counts, &sd[..]);
+            let mut rpart = PartitionMut::new(&mut buf[..], recv_counts.clone(), &rd[..]);
+            world().all_to_all_varcount_into(&spart, &mut rpart);
+        }
+        split(&buf, &recv_counts)
+    }
+}
