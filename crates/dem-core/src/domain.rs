@@ -247,6 +247,11 @@ impl Simulation {
         (0..blocks).filter(|&b| self.domain.as_ref().is_none_or(|d| d.owns_block(b))).collect()
     }
 
+    /// Ghosts held by this rank: other ranks' elements it keeps current.
+    pub fn ghost_count(&self) -> usize {
+        self.domain.as_ref().map_or(0, |d| d.recv.iter().map(Vec::len).sum())
+    }
+
     /// Rank and number of ranks (0 and 1 when not decomposed).
     pub fn rank(&self) -> (usize, usize) {
         self.domain.as_ref().map_or((0, 1), |d| (d.rank(), d.comm.size()))

@@ -21,6 +21,14 @@ pub fn init() -> Option<(Universe, MpiComm)> {
     Some((universe, MpiComm(())))
 }
 
+impl MpiComm {
+    /// Another handle on the world communicator (for a caller's own
+    /// collectives besides a simulation's).
+    pub fn world_comm() -> MpiComm {
+        MpiComm(())
+    }
+}
+
 fn world() -> SimpleCommunicator {
     SimpleCommunicator::world()
 }

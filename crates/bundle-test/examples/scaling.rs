@@ -1,0 +1,97 @@
+//! Scaling of a decomposed run under MPI:
+//!
+//! `mpirun -np R scaling PRESET STEPS [weak]`
+//!
+//! builds the preset (with `weak`, R times as many tubes per row, so each
+//! rank keeps the one-rank size), shares it between the R ranks in slabs
+//! along the axis, takes 50 steps to settle the lists, then times STEPS
+//! steps. Rank 0 prints, per rank: elements owned, ghosts, ms per step,
+//! ns per element-step, bytes sent per step and resident memory per
+//! element. Threads per rank: RAYON_NUM_THREADS.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+use bundle_test::{build, RunConfig};
+use cnt_calib::ModelParams;
+use dem_core::domain::{Comm, Slabs};
+use dem_core::mpi_comm::{init, MpiComm};
+
+/// Counts the bytes this rank sends.
+struct Counting {
+    inner: MpiComm,
+    sent: Arc<AtomicU64>,
+}
+
+impl Comm for Counting {
+    fn rank(&self) -> usize {
+        self.inner.rank()
+    }
+    fn size(&self) -> usize {
+        self.inner.size()
+    }
+    fn all_gather(&self, data: &[u8]) -> Vec<Vec<u8>> {
+        self.sent.fetch_add((data.len() * (self.size() - 1)) as u64, Ordering::Relaxed);
+        self.inner.all_gather(data)
+    }
+    fn all_to_all(&self, data: Vec<Vec<u8>>) -> Vec<Vec<u8>> {
+        let me = self.rank();
+        let n: usize = data.iter().enumerate().filter(|(r, _)| *r != me).map(|(_, d)| d.len()).sum();
+        self.sent.fetch_add(n as u64, Ordering::Relaxed);
+        self.inner.all_to_all(data)
+    }
+}
+
+fn rss_bytes() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| s.lines().find_map(|l| l.strip_prefix("VmRSS:")).map(|v| v.trim().to_string()))
+        .and_then(|v| v.trim_end_matches("kB").trim().parse::<f64>().ok())
+        .map_or(0.0, |kb| kb * 1024.0)
+}
+
+fn main() {
+    let (_universe, comm) = init().expect("MPI initialises once");
+    let args: Vec<String> = std::env::args().collect();
+    let preset = args.get(1).map_or("paper", |s| s.as_str());
+    let steps: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(200);
+    let weak = args.get(3).is_some_and(|s| s == "weak");
+    let (rank, ranks) = (comm.rank(), comm.size());
+    let mut cfg = RunConfig::preset(preset).expect("preset");
+    if weak {
+        cfg.bundle.tubes_per_row *= ranks as u32;
+    }
+    let mut b = build(&cfg, &ModelParams::paper_defaults()).expect("bundle");
+    let n = b.sim.elements.len();
+    let sent = Arc::new(AtomicU64::new(0));
+    let counting = Counting { inner: comm, sent: sent.clone() };
+    let slabs = Slabs::balanced(&b.sim.elements.pos, 0, ranks);
+    b.sim.decompose(Box::new(counting), Box::new(slabs));
+    b.sim.run(50).expect("settling steps");
+    let (s0, t0) = (sent.load(Ordering::Relaxed), Instant::now());
+    b.sim.run(steps).expect("timed steps");
+    let ms = t0.elapsed().as_secs_f64() * 1e3 / steps as f64;
+    let bytes = (sent.load(Ordering::Relaxed) - s0) as f64 / steps as f64;
+    let block = dem_core::BLOCK_ELEMENTS;
+    let owned = b.sim.owned_blocks().iter().map(|&k| (n - k * block).min(block)).sum::<usize>();
+    let row = format!(
+        "{rank} {ranks} {n} {owned} {} {ms:.3} {:.1} {bytes:.0} {:.0}",
+        b.sim.ghost_count(),
+        ms * 1e6 / owned as f64,
+        rss_bytes() / owned as f64
+    );
+    let world = MpiComm::world_comm();
+    let rows = world.all_gather(row.as_bytes());
+    if rank == 0 {
+        println!(
+            "# preset {preset}{}, {steps} steps, {} threads per rank",
+            if weak { " (weak: rows × ranks)" } else { "" },
+            rayon::current_num_threads()
+        );
+        println!("# rank ranks elements owned ghosts ms_per_step ns_per_element_step bytes_sent_per_step rss_B_per_owned_element");
+        for r in rows {
+            println!("{}", String::from_utf8_lossy(&r));
+        }
+    }
+}
