@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # A small tensile test on one process, then under mpirun on 1, 2 and 3
 # ranks: every result file must be the same bytes (summary.json apart from
-# its timing, command line and thread keys).
+# its timing, command line, thread and rank keys). Then a run on 2 ranks is
+# killed after a checkpoint and resumed on 3: the same bytes again.
 #   tests/mpi/compare.sh BUNDLE_TEST_BINARY_BUILT_WITH_MPI OUTPUT_FOLDER
 set -euo pipefail
 bin=$1
@@ -10,19 +11,40 @@ cfg=tests/viewers/run.toml
 mkdir -p "$out"
 export RAYON_NUM_THREADS=1
 "$bin" tension --preset small --config "$cfg" --out "$out/single" --force --quiet > /dev/null
-for np in 1 2 3; do
-    mpirun --allow-run-as-root --oversubscribe -x RAYON_NUM_THREADS -np "$np" \
-        "$bin" tension --preset small --config "$cfg" --out "$out/np$np" --force --quiet > /dev/null
-    (cd "$out/single" && find . -type f ! -name summary.json ! -name log.txt ! -name checkpoint.bin | sort) |
+mpi="mpirun --allow-run-as-root --oversubscribe -x RAYON_NUM_THREADS"
+
+# Every file of run $1 equals run $2's.
+same() {
+    (cd "$1" && find . -type f ! -name summary.json ! -name log.txt ! -name checkpoint.bin | sort) |
         while read -r f; do
-            cmp "$out/single/$f" "$out/np$np/$f"
+            cmp "$1/$f" "$2/$f"
         done
-    python3 - "$out/single/summary.json" "$out/np$np/summary.json" <<'PY'
+    python3 - "$1/summary.json" "$2/summary.json" <<'PY'
 import json, sys
 skip = {"wall_seconds", "ms_per_step", "inherited_wall_seconds", "command_line", "threads"}
 a, b = (json.load(open(p)) for p in sys.argv[1:])
 diff = [k for k in set(a) | set(b) if k not in skip and a.get(k) != b.get(k)]
 assert not diff, f"summary.json differs in {diff}"
 PY
+}
+
+for np in 1 2 3; do
+    $mpi -np "$np" "$bin" tension --preset small --config "$cfg" --out "$out/np$np" --force --quiet > /dev/null
+    same "$out/single" "$out/np$np"
     echo "mpirun -np $np: every result file equals the single-process run's"
 done
+
+# Kill and resume on another rank count.
+cfg=tests/mpi/resume.toml
+"$bin" tension --preset small --config "$cfg" --out "$out/whole" --force --quiet > /dev/null
+$mpi -np 2 "$bin" tension --preset small --config "$cfg" --out "$out/killed" --force --quiet > /dev/null &
+for _ in $(seq 600); do
+    [ -f "$out/killed/checkpoint.bin" ] && [ "$(wc -l < "$out/killed/stress_strain.csv" 2>/dev/null || echo 0)" -gt 40 ] && break
+    sleep 0.05
+done
+pkill -9 -f "$bin tension --preset small --config $cfg" || true
+wait || true
+[ ! -f "$out/killed/summary.json" ] || { echo "the run ended before it was killed"; exit 1; }
+$mpi -np 3 "$bin" resume "$out/killed" --quiet > /dev/null
+same "$out/whole" "$out/killed"
+echo "killed on 2 ranks, resumed on 3: every result file equals the uninterrupted run's"

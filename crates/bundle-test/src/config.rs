@@ -811,7 +811,9 @@ mod tests {
 
     #[test]
     fn the_commented_config_reads_back_to_itself() {
-        for cfg in [RunConfig::paper(), RunConfig::small()] {
+        for name in RunConfig::PRESETS {
+            let cfg = RunConfig::preset(name).unwrap();
+            cfg.validate().unwrap();
             let text = commented_toml(&cfg);
             assert!(text.contains("# Å; allowed 5 to 200\nspacing_a = 17.1\n"), "{text}");
             assert_eq!(RunConfig::from_toml_over(&RunConfig::default(), &text).unwrap(), cfg);

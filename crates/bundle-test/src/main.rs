@@ -263,17 +263,24 @@ fn set_threads(n: Option<usize>) {
 }
 
 /// A tensile test shared between the ranks of `comm` when there are
-/// several: rank 0 writes the outputs, the others only compute.
-fn tension_run(test: TensileTest, comm: Option<Box<dyn Comm>>, out: &Path, quiet: bool) -> Result<(), RunError> {
-    let mut test = test;
+/// several: rank 0 writes the outputs (to `out`, or the folder it resumes),
+/// the others only compute.
+fn share_and_run(
+    mut test: TensileTest,
+    comm: Option<Box<dyn Comm>>,
+    out: Option<&Path>,
+    quiet: bool,
+) -> Result<(), RunError> {
     let lead = comm.as_ref().is_none_or(|c| c.rank() == 0);
     if let Some(c) = comm {
         test.decompose(c);
     }
-    if lead {
-        finish(test.with_output(out)?, quiet)
-    } else {
-        test.run_with(&mut []).map(|_| ())
+    if !lead {
+        return test.run_with(&mut []).map(|_| ());
+    }
+    match out {
+        Some(out) => finish(test.with_output(out)?, quiet),
+        None => finish(test, quiet),
     }
 }
 
@@ -307,16 +314,11 @@ fn main() -> ExitCode {
                 Err(e) => return bad(e),
             };
             set_threads(a.run.threads);
-            TensileTest::new(cfg, params).and_then(|t| tension_run(t, comm, &out, a.run.quiet || !lead))
-        }
-        Cmd::Resume(_) if comm.is_some() => {
-            return bad(
-                "resume runs on one process: start it without mpirun (it continues an MPI run's checkpoint too)".into(),
-            )
+            TensileTest::new(cfg, params).and_then(|t| share_and_run(t, comm, Some(&out), a.run.quiet || !lead))
         }
         Cmd::Resume(a) => {
             set_threads(a.threads);
-            TensileTest::resume(&a.dir).and_then(|t| finish(t, a.quiet))
+            TensileTest::resume_as(&a.dir, lead).and_then(|t| share_and_run(t, comm, None, a.quiet || !lead))
         }
         Cmd::Config { preset } => {
             return match RunConfig::preset(preset) {

@@ -70,11 +70,12 @@ impl Progress {
             format!("resumed at step {}", t.bundle.sim.step)
         };
         let header = format!(
-            "bundle-test {}\ncommand: {}\nmachine: {}\nthreads: {}\nstarted: {} UTC, {start}\n",
+            "bundle-test {}\ncommand: {}\nmachine: {}\nthreads: {} per process, processes (MPI ranks): {}\nstarted: {} UTC, {start}\n",
             provenance::version_line(),
             provenance::command_line(),
             provenance::machine(),
             rayon::current_num_threads(),
+            t.bundle.sim.rank().1,
             utc_now()
         );
         append(&path, &header)?;

@@ -416,6 +416,12 @@ impl TensileTest {
     /// a checkpoint of another run: the configuration and parameters it was
     /// computed with must be the folder's, and the error names what differs.
     pub fn resume(dir: &Path) -> Result<Self, RunError> {
+        Self::resume_as(dir, true)
+    }
+
+    /// [`TensileTest::resume`] for one rank of an MPI run: the `lead`
+    /// (rank 0) takes the folder as its output; the others read it only.
+    pub fn resume_as(dir: &Path, lead: bool) -> Result<Self, RunError> {
         let read = |name: &str| {
             let p = dir.join(name);
             std::fs::read_to_string(&p).map_err(|e| RunError::Input(format!("{}: {e}", p.display())))
@@ -442,9 +448,11 @@ impl TensileTest {
             }
         }
         t.state = saved.state;
-        dem_core::io::remove_stale_temporaries(dir);
-        dem_core::io::remove_stale_temporaries(&dir.join("vtk"));
-        t.out_dir = Some(dir.to_path_buf());
+        if lead {
+            dem_core::io::remove_stale_temporaries(dir);
+            dem_core::io::remove_stale_temporaries(&dir.join("vtk"));
+            t.out_dir = Some(dir.to_path_buf());
+        }
         Ok(t)
     }
 

@@ -104,3 +104,67 @@ fn slabs_on_two_and_three_ranks_give_the_undivided_bits() {
         }
     }
 }
+
+/// `f` on every rank of a `ranks`-rank run of the pulled bundle (threads as
+/// ranks), `prepare` first on each rank's fresh simulation.
+fn on_ranks<T: Send>(
+    ranks: usize,
+    prepare: &(dyn Fn(&mut Simulation) + Sync),
+    f: &(dyn Fn(&mut Simulation) -> T + Sync),
+) -> Vec<T> {
+    let comms = ThreadComm::group(ranks);
+    std::thread::scope(|s| {
+        let handles: Vec<_> = comms
+            .into_iter()
+            .map(|c| {
+                s.spawn(move || {
+                    let mut sim = pulled_bundle();
+                    prepare(&mut sim);
+                    let slabs = Slabs::balanced(&sim.elements.pos, 0, ranks);
+                    sim.decompose(Box::new(c), Box::new(slabs));
+                    f(&mut sim)
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    })
+}
+
+#[test]
+fn a_checkpoint_of_two_ranks_resumes_on_one_or_three_with_the_same_bits() {
+    let reference = run_stages(&mut pulled_bundle());
+    let images = on_ranks(2, &|_| {}, &|sim| {
+        sim.run(1200).unwrap();
+        sim.sync_view();
+        sim.state_bytes(&[]).unwrap()
+    });
+    assert!(images.iter().all(|i| i == &images[0]), "the ranks' images differ");
+    let image = &images[0];
+    // One process.
+    let mut one = pulled_bundle();
+    one.restore_bytes(image).unwrap();
+    let stages: Vec<Vec<u64>> = (0..2)
+        .map(|_| {
+            one.run(600).unwrap();
+            fingerprint(&mut one)
+        })
+        .collect();
+    assert!(stages == reference[2..], "one process resumed differently");
+    // Three ranks, set up from the image's last rebuild.
+    let restore = |sim: &mut Simulation| {
+        sim.restore_bytes(image).unwrap();
+    };
+    for (r, stages) in on_ranks(3, &restore, &|sim| {
+        (0..2)
+            .map(|_| {
+                sim.run(600).unwrap();
+                fingerprint(sim)
+            })
+            .collect::<Vec<_>>()
+    })
+    .iter()
+    .enumerate()
+    {
+        assert!(stages == &reference[2..], "rank {r} of 3 resumed differently");
+    }
+}

@@ -218,13 +218,18 @@ impl Domain {
 
 impl Simulation {
     /// Makes this simulation one rank's part of a decomposed run: every rank
-    /// must call it on the same full state (built the same way), and then
-    /// step together. Each block goes to the rank `decomp` gives its
-    /// centroid; the ghosts are set up at the next step.
+    /// must call it on the same full state (built the same way, or restored
+    /// from the same checkpoint), and then step together. Each block goes
+    /// to the rank `decomp` gives its centroid. A simulation that has not
+    /// stepped sets up its ghosts at its first step; one that has (a
+    /// resumed run) takes the blocks and ghosts its last neighbour rebuild
+    /// would have given, so it continues with the same bits.
     pub fn decompose(&mut self, comm: Box<dyn Comm>, decomp: Box<dyn Decomposition>) {
+        let at = self.neighbours.reference_positions().to_vec();
+        let resumed = self.is_initialized() && at.len() == self.elements.len();
+        let pos = if resumed { at } else { self.elements.pos.clone() };
         let n = self.elements.len();
-        let block_owner: Vec<u32> =
-            block_centroids(&self.elements.pos).iter().map(|c| decomp.owner(c) as u32).collect();
+        let block_owner: Vec<u32> = block_centroids(&pos).iter().map(|c| decomp.owner(c) as u32).collect();
         let rank = comm.rank() as u32;
         let owned: Vec<bool> = (0..n).map(|e| block_owner[e / BLOCK_ELEMENTS] == rank).collect();
         let size = comm.size();
@@ -238,7 +243,12 @@ impl Simulation {
             recv: vec![Vec::new(); size],
             synced_step: None,
         }));
-        self.invalidate();
+        if resumed {
+            self.set_up_ghosts(&pos);
+            self.relist();
+        } else {
+            self.invalidate();
+        }
     }
 
     /// The blocks this rank owns (all when not decomposed).
@@ -266,16 +276,25 @@ impl Simulation {
             return;
         }
         let el = &mut self.elements;
+        // The positions of the last rebuild too, for a checkpoint.
+        let at = self.neighbours.reference_positions_mut();
+        let with_at = at.len() == el.len();
         let mut p = Packer::default();
         for e in (0..el.len()).filter(|&e| d.owned[e]) {
             p.u32(e as u32);
             pack_record(&mut p, el, e);
+            if with_at {
+                p.vec3(&at[e]);
+            }
         }
         for bytes in d.comm.all_gather(&p.0) {
             let mut u = Unpacker::new(&bytes);
             while !u.done() {
                 let e = u.u32() as usize;
                 unpack_record(&mut u, el, e);
+                if with_at {
+                    at[e] = u.vec3();
+                }
             }
         }
         d.synced_step = Some(self.step);
@@ -307,7 +326,6 @@ impl Simulation {
     /// made anew (elements within cutoff + skin of a rank's own, or bonded
     /// to one of them).
     pub(crate) fn redistribute(&mut self) {
-        let width = self.params().cutoff_a + self.params().skin_a;
         let Some(d) = self.domain.as_deref_mut() else { return };
         let el = &mut self.elements;
         let me = d.rank();
@@ -317,7 +335,17 @@ impl Simulation {
         for e in 0..el.len() {
             d.owned[e] = d.block_owner[e / BLOCK_ELEMENTS] as usize == me;
         }
-        let send = ghost_lists(d, &el.pos, &self.bonds, width);
+        let pos = el.pos.clone();
+        self.set_up_ghosts(&pos);
+    }
+
+    /// Makes the ghost lists for the elements at `pos` (Å) and sends each
+    /// rank its ghosts' present states.
+    fn set_up_ghosts(&mut self, pos: &[Vec3]) {
+        let width = self.params().cutoff_a + self.params().skin_a;
+        let Some(d) = self.domain.as_deref_mut() else { return };
+        let el = &mut self.elements;
+        let send = ghost_lists(d, pos, &self.bonds, width);
         let out: Vec<Vec<u8>> = send
             .iter()
             .map(|ids| {

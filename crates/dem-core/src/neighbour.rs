@@ -44,6 +44,22 @@ impl VerletList {
         self.max_displacement(pos) > 0.5 * self.skin
     }
 
+    /// Lists the pairs again at the positions of the last build (what a
+    /// checkpoint keeps instead of the list): the same list that build made
+    /// for the same `filter`.
+    pub fn relist_at_reference(&mut self, filter: &(dyn Fn(usize, usize) -> bool + Sync)) {
+        self.pairs = cell_list_pairs(&self.ref_pos, self.cutoff + self.skin, filter);
+    }
+
+    /// Positions at the last build, Å (empty before the first).
+    pub fn reference_positions(&self) -> &[Vec3] {
+        &self.ref_pos
+    }
+
+    pub(crate) fn reference_positions_mut(&mut self) -> &mut Vec<Vec3> {
+        &mut self.ref_pos
+    }
+
     /// Rebuilds from cell lists; `filter(i, j)` (i < j) admits candidates.
     pub fn build(&mut self, pos: &[Vec3], filter: &(dyn Fn(usize, usize) -> bool + Sync)) {
         self.pairs = cell_list_pairs(pos, self.cutoff + self.skin, filter);

@@ -493,6 +493,24 @@ impl Simulation {
         Ok(())
     }
 
+    /// Whether the simulation has evaluated its forces (stepped, refreshed or restored).
+    pub(crate) fn is_initialized(&self) -> bool {
+        self.initialized
+    }
+
+    /// Lists the pairs again as the last build did (after a restore, or
+    /// for a new decomposition of a running simulation).
+    pub(crate) fn relist(&mut self) {
+        let el = &self.elements;
+        let local = self.domain.as_deref().map(|d| (&d.owned, &d.active));
+        let here = |i: usize, j: usize| local.is_none_or(|(o, a)| a[i] && a[j] && (o[i] || o[j]));
+        match self.pair_law.as_deref() {
+            Some(law) => self.neighbours.relist_at_reference(&|i, j| here(i, j) && law.is_candidate(el, i, j)),
+            None => self.neighbours.relist_at_reference(&|_, _| false),
+        }
+        self.csr_dirty = true;
+    }
+
     /// Books a step's parts in the ledger (combined over the ranks first
     /// when decomposed) and removes the bonds that broke.
     fn book(&mut self, parts: StepParts) {
@@ -901,11 +919,12 @@ impl Simulation {
         let snap = Snapshot {
             elements: self.elements.clone(),
             params: self.params.clone(),
-            // A rank's list holds only its pairs: a decomposed run's image
-            // leaves the list to be rebuilt by whoever resumes it.
-            neighbours: match self.domain {
-                Some(_) => VerletList::new(self.params.cutoff_a, self.params.skin_a),
-                None => self.neighbours.clone(),
+            // The list itself is made again from the reference positions
+            // at restore (a rank's list holds only its own pairs).
+            neighbours: {
+                let mut list = self.neighbours.clone();
+                list.pairs.clear();
+                list
             },
             ledger: self.ledger.clone(),
             step: self.step,
@@ -938,7 +957,8 @@ impl Simulation {
         self.step = snap.step;
         self.initialized = snap.initialized;
         self.ledger_started = snap.ledger_started;
-        self.csr_dirty = true;
+        self.domain = None;
+        self.relist();
         Ok(snap.user)
     }
 
