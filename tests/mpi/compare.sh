@@ -37,9 +37,10 @@ done
 # Kill and resume on another rank count.
 cfg=tests/mpi/resume.toml
 "$bin" tension --preset small --config "$cfg" --out "$out/whole" --force --quiet > /dev/null
+rm -rf "$out/killed"
 $mpi -np 2 "$bin" tension --preset small --config "$cfg" --out "$out/killed" --force --quiet > /dev/null &
 for _ in $(seq 600); do
-    [ -f "$out/killed/checkpoint.bin" ] && [ "$(wc -l < "$out/killed/stress_strain.csv" 2>/dev/null || echo 0)" -gt 40 ] && break
+    [ -f "$out/killed/checkpoint.bin" ] && [ "$(wc -l < "$out/killed/stress_strain.csv" 2>/dev/null || echo 0)" -gt 10 ] && break
     sleep 0.05
 done
 pkill -9 -f "$bin tension --preset small --config $cfg" || true

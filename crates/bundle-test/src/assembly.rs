@@ -87,6 +87,16 @@ impl Layout {
         element_id(self.rows, r, p)
     }
 
+    /// The elements a stress–strain or relaxation sample reads: the grips
+    /// and the first and last segment of every row, ascending.
+    pub fn probes(&self) -> Vec<usize> {
+        let ends = (0..self.rows).flat_map(|r| [self.id(r, 0), self.id(r, self.per_row - 1)]);
+        let mut ids: Vec<usize> = self.grip_left.iter().chain(&self.grip_right).copied().chain(ends).collect();
+        ids.sort_unstable();
+        ids.dedup();
+        ids
+    }
+
     /// Row of element `id` (its group in the simulation).
     pub fn row_of(&self, id: usize) -> usize {
         id % self.rows

@@ -91,6 +91,14 @@ pub struct Sample {
     pub balance_error_ev: f64,
 }
 
+/// Which elements the protocol reads after a step ([`TensileTest::reads_now`]).
+enum Reads {
+    Nothing,
+    /// The grips and the row ends ([`crate::assembly::Layout::probes`]).
+    Probes,
+    All,
+}
+
 /// Length and energy change of the relaxation.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RelaxReport {
@@ -401,6 +409,7 @@ impl TensileTest {
         }
         std::fs::create_dir_all(dir).map_err(|source| RunError::Io { path: dir.display().to_string(), source })?;
         dem_core::io::remove_stale_temporaries(dir);
+        crate::trajectory::remove_previous_run(dir)?;
         let w = |name: &str, text: String| {
             let p = dir.join(name);
             dem_core::io::atomic_write(&p, text.as_bytes())
@@ -571,8 +580,10 @@ impl TensileTest {
         }
         self.bundle.sim.step().map_err(|e| RunError::Diverged(e.to_string()))?;
         self.state.stage_step += 1;
-        if self.reads_state_now() {
-            self.bundle.sim.sync_view();
+        match self.reads_now() {
+            Reads::All => self.bundle.sim.sync_view(),
+            Reads::Probes => self.bundle.sim.sync_elements(&self.bundle.layout.probes()),
+            Reads::Nothing => {}
         }
         let settling = matches!(self.state.stage, Stage::Relax | Stage::Equilibrate);
         if settling && self.bundle.sim.step.is_multiple_of(n.sample_every) {
@@ -592,19 +603,21 @@ impl TensileTest {
         Ok(self.state.stage != Stage::Done)
     }
 
-    /// Whether anything reads the elements' states after this step (a
-    /// sample, a trajectory frame, a checkpoint, a stage change): a
-    /// decomposed run then makes them current on every rank first. Every
-    /// rank answers the same, with or without output.
-    fn reads_state_now(&self) -> bool {
+    /// What reads the elements' states after this step: a trajectory
+    /// frame, a checkpoint or a stage change reads them all, a sample only
+    /// the grips and the row ends. A decomposed run makes those current on
+    /// every rank first. Every rank answers the same, with or without output.
+    fn reads_now(&self) -> Reads {
         let n = self.cfg.protocol.steps();
         let step = self.bundle.sim.step;
         let every = |k: u64| k > 0 && step.is_multiple_of(k);
-        every(n.sample_every)
-            || self.state.stage_step.is_multiple_of(n.sample_every)
-            || every(n.vtk_every)
-            || every(n.checkpoint_every)
-            || self.transition_due()
+        if every(n.vtk_every) || every(n.checkpoint_every) || self.transition_due() {
+            Reads::All
+        } else if every(n.sample_every) || self.state.stage_step.is_multiple_of(n.sample_every) {
+            Reads::Probes
+        } else {
+            Reads::Nothing
+        }
     }
 
     /// Whether [`TensileTest::next_stage_if_due`] has a transition to make.

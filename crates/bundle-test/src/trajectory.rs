@@ -87,6 +87,32 @@ fn strain_percent(t: &TensileTest) -> f64 {
     }
 }
 
+/// Removes what an earlier run left in `dir` that a new run would not
+/// overwrite: its trajectory frames (a `.pvd` lists every frame in `vtk/`),
+/// its dump, its checkpoint and its summary.
+pub fn remove_previous_run(dir: &Path) -> Result<(), RunError> {
+    let gone = |p: &Path| match std::fs::remove_file(p) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            Err(RunError::Io { path: p.display().to_string(), source: e })
+        }
+        _ => Ok(()),
+    };
+    for name in ["dump.lammpstrj", "checkpoint.bin", "summary.json"] {
+        gone(&dir.join(name))?;
+    }
+    let vtk = dir.join("vtk");
+    let Ok(entries) = std::fs::read_dir(&vtk) else { return Ok(()) };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let frame = (name.starts_with("elements") || name.starts_with("chains"))
+            && (name.ends_with(".vtp") || name.ends_with(".pvd"));
+        if frame {
+            gone(&e.path())?;
+        }
+    }
+    Ok(())
+}
+
 /// The `.pvd` collection of every `KIND_STEP.vtp` frame in `vtk`, by step.
 fn collection(vtk: &Path, kind: &str, dt_fs: f64) -> Result<String, RunError> {
     let io = |source| RunError::Io { path: vtk.display().to_string(), source };

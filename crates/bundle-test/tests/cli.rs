@@ -180,3 +180,26 @@ fn assert_unit_style(v: &serde_json::Value, path: &str) {
         assert_unit_style(x, &format!("{path}{k}."));
     }
 }
+
+#[test]
+fn a_forced_restart_keeps_nothing_of_the_earlier_run() {
+    let out = tmp("restart");
+    let cfg = out.with_extension("toml");
+    std::fs::write(&cfg, "[protocol]\nvtk_every_ps = 5\nlammps_dump = true\n").unwrap();
+    let o = |extra: &[&str]| {
+        let mut args = vec!["tension", "--preset", "small", "--out", out.to_str().unwrap(), "--quiet"];
+        args.extend_from_slice(extra);
+        bt(&args)
+    };
+    assert!(o(&["--config", cfg.to_str().unwrap()]).status.success());
+    let frames = |dir: &Path| std::fs::read_dir(dir.join("vtk")).unwrap().count();
+    assert!(frames(&out) > 4, "{} files in vtk/", frames(&out));
+    // Again without frames along the way: only the final state's two files and the two collections.
+    assert!(o(&["--force"]).status.success());
+    assert_eq!(frames(&out), 4);
+    let pvd = std::fs::read_to_string(out.join("vtk/elements.pvd")).unwrap();
+    assert_eq!(pvd.matches("<DataSet").count(), 1, "{pvd}");
+    assert!(!out.join("dump.lammpstrj").exists());
+    std::fs::remove_dir_all(&out).ok();
+    std::fs::remove_file(&cfg).ok();
+}

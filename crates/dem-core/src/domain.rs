@@ -300,6 +300,26 @@ impl Simulation {
         d.synced_step = Some(self.step);
     }
 
+    /// Makes the elements `ids` current on every rank (a collective call,
+    /// like [`Simulation::sync_view`], for reading a few elements, such as
+    /// a test's grips, without gathering them all).
+    pub fn sync_elements(&mut self, ids: &[usize]) {
+        let Some(d) = self.domain.as_deref() else { return };
+        let el = &mut self.elements;
+        let mut p = Packer::default();
+        for &e in ids.iter().filter(|&&e| d.owned[e]) {
+            p.u32(e as u32);
+            pack_record(&mut p, el, e);
+        }
+        for bytes in d.comm.all_gather(&p.0) {
+            let mut u = Unpacker::new(&bytes);
+            while !u.done() {
+                let e = u.u32() as usize;
+                unpack_record(&mut u, el, e);
+            }
+        }
+    }
+
     /// Sends this rank's ghosts' states to the ranks that hold them and
     /// takes in its own ghosts'.
     pub(crate) fn exchange_ghosts(&mut self) {
