@@ -323,7 +323,7 @@ fn vdw_law(cfg: &RunConfig, params: &ModelParams) -> Result<VdwLaw, ConfigError>
             // The published set describes (10,10) tubes; for another tube it
             // would silently give the wrong contact.
             let (set_r, tube_r) = (params.vdw_paper.radius_a, params.segment.radius_a);
-            if (set_r - tube_r).abs() > 1e-3 * tube_r {
+            if !params.paper_vdw_fits_tube() {
                 return Err(ConfigError {
                     key: "model.vdw".into(),
                     msg: format!(

@@ -466,8 +466,7 @@ impl RunConfig {
             self.bundle.spacing_a = d;
             notes.push(format!("bundle.spacing_a = {d:.4} Å from the parameter file's tube_spacing_a"));
         }
-        let other_tube = (params.vdw_paper.radius_a - params.segment.radius_a).abs() > 1e-3 * params.segment.radius_a;
-        if other_tube && params.vdw_fitted.is_some() && !sets_key(config_text, "model.vdw") {
+        if !params.paper_vdw_fits_tube() && params.vdw_fitted.is_some() && !sets_key(config_text, "model.vdw") {
             self.model.vdw = VdwChoice::Fitted;
             notes.push(format!(
                 "model.vdw = \"fitted\": the published set is for radius {} Å, this tube's is {:.3} Å",

@@ -91,6 +91,18 @@ pub struct Sample {
     pub balance_error_ev: f64,
 }
 
+/// A change of the protocol's stage, made between steps.
+enum Transition {
+    /// Forces evaluated, the relaxation's start recorded.
+    StartRelax,
+    /// Relaxation over: its report, the grips fixed.
+    EndRelax,
+    /// Equilibration over: the ramp and the loading reference begin.
+    StartLoading,
+    /// Ramp over: constant grip speed.
+    StartPull,
+}
+
 /// Which elements the protocol reads after a step ([`TensileTest::reads_now`]).
 enum Reads {
     Nothing,
@@ -611,7 +623,7 @@ impl TensileTest {
         let n = self.cfg.protocol.steps();
         let step = self.bundle.sim.step;
         let every = |k: u64| k > 0 && step.is_multiple_of(k);
-        if every(n.vtk_every) || every(n.checkpoint_every) || self.transition_due() {
+        if every(n.vtk_every) || every(n.checkpoint_every) || self.due_transition().is_some() {
             Reads::All
         } else if every(n.sample_every) || self.state.stage_step.is_multiple_of(n.sample_every) {
             Reads::Probes
@@ -620,15 +632,16 @@ impl TensileTest {
         }
     }
 
-    /// Whether [`TensileTest::next_stage_if_due`] has a transition to make.
-    fn transition_due(&self) -> bool {
+    /// The transition due before the next step, if any.
+    fn due_transition(&self) -> Option<Transition> {
         let n = self.cfg.protocol.steps();
         let s = &self.state;
         match s.stage {
-            Stage::Relax => (s.stage_step == 0 && s.relax_start.is_none()) || s.stage_step >= n.relax,
-            Stage::Equilibrate => s.stage_step >= n.equilibrate,
-            Stage::Ramp => s.stage_step >= n.ramp,
-            _ => false,
+            Stage::Relax if s.stage_step == 0 && s.relax_start.is_none() => Some(Transition::StartRelax),
+            Stage::Relax if s.stage_step >= n.relax => Some(Transition::EndRelax),
+            Stage::Equilibrate if s.stage_step >= n.equilibrate => Some(Transition::StartLoading),
+            Stage::Ramp if s.stage_step >= n.ramp => Some(Transition::StartPull),
+            _ => None,
         }
     }
 
@@ -636,27 +649,25 @@ impl TensileTest {
     /// the relaxation's start and end, fixing the grips, starting the
     /// loading); true if one was made.
     fn next_stage_if_due(&mut self) -> bool {
-        let n = self.cfg.protocol.steps();
-        let s = &self.state;
-        match s.stage {
-            Stage::Relax if s.stage_step == 0 && s.relax_start.is_none() => {
+        let Some(t) = self.due_transition() else { return false };
+        match t {
+            Transition::StartRelax => {
                 self.bundle.sim.refresh();
                 let e = energies(&self.bundle);
                 self.state.relax_start =
                     Some((bundle_length(&self.bundle), e[0], self.bundle.sim.ledger.potential_total()));
             }
-            Stage::Relax if s.stage_step >= n.relax => {
+            Transition::EndRelax => {
                 self.state.relax = Some(self.relax_report());
                 self.enter(Stage::Equilibrate);
                 self.set_grip_speed(0.0);
             }
-            Stage::Equilibrate if s.stage_step >= n.equilibrate => {
+            Transition::StartLoading => {
                 self.enter(Stage::Ramp);
                 self.begin_loading();
                 self.state.samples.push(self.sample());
             }
-            Stage::Ramp if s.stage_step >= n.ramp => self.enter(Stage::Pull),
-            _ => return false,
+            Transition::StartPull => self.enter(Stage::Pull),
         }
         true
     }

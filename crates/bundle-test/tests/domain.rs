@@ -58,7 +58,12 @@ fn fingerprint(sim: &mut Simulation) -> Vec<u64> {
 }
 
 fn run_stages(sim: &mut Simulation) -> Vec<Vec<u64>> {
-    (0..4)
+    stages(sim, 4)
+}
+
+/// Fingerprints after each of `n` runs of 600 steps.
+fn stages(sim: &mut Simulation, n: usize) -> Vec<Vec<u64>> {
+    (0..n)
         .map(|_| {
             sim.run(600).unwrap();
             fingerprint(sim)
@@ -76,22 +81,10 @@ fn slabs_on_two_and_three_ranks_give_the_undivided_bits() {
     };
     assert!(broken > 0, "no bond broke: the test would not cover breaking");
     for ranks in [1, 2, 3] {
-        let comms = ThreadComm::group(ranks);
-        let results: Vec<(Vec<Vec<u64>>, usize, bool)> = std::thread::scope(|s| {
-            let handles: Vec<_> = comms
-                .into_iter()
-                .map(|c| {
-                    s.spawn(move || {
-                        let mut sim = pulled_bundle();
-                        let slabs = Slabs::balanced(&sim.elements.pos, 0, ranks);
-                        sim.decompose(Box::new(c), Box::new(slabs));
-                        let before = sim.owned_blocks();
-                        let stages = run_stages(&mut sim);
-                        (stages, sim.neighbours().builds as usize, sim.owned_blocks() != before)
-                    })
-                })
-                .collect();
-            handles.into_iter().map(|h| h.join().unwrap()).collect()
+        let results = on_ranks(ranks, &|_| {}, &|sim| {
+            let before = sim.owned_blocks();
+            let stages = run_stages(sim);
+            (stages, sim.neighbours().builds as usize, sim.owned_blocks() != before)
         });
         if ranks > 1 {
             assert!(results.iter().any(|r| r.2), "{ranks} ranks: no block changed rank");
@@ -143,28 +136,12 @@ fn a_checkpoint_of_two_ranks_resumes_on_one_or_three_with_the_same_bits() {
     // One process.
     let mut one = pulled_bundle();
     one.restore_bytes(image).unwrap();
-    let stages: Vec<Vec<u64>> = (0..2)
-        .map(|_| {
-            one.run(600).unwrap();
-            fingerprint(&mut one)
-        })
-        .collect();
-    assert!(stages == reference[2..], "one process resumed differently");
+    assert!(stages(&mut one, 2) == reference[2..], "one process resumed differently");
     // Three ranks, set up from the image's last rebuild.
     let restore = |sim: &mut Simulation| {
         sim.restore_bytes(image).unwrap();
     };
-    for (r, stages) in on_ranks(3, &restore, &|sim| {
-        (0..2)
-            .map(|_| {
-                sim.run(600).unwrap();
-                fingerprint(sim)
-            })
-            .collect::<Vec<_>>()
-    })
-    .iter()
-    .enumerate()
-    {
-        assert!(stages == &reference[2..], "rank {r} of 3 resumed differently");
+    for (r, got) in on_ranks(3, &restore, &|sim| stages(sim, 2)).iter().enumerate() {
+        assert!(got == &reference[2..], "rank {r} of 3 resumed differently");
     }
 }

@@ -110,6 +110,13 @@ fn param_limit_key(key: &str) -> String {
 }
 
 impl ModelParams {
+    /// Whether the published vdW set (`vdw_paper`, for (10,10) tubes) is
+    /// for this file's tube: radii within 0.1 %.
+    pub fn paper_vdw_fits_tube(&self) -> bool {
+        let (set_r, tube_r) = (self.vdw_paper.radius_a, self.segment.radius_a);
+        (set_r - tube_r).abs() <= 1e-3 * tube_r
+    }
+
     /// Checks every number against [`PARAM_LIMITS`] and that each vdW
     /// taper starts before its cutoff; the error names the key.
     pub fn validate(&self) -> Result<(), String> {

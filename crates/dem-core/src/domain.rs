@@ -178,9 +178,10 @@ impl Domain {
         self.block_owner[b] as usize == self.rank()
     }
 
-    /// True on every rank if `flag` is true on any.
-    pub(crate) fn any(&self, flag: bool) -> bool {
-        self.comm.all_gather(&[flag as u8]).iter().any(|v| v[0] != 0)
+    /// For each flag, true on every rank if it is true on any (one collective).
+    pub(crate) fn any<const K: usize>(&self, flags: [bool; K]) -> [bool; K] {
+        let all = self.comm.all_gather(&flags.map(u8::from));
+        std::array::from_fn(|k| all.iter().any(|v| v[k] != 0))
     }
 }
 
@@ -271,16 +272,33 @@ impl Simulation {
     /// call: all ranks must make it at the same step). Needed before
     /// reading elements beyond this rank's own; a no-op when not decomposed.
     pub fn sync_view(&mut self) {
-        let Some(d) = self.domain.as_deref_mut() else { return };
-        if d.synced_step == Some(self.step) {
+        if self.domain.as_ref().is_none_or(|d| d.synced_step == Some(self.step)) {
             return;
         }
-        let el = &mut self.elements;
         // The positions of the last rebuild too, for a checkpoint.
+        self.share_records(0..self.elements.len(), true);
+        if let Some(d) = self.domain.as_deref_mut() {
+            d.synced_step = Some(self.step);
+        }
+    }
+
+    /// Makes the elements `ids` current on every rank (a collective call,
+    /// like [`Simulation::sync_view`], for reading a few elements, such as
+    /// a test's grips, without gathering them all).
+    pub fn sync_elements(&mut self, ids: &[usize]) {
+        self.share_records(ids.iter().copied(), false);
+    }
+
+    /// Sends every rank the full records of this rank's elements among
+    /// `ids` (and, with `with_reference`, their positions at the last
+    /// rebuild), and takes in theirs.
+    fn share_records(&mut self, ids: impl Iterator<Item = usize>, with_reference: bool) {
+        let Some(d) = self.domain.as_deref() else { return };
+        let el = &mut self.elements;
         let at = self.neighbours.reference_positions_mut();
-        let with_at = at.len() == el.len();
+        let with_at = with_reference && at.len() == el.len();
         let mut p = Packer::default();
-        for e in (0..el.len()).filter(|&e| d.owned[e]) {
+        for e in ids.filter(|&e| d.owned[e]) {
             p.u32(e as u32);
             pack_record(&mut p, el, e);
             if with_at {
@@ -295,27 +313,6 @@ impl Simulation {
                 if with_at {
                     at[e] = u.vec3();
                 }
-            }
-        }
-        d.synced_step = Some(self.step);
-    }
-
-    /// Makes the elements `ids` current on every rank (a collective call,
-    /// like [`Simulation::sync_view`], for reading a few elements, such as
-    /// a test's grips, without gathering them all).
-    pub fn sync_elements(&mut self, ids: &[usize]) {
-        let Some(d) = self.domain.as_deref() else { return };
-        let el = &mut self.elements;
-        let mut p = Packer::default();
-        for &e in ids.iter().filter(|&&e| d.owned[e]) {
-            p.u32(e as u32);
-            pack_record(&mut p, el, e);
-        }
-        for bytes in d.comm.all_gather(&p.0) {
-            let mut u = Unpacker::new(&bytes);
-            while !u.done() {
-                let e = u.u32() as usize;
-                unpack_record(&mut u, el, e);
             }
         }
     }

@@ -470,7 +470,7 @@ impl Simulation {
         let mut bad = due && !self.elements.pos.iter().all(|p| p.iter().all(|c| c.abs() < 1e12));
         if let Some(d) = &self.domain {
             // Every rank takes the same decision.
-            (due, bad) = (d.any(due), d.any(bad));
+            [due, bad] = d.any([due, bad]);
         }
         if !due {
             return Ok(());
@@ -481,14 +481,8 @@ impl Simulation {
         if self.domain.is_some() {
             self.redistribute();
         }
-        let el = &self.elements;
-        let local = self.domain.as_deref().map(|d| (&d.owned, &d.active));
-        // A rank lists the pairs that touch its own elements.
-        let here = |i: usize, j: usize| local.is_none_or(|(o, a)| a[i] && a[j] && (o[i] || o[j]));
-        match self.pair_law.as_deref() {
-            Some(law) => self.neighbours.build(&el.pos, &|i, j| here(i, j) && law.is_candidate(el, i, j)),
-            None => self.neighbours.build(&el.pos, &|_, _| false),
-        }
+        let filter = listed_pairs(&self.elements, self.domain.as_deref(), self.pair_law.as_deref());
+        self.neighbours.build(&self.elements.pos, &filter);
         self.csr_dirty = true;
         Ok(())
     }
@@ -501,13 +495,8 @@ impl Simulation {
     /// Lists the pairs again as the last build did (after a restore, or
     /// for a new decomposition of a running simulation).
     pub(crate) fn relist(&mut self) {
-        let el = &self.elements;
-        let local = self.domain.as_deref().map(|d| (&d.owned, &d.active));
-        let here = |i: usize, j: usize| local.is_none_or(|(o, a)| a[i] && a[j] && (o[i] || o[j]));
-        match self.pair_law.as_deref() {
-            Some(law) => self.neighbours.relist_at_reference(&|i, j| here(i, j) && law.is_candidate(el, i, j)),
-            None => self.neighbours.relist_at_reference(&|_, _| false),
-        }
+        let filter = listed_pairs(&self.elements, self.domain.as_deref(), self.pair_law.as_deref());
+        self.neighbours.relist_at_reference(&filter);
         self.csr_dirty = true;
     }
 
@@ -975,6 +964,19 @@ impl Simulation {
         let p = path.display().to_string();
         let bytes = std::fs::read(path).map_err(|source| SimError::Io { path: p.clone(), source })?;
         self.restore_bytes(&bytes).map_err(|msg| SimError::Checkpoint { path: p, msg })
+    }
+}
+
+/// Which candidate pairs (i < j) the list holds: those the pair law admits
+/// (none without one) and, when decomposed, that touch this rank's elements.
+fn listed_pairs<'a>(
+    el: &'a Elements,
+    domain: Option<&'a Domain>,
+    law: Option<&'a dyn PairLaw>,
+) -> impl Fn(usize, usize) -> bool + Sync + 'a {
+    move |i, j| {
+        let here = domain.is_none_or(|d| d.active[i] && d.active[j] && (d.owned[i] || d.owned[j]));
+        here && law.is_some_and(|law| law.is_candidate(el, i, j))
     }
 }
 
