@@ -6,8 +6,9 @@
 //! rank keeps the one-rank size), shares it between the R ranks in slabs
 //! along the axis, takes 50 steps to settle the lists, then times STEPS
 //! steps. Rank 0 prints, per rank: elements owned, ghosts, ms per step,
-//! ns per element-step, bytes sent per step and resident memory per
-//! element. Threads per rank: RAYON_NUM_THREADS.
+//! ns per element-step, bytes sent per step, resident memory per
+//! element and the time of one neighbour rebuild. Threads per rank:
+//! RAYON_NUM_THREADS.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
@@ -51,6 +52,23 @@ fn rss_bytes() -> f64 {
         .map_or(0.0, |kb| kb * 1024.0)
 }
 
+/// The cost of a neighbour rebuild (with migration, ghost lists and the
+/// reduction plan), ms: the median of 3 forced rebuilds, each timed as one
+/// step after `invalidate` (which evaluates the forces twice) less two
+/// ordinary steps of `step_ms`.
+fn rebuild_ms(sim: &mut dem_core::Simulation, step_ms: f64) -> f64 {
+    let mut t: Vec<f64> = (0..3)
+        .map(|_| {
+            let t0 = Instant::now();
+            sim.invalidate();
+            sim.run(1).expect("a step after a forced rebuild");
+            t0.elapsed().as_secs_f64() * 1e3 - 2.0 * step_ms
+        })
+        .collect();
+    t.sort_by(f64::total_cmp);
+    t[1]
+}
+
 fn main() {
     let (_universe, comm) = init().expect("MPI initialises once");
     let args: Vec<String> = std::env::args().collect();
@@ -73,10 +91,11 @@ fn main() {
     b.sim.run(steps).expect("timed steps");
     let ms = t0.elapsed().as_secs_f64() * 1e3 / steps as f64;
     let bytes = (sent.load(Ordering::Relaxed) - s0) as f64 / steps as f64;
+    let rebuild_ms = rebuild_ms(&mut b.sim, ms);
     let block = dem_core::BLOCK_ELEMENTS;
     let owned = b.sim.owned_blocks().iter().map(|&k| (n - k * block).min(block)).sum::<usize>();
     let row = format!(
-        "{rank} {ranks} {n} {owned} {} {ms:.3} {:.1} {bytes:.0} {:.0}",
+        "{rank} {ranks} {n} {owned} {} {ms:.3} {:.1} {bytes:.0} {:.0} {rebuild_ms:.2}",
         b.sim.ghost_count(),
         ms * 1e6 / owned as f64,
         rss_bytes() / owned as f64
@@ -89,7 +108,7 @@ fn main() {
             if weak { " (weak: rows × ranks)" } else { "" },
             rayon::current_num_threads()
         );
-        println!("# rank ranks elements owned ghosts ms_per_step ns_per_element_step bytes_sent_per_step rss_B_per_owned_element");
+        println!("# rank ranks elements owned ghosts ms_per_step ns_per_element_step bytes_sent_per_step rss_B_per_owned_element rebuild_ms");
         for r in rows {
             println!("{}", String::from_utf8_lossy(&r));
         }

@@ -81,6 +81,15 @@ impl PairLaw for VdwDashpotLaw {
             self.axes.extend(el.orient.iter().map(body_x_axis));
         }
     }
+
+    fn prepare_some(&mut self, el: &Elements, ids: &[u32]) {
+        if matches!(self.vdw, VdwLaw::Aniso(_)) {
+            self.axes.resize(el.len(), Vec3::zeros());
+            for &k in ids {
+                self.axes[k as usize] = body_x_axis(&el.orient[k as usize]);
+            }
+        }
+    }
     fn eval(&self, el: &Elements, i: usize, j: usize, e: &mut Energies, out: &mut PairOut) {
         let (a, b) = (el.state(i), el.state(j));
         let (cons, u) = match &self.vdw {

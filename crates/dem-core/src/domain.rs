@@ -4,8 +4,10 @@
 //! Every rank keeps the arrays of all elements and the full bond lists,
 //! but only its own elements and its ghosts (elements of other ranks
 //! within the cutoff plus skin of its own, or bonded to one of them) are
-//! current; it evaluates only the interactions that touch its elements and
-//! integrates only its blocks. Ghost states are exchanged every step; at
+//! current; it evaluates only the interactions that touch its elements, and
+//! every element loop of a step (integration, force gather, damping,
+//! kinetic energy, the rebuild test, the pair law's cache) runs over its
+//! own blocks (and its ghosts) only. Ghost states are exchanged every step; at
 //! every neighbour rebuild each block goes to the rank its centroid now
 //! falls to (migration) and the ghost lists are rebuilt. The step's
 //! energies, work and dissipation are exact sums ([`crate::exact`]) of
@@ -160,6 +162,10 @@ pub(crate) struct Domain {
     pub(crate) owned: Vec<bool>,
     /// Per element: owned or a ghost here.
     pub(crate) active: Vec<bool>,
+    /// This rank's elements, as ascending runs of consecutive ids.
+    pub(crate) owned_runs: Vec<std::ops::Range<usize>>,
+    /// The elements owned or held as ghosts here, ascending.
+    pub(crate) active_ids: Vec<u32>,
     /// Per rank: our elements it holds as ghosts, in the order sent.
     pub(crate) send: Vec<Vec<u32>>,
     /// Per rank: its elements we hold as ghosts, in the order received.
@@ -176,6 +182,21 @@ impl Domain {
     /// Whether block `b` is this rank's.
     pub(crate) fn owns_block(&self, b: usize) -> bool {
         self.block_owner[b] as usize == self.rank()
+    }
+
+    /// Sets the per-element ownership of `n` elements from `block_owner`
+    /// (ghosts are set up afterwards).
+    fn set_owned(&mut self, n: usize) {
+        let me = self.rank() as u32;
+        self.owned = (0..n).map(|e| self.block_owner[e / BLOCK_ELEMENTS] == me).collect();
+        self.owned_runs.clear();
+        for (b, _) in self.block_owner.iter().enumerate().filter(|(_, &o)| o == me) {
+            let run = b * BLOCK_ELEMENTS..((b + 1) * BLOCK_ELEMENTS).min(n);
+            match self.owned_runs.last_mut() {
+                Some(last) if last.end == run.start => last.end = run.end,
+                _ => self.owned_runs.push(run),
+            }
+        }
     }
 
     /// For each flag, true on every rank if it is true on any (one collective).
@@ -231,19 +252,23 @@ impl Simulation {
         let pos = if resumed { at } else { self.elements.pos.clone() };
         let n = self.elements.len();
         let block_owner: Vec<u32> = block_centroids(&pos).iter().map(|c| decomp.owner(c) as u32).collect();
-        let rank = comm.rank() as u32;
-        let owned: Vec<bool> = (0..n).map(|e| block_owner[e / BLOCK_ELEMENTS] == rank).collect();
         let size = comm.size();
-        self.domain = Some(Box::new(Domain {
+        let mut d = Domain {
             comm,
             decomp,
             block_owner,
-            active: owned.clone(),
-            owned,
+            owned: Vec::new(),
+            active: Vec::new(),
+            owned_runs: Vec::new(),
+            active_ids: Vec::new(),
             send: vec![Vec::new(); size],
             recv: vec![Vec::new(); size],
             synced_step: None,
-        }));
+        };
+        d.set_owned(n);
+        d.active.clone_from(&d.owned);
+        d.active_ids = d.owned_runs.iter().flat_map(|r| r.clone().map(|e| e as u32)).collect();
+        self.domain = Some(Box::new(d));
         if resumed {
             self.set_up_ghosts(&pos);
             self.relist();
@@ -345,13 +370,10 @@ impl Simulation {
     pub(crate) fn redistribute(&mut self) {
         let Some(d) = self.domain.as_deref_mut() else { return };
         let el = &mut self.elements;
-        let me = d.rank();
         let new_owner = new_owners(d, &el.pos);
         migrate(d, el, &new_owner);
         d.block_owner = new_owner;
-        for e in 0..el.len() {
-            d.owned[e] = d.block_owner[e / BLOCK_ELEMENTS] as usize == me;
-        }
+        d.set_owned(el.len());
         let pos = el.pos.clone();
         self.set_up_ghosts(&pos);
     }
@@ -391,6 +413,13 @@ impl Simulation {
                 ids
             })
             .collect();
+        d.active_ids = d
+            .owned_runs
+            .iter()
+            .flat_map(|r| r.clone().map(|e| e as u32))
+            .chain(d.recv.iter().flatten().copied())
+            .collect();
+        d.active_ids.sort_unstable();
         d.send = send;
         d.synced_step = None;
     }
@@ -401,11 +430,10 @@ impl Simulation {
 fn new_owners(d: &Domain, pos: &[Vec3]) -> Vec<u32> {
     let me = d.rank() as u32;
     let mut p = Packer::default();
-    for (b, c) in block_centroids(pos).iter().enumerate() {
-        if d.block_owner[b] == me {
-            p.u32(b as u32);
-            p.vec3(c);
-        }
+    for (b, _) in d.block_owner.iter().enumerate().filter(|(_, &o)| o == me) {
+        let c = block_centroids(&pos[b * BLOCK_ELEMENTS..((b + 1) * BLOCK_ELEMENTS).min(pos.len())]);
+        p.u32(b as u32);
+        p.vec3(&c[0]);
     }
     let mut owner = d.block_owner.clone();
     for bytes in d.comm.all_gather(&p.0) {
@@ -444,7 +472,7 @@ fn migrate(d: &Domain, el: &mut Elements, new_owner: &[u32]) {
 fn ghost_lists(d: &Domain, pos: &[Vec3], bonds: &[Box<dyn BondSet>], width: f64) -> Vec<Vec<u32>> {
     let me = d.rank();
     let mut p = Packer::default();
-    let mine: Vec<usize> = (0..pos.len()).filter(|&e| d.owned[e]).collect();
+    let mine: Vec<usize> = d.owned_runs.iter().flat_map(|r| r.clone()).collect();
     let (mut lo, mut hi) = (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY));
     for &e in &mine {
         lo = lo.inf(&pos[e]);

@@ -223,6 +223,13 @@ pub trait PairLaw: Send + Sync {
     /// outside the step loop call this first. The default does nothing.
     fn prepare(&mut self, _elements: &Elements) {}
 
+    /// [`PairLaw::prepare`] for the elements `ids` (ascending) only: a rank
+    /// of a decomposed run calls it with the elements it keeps current, and
+    /// evaluates no pair outside them. The default prepares all.
+    fn prepare_some(&mut self, elements: &Elements, _ids: &[u32]) {
+        self.prepare(elements);
+    }
+
     /// Evaluates a candidate pair whose centre distance is below the list
     /// cutoff: writes its forces into `out` (which arrives zeroed) and adds
     /// its potential energy (eV) into `energy` slots.

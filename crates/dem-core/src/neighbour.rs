@@ -39,6 +39,22 @@ impl VerletList {
         pos.par_iter().zip(self.ref_pos.par_iter()).map(|(p, r)| (p - r).norm_squared()).reduce(|| 0.0, f64::max).sqrt()
     }
 
+    /// Largest displacement since the last build among the elements in
+    /// `runs` (ranges of ids), Å (infinite before the first build).
+    pub fn max_displacement_in(&self, pos: &[Vec3], runs: &[std::ops::Range<usize>]) -> f64 {
+        if self.ref_pos.len() != pos.len() {
+            return f64::INFINITY;
+        }
+        let moved = |r: &std::ops::Range<usize>| {
+            pos[r.clone()]
+                .par_iter()
+                .zip(&self.ref_pos[r.clone()])
+                .map(|(p, q)| (p - q).norm_squared())
+                .reduce(|| 0.0, f64::max)
+        };
+        runs.iter().map(moved).fold(0.0, f64::max).sqrt()
+    }
+
     /// True when some element moved more than half the skin since the last build.
     pub fn needs_rebuild(&self, pos: &[Vec3]) -> bool {
         self.max_displacement(pos) > 0.5 * self.skin

@@ -466,8 +466,19 @@ impl Simulation {
     /// refuses positions the cell grid cannot hold (non-finite, or beyond
     /// 1e12 Å, where the grid's cell count would overflow).
     fn rebuild_if_needed(&mut self) -> Result<(), &'static str> {
-        let mut due = self.neighbours.needs_rebuild(&self.elements.pos);
-        let mut bad = due && !self.elements.pos.iter().all(|p| p.iter().all(|c| c.abs() < 1e12));
+        let pos = &self.elements.pos;
+        let runs = self.domain.as_deref().map(|d| d.owned_runs.as_slice());
+        // Decomposed, a rank looks at its own elements only: the others' are stale here.
+        let mut due = match runs {
+            None => self.neighbours.needs_rebuild(pos),
+            Some(runs) => self.neighbours.max_displacement_in(pos, runs) > 0.5 * self.neighbours.skin,
+        };
+        let representable = |p: &Vec3| p.iter().all(|c| c.abs() < 1e12);
+        let mut bad = due
+            && !match runs {
+                None => pos.iter().all(representable),
+                Some(runs) => runs.iter().all(|r| pos[r.clone()].iter().all(representable)),
+            };
         if let Some(d) = &self.domain {
             // Every rank takes the same decision.
             [due, bad] = d.any([due, bad]);
@@ -613,7 +624,10 @@ impl Simulation {
             self.rebuild_plan();
         }
         if let Some(law) = self.pair_law.as_deref_mut() {
-            law.prepare(&self.elements);
+            match self.domain.as_deref() {
+                None => law.prepare(&self.elements),
+                Some(d) => law.prepare_some(&self.elements, &d.active_ids),
+            }
         }
         let el = &self.elements;
         let cut2 = self.params.cutoff_a * self.params.cutoff_a;
@@ -678,61 +692,72 @@ impl Simulation {
         (energy, broken)
     }
 
+    /// This rank's elements as ascending runs of whole blocks (all
+    /// elements when not decomposed): the element loops of a step run over
+    /// these only.
+    fn own_runs(&self) -> Vec<std::ops::Range<usize>> {
+        match self.domain.as_deref() {
+            Some(d) => d.owned_runs.clone(),
+            None => std::iter::once(0..self.elements.len()).collect(),
+        }
+    }
+
+    /// Adds each element's accumulators in slot order into its force and
+    /// torque (this rank's elements only: ghosts are not integrated here).
     fn gather(&mut self) {
         let acc = &self.acc;
         let start = &self.plan.slot_start;
         let slots = &self.plan.slots;
+        let runs = self.own_runs();
         let el = &mut self.elements;
         let (fa, ta) = (&el.applied_force, &el.applied_torque);
-        (&mut el.force, &mut el.torque, &mut el.force_diss, &mut el.torque_diss).into_par_iter().enumerate().for_each(
-            |(i, (f, t, fd, td))| {
-                let mut sum = Acc::default();
-                for &s in &slots[start[i] as usize..start[i + 1] as usize] {
-                    let a = &acc[s as usize];
-                    sum.force += a.force;
-                    sum.torque += a.torque;
-                    sum.force_diss += a.force_diss;
-                    sum.torque_diss += a.torque_diss;
-                }
-                *f = fa[i] + sum.force + sum.force_diss;
-                *t = ta[i] + sum.torque + sum.torque_diss;
-                *fd = sum.force_diss;
-                *td = sum.torque_diss;
-            },
-        );
+        for r in runs {
+            let i0 = r.start;
+            (
+                &mut el.force[r.clone()],
+                &mut el.torque[r.clone()],
+                &mut el.force_diss[r.clone()],
+                &mut el.torque_diss[r],
+            )
+                .into_par_iter()
+                .enumerate()
+                .for_each(|(k, (f, t, fd, td))| {
+                    let i = i0 + k;
+                    let mut sum = Acc::default();
+                    for &s in &slots[start[i] as usize..start[i + 1] as usize] {
+                        let a = &acc[s as usize];
+                        sum.force += a.force;
+                        sum.torque += a.torque;
+                        sum.force_diss += a.force_diss;
+                        sum.torque_diss += a.torque_diss;
+                    }
+                    *f = fa[i] + sum.force + sum.force_diss;
+                    *t = ta[i] + sum.torque + sum.torque_diss;
+                    *fd = sum.force_diss;
+                    *td = sum.torque_diss;
+                });
+        }
     }
 
+    /// Local damping of this rank's elements.
     fn apply_local_damping(&mut self) {
         let alpha = self.params.local_damping;
+        let runs = self.own_runs();
         let el = &mut self.elements;
-        (
-            &mut el.force,
-            &mut el.torque,
-            &mut el.force_local,
-            &mut el.torque_local,
-            &el.vel,
-            &el.omega,
-            &el.trans_dof,
-            &el.rot_dof,
-        )
-            .into_par_iter()
-            .for_each(|(f, t, fl, tl, v, w, td, rd)| {
-                *fl = Vec3::zeros();
-                *tl = Vec3::zeros();
-                if alpha == 0.0 {
-                    return;
-                }
-                for a in 0..3 {
-                    if td[a].target().is_none() {
-                        fl[a] = -alpha * f[a].abs() * sign(v[a]);
-                    }
-                    if rd[a].target().is_none() {
-                        tl[a] = -alpha * t[a].abs() * sign(w[a]);
-                    }
-                }
-                *f += *fl;
-                *t += *tl;
-            });
+        for r in runs {
+            (
+                &mut el.force[r.clone()],
+                &mut el.torque[r.clone()],
+                &mut el.force_local[r.clone()],
+                &mut el.torque_local[r.clone()],
+                &el.vel[r.clone()],
+                &el.omega[r.clone()],
+                &el.trans_dof[r.clone()],
+                &el.rot_dof[r],
+            )
+                .into_par_iter()
+                .for_each(|(f, t, fl, tl, v, w, td, rd)| damp_one(alpha, (f, t, fl, tl), (v, w), (td, rd)));
+        }
     }
 
     /// Kicks this rank's blocks by `h`; returns their work and dissipation.
@@ -741,21 +766,20 @@ impl Simulation {
         let split = self.params.rotation == RotationScheme::SplitRk4;
         let chunk = BLOCK_ELEMENTS;
         let isa = self.isa;
-        let dom = self.domain.as_deref();
+        let runs = self.own_runs();
         let el = &mut self.elements;
-        let flows: Vec<Flows> = (
-            el.vel.par_chunks_mut(chunk),
-            el.omega.par_chunks_mut(chunk),
-            el.reaction_force.par_chunks_mut(chunk),
-            el.reaction_torque.par_chunks_mut(chunk),
-        )
-            .into_par_iter()
-            .enumerate()
-            .map(|(c, (vs, ws, rfs, rts))| {
+        let mut flows: Vec<Flows> = Vec::new();
+        for r in runs {
+            let c0 = r.start / chunk;
+            let blocks = (
+                el.vel[r.clone()].par_chunks_mut(chunk),
+                el.omega[r.clone()].par_chunks_mut(chunk),
+                el.reaction_force[r.clone()].par_chunks_mut(chunk),
+                el.reaction_torque[r].par_chunks_mut(chunk),
+            );
+            flows.par_extend(blocks.into_par_iter().enumerate().map(|(k, (vs, ws, rfs, rts))| {
+                let c = c0 + k;
                 let mut fl: Flows = (0.0, 0.0, 0.0);
-                if dom.is_some_and(|d| !d.owns_block(c)) {
-                    return fl;
-                }
                 // New ω of the current block of ROT_LANES elements when all are free.
                 let mut block: Option<[[f64; ROT_LANES]; 3]> = None;
                 for m in 0..vs.len() {
@@ -811,8 +835,8 @@ impl Simulation {
                     fl = add_flows(fl, b);
                 }
                 fl
-            })
-            .collect();
+            }));
+        }
         total_flows(flows)
     }
 
@@ -822,21 +846,18 @@ impl Simulation {
         let split = self.params.rotation == RotationScheme::SplitRk4;
         let chunk = BLOCK_ELEMENTS;
         let isa = self.isa;
-        let dom = self.domain.as_deref();
+        let runs = self.own_runs();
         let el = &mut self.elements;
-        el.pos.par_chunks_mut(chunk).zip(el.vel.par_chunks(chunk)).enumerate().for_each(|(c, (xs, vs))| {
-            if dom.is_none_or(|d| d.owns_block(c)) {
+        let mut flows: Vec<Flows> = Vec::new();
+        for r in runs {
+            let c0 = r.start / chunk;
+            el.pos[r.clone()].par_chunks_mut(chunk).zip(el.vel[r.clone()].par_chunks(chunk)).for_each(|(xs, vs)| {
                 xs.iter_mut().zip(vs).for_each(|(x, v)| *x += v * dt);
-            }
-        });
-        let flows: Vec<Flows> = (el.orient.par_chunks_mut(chunk), el.omega.par_chunks_mut(chunk))
-            .into_par_iter()
-            .enumerate()
-            .map(|(c, (qs, ws))| {
+            });
+            let blocks = (el.orient[r.clone()].par_chunks_mut(chunk), el.omega[r].par_chunks_mut(chunk));
+            flows.par_extend(blocks.into_par_iter().enumerate().map(|(k, (qs, ws))| {
+                let c = c0 + k;
                 let mut fl: Flows = (0.0, 0.0, 0.0);
-                if dom.is_some_and(|d| !d.owns_block(c)) {
-                    return fl;
-                }
                 let mut m = 0;
                 while m < qs.len() {
                     // Torque-free drift of ROT_LANES free elements at once
@@ -871,27 +892,22 @@ impl Simulation {
                     m += 1;
                 }
                 fl
-            })
-            .collect();
+            }));
+        }
         total_flows(flows)
     }
 
     /// Translational and rotational kinetic energy of this rank's blocks.
     fn update_kinetic(&mut self) -> [ExactSum; 2] {
         let el = &self.elements;
-        let dom = self.domain.as_deref();
-        let parts: Vec<(f64, f64)> = (0..el.len())
-            .collect::<Vec<_>>()
-            .par_chunks(BLOCK_ELEMENTS)
-            .enumerate()
-            .map(|(c, ids)| {
-                if dom.is_some_and(|d| !d.owns_block(c)) {
-                    return (0.0, 0.0);
-                }
-                ids.iter()
-                    .fold((0.0, 0.0), |acc, &i| (acc.0 + el.kinetic_translational(i), acc.1 + el.kinetic_rotational(i)))
-            })
-            .collect();
+        let b = BLOCK_ELEMENTS;
+        let mut parts: Vec<(f64, f64)> = Vec::new();
+        for r in self.own_runs() {
+            parts.par_extend((r.start / b..r.end.div_ceil(b)).into_par_iter().map(|c| {
+                (c * b..((c + 1) * b).min(r.end))
+                    .fold((0.0, 0.0), |acc, i| (acc.0 + el.kinetic_translational(i), acc.1 + el.kinetic_rotational(i)))
+            }));
+        }
         let (mut kt, mut kr) = (ExactSum::ZERO, ExactSum::ZERO);
         for (t, r) in parts {
             kt.add(t);
@@ -1058,6 +1074,32 @@ fn eval_bond_chunk(
 fn free_block(rot_dof: &[[Dof; 3]], start: usize, left: usize) -> Option<std::ops::Range<usize>> {
     let ids = start..start + ROT_LANES;
     (left >= ROT_LANES && ids.clone().all(|e| all_free(&rot_dof[e]))).then_some(ids)
+}
+
+/// Local damping of one element: F ← F − α|F|sign(v) per free component,
+/// and the same for the torque; the damping force and torque are kept.
+#[inline]
+fn damp_one(
+    alpha: f64,
+    (f, t, fl, tl): (&mut Vec3, &mut Vec3, &mut Vec3, &mut Vec3),
+    (v, w): (&Vec3, &Vec3),
+    (td, rd): (&[Dof; 3], &[Dof; 3]),
+) {
+    *fl = Vec3::zeros();
+    *tl = Vec3::zeros();
+    if alpha == 0.0 {
+        return;
+    }
+    for a in 0..3 {
+        if td[a].target().is_none() {
+            fl[a] = -alpha * f[a].abs() * sign(v[a]);
+        }
+        if rd[a].target().is_none() {
+            tl[a] = -alpha * t[a].abs() * sign(w[a]);
+        }
+    }
+    *f += *fl;
+    *t += *tl;
 }
 
 #[inline]
