@@ -62,9 +62,9 @@ impl VerletList {
 
     /// Lists the pairs again at the positions of the last build (what a
     /// checkpoint keeps instead of the list): the same list that build made
-    /// for the same `filter`.
-    pub fn relist_at_reference(&mut self, filter: &(dyn Fn(usize, usize) -> bool + Sync)) {
-        self.pairs = cell_list_pairs(&self.ref_pos, self.cutoff + self.skin, filter);
+    /// for the same `among` and `filter`.
+    pub fn relist_at_reference(&mut self, among: Option<&[u32]>, filter: &(dyn Fn(usize, usize) -> bool + Sync)) {
+        self.pairs = cell_list_pairs_among(&self.ref_pos, among, self.cutoff + self.skin, filter);
     }
 
     /// Positions at the last build, Å (empty before the first).
@@ -76,9 +76,10 @@ impl VerletList {
         &mut self.ref_pos
     }
 
-    /// Rebuilds from cell lists; `filter(i, j)` (i < j) admits candidates.
-    pub fn build(&mut self, pos: &[Vec3], filter: &(dyn Fn(usize, usize) -> bool + Sync)) {
-        self.pairs = cell_list_pairs(pos, self.cutoff + self.skin, filter);
+    /// Rebuilds from cell lists over the elements `among` (ascending ids;
+    /// None: all); `filter(i, j)` (i < j) admits candidates.
+    pub fn build(&mut self, pos: &[Vec3], among: Option<&[u32]>, filter: &(dyn Fn(usize, usize) -> bool + Sync)) {
+        self.pairs = cell_list_pairs_among(pos, among, self.cutoff + self.skin, filter);
         self.ref_pos = pos.to_vec();
         self.builds += 1;
     }
@@ -90,15 +91,35 @@ impl VerletList {
 // the rebuild was 5 % faster but every step of the paper bundle 5–8 %
 // slower (profile_step, 4 paired rounds), from code placement in dem-core.
 pub fn cell_list_pairs(pos: &[Vec3], range: f64, filter: &(dyn Fn(usize, usize) -> bool + Sync)) -> Vec<(u32, u32)> {
-    let n = pos.len();
+    cell_list_pairs_among(pos, None, range, filter)
+}
+
+/// [`cell_list_pairs`] among the elements `among` (ascending ids; None:
+/// all): the grid holds only those, so a rank of a decomposed run searches
+/// its own elements and ghosts, not the whole run.
+pub fn cell_list_pairs_among(
+    pos: &[Vec3],
+    among: Option<&[u32]>,
+    range: f64,
+    filter: &(dyn Fn(usize, usize) -> bool + Sync),
+) -> Vec<(u32, u32)> {
+    let all: Vec<u32>;
+    let ids = match among {
+        Some(ids) => ids,
+        None => {
+            all = (0..pos.len() as u32).collect();
+            &all
+        }
+    };
+    let n = ids.len();
     if n < 2 {
         return Vec::new();
     }
-    let mut lo = pos[0];
-    let mut hi = pos[0];
-    for p in pos {
-        lo = lo.inf(p);
-        hi = hi.sup(p);
+    let mut lo = pos[ids[0] as usize];
+    let mut hi = lo;
+    for &i in ids {
+        lo = lo.inf(&pos[i as usize]);
+        hi = hi.sup(&pos[i as usize]);
     }
     // Cells at least `range` wide; grow them if the grid would be far larger than n.
     let mut size = range.max(1e-9);
@@ -114,7 +135,7 @@ pub fn cell_list_pairs(pos: &[Vec3], range: f64, filter: &(dyn Fn(usize, usize) 
     let ncell = d[0] * d[1] * d[2];
     // Counting sort of elements into cells.
     let mut start = vec![0u32; ncell + 1];
-    let cells: Vec<usize> = pos.iter().map(|p| flat(cell_of(p))).collect();
+    let cells: Vec<usize> = ids.iter().map(|&i| flat(cell_of(&pos[i as usize]))).collect();
     for &c in &cells {
         start[c + 1] += 1;
     }
@@ -123,8 +144,8 @@ pub fn cell_list_pairs(pos: &[Vec3], range: f64, filter: &(dyn Fn(usize, usize) 
     }
     let mut fill = start.clone();
     let mut members = vec![0u32; n];
-    for (i, &c) in cells.iter().enumerate() {
-        members[fill[c] as usize] = i as u32;
+    for (&i, &c) in ids.iter().zip(&cells) {
+        members[fill[c] as usize] = i;
         fill[c] += 1;
     }
     let r2 = range * range;
@@ -152,11 +173,11 @@ pub fn cell_list_pairs(pos: &[Vec3], range: f64, filter: &(dyn Fn(usize, usize) 
     // Two passes (count, then fill each element's own slice of the list),
     // so the only allocation is the list itself: no per-element vectors
     // that would stay in the resident set after the build.
-    let counts: Vec<usize> = (0..n)
-        .into_par_iter()
-        .map(|i| {
+    let counts: Vec<usize> = ids
+        .par_iter()
+        .map(|&i| {
             let mut k = 0;
-            partners(i, &mut |_| k += 1);
+            partners(i as usize, &mut |_| k += 1);
             k
         })
         .collect();
@@ -168,10 +189,10 @@ pub fn cell_list_pairs(pos: &[Vec3], range: f64, filter: &(dyn Fn(usize, usize) 
         slices.push(head);
         rest = tail;
     }
-    slices.into_par_iter().enumerate().for_each(|(i, slot)| {
+    slices.into_par_iter().zip(ids).for_each(|(slot, &i)| {
         let mut m = 0;
-        partners(i, &mut |j| {
-            slot[m] = (i as u32, j);
+        partners(i as usize, &mut |j| {
+            slot[m] = (i, j);
             m += 1;
         });
         slot.sort_unstable();
@@ -217,6 +238,21 @@ mod tests {
     }
 
     #[test]
+    fn a_search_among_some_elements_finds_their_pairs_only() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut pos = random_positions(&mut rng, 600, Vec3::new(150.0, 50.0, 40.0));
+        let among: Vec<u32> = (0..600).filter(|i| i % 3 != 1).collect();
+        // The others sit far away, as stale states of another rank would.
+        for i in (1..600).step_by(3) {
+            pos[i] = Vec3::new(1e6 + i as f64, -3e5, 0.0);
+        }
+        let keep = |i: usize, j: usize| i % 3 != 1 && j % 3 != 1;
+        let want = brute_force_pairs(&pos, 9.0, &keep);
+        assert!(want.len() > 300, "{}", want.len());
+        assert_eq!(cell_list_pairs_among(&pos, Some(&among), 9.0, &|_, _| true), want);
+    }
+
+    #[test]
     fn sparse_and_degenerate_layouts() {
         let filter = |_: usize, _: usize| true;
         // All on a line, far apart: the grid must stay small.
@@ -239,7 +275,7 @@ mod tests {
         let mut kept = 0;
         for _ in 0..60 {
             if list.needs_rebuild(&pos) {
-                list.build(&pos, &filter);
+                list.build(&pos, None, &filter);
                 rebuilt += 1;
             } else {
                 kept += 1;

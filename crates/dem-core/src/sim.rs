@@ -493,7 +493,8 @@ impl Simulation {
             self.redistribute();
         }
         let filter = listed_pairs(&self.elements, self.domain.as_deref(), self.pair_law.as_deref());
-        self.neighbours.build(&self.elements.pos, &filter);
+        let among = self.domain.as_deref().map(|d| d.active_ids.as_slice());
+        self.neighbours.build(&self.elements.pos, among, &filter);
         self.csr_dirty = true;
         Ok(())
     }
@@ -507,7 +508,8 @@ impl Simulation {
     /// for a new decomposition of a running simulation).
     pub(crate) fn relist(&mut self) {
         let filter = listed_pairs(&self.elements, self.domain.as_deref(), self.pair_law.as_deref());
-        self.neighbours.relist_at_reference(&filter);
+        let among = self.domain.as_deref().map(|d| d.active_ids.as_slice());
+        self.neighbours.relist_at_reference(among, &filter);
         self.csr_dirty = true;
     }
 
