@@ -199,6 +199,13 @@ impl Domain {
         }
     }
 
+    /// Lists the elements owned or received as ghosts, ascending.
+    fn list_active(&mut self) {
+        let owned = self.owned_runs.iter().flat_map(|r| r.clone().map(|e| e as u32));
+        self.active_ids = owned.chain(self.recv.iter().flatten().copied()).collect();
+        self.active_ids.sort_unstable();
+    }
+
     /// For each flag, true on every rank if it is true on any (one collective).
     pub(crate) fn any<const K: usize>(&self, flags: [bool; K]) -> [bool; K] {
         let all = self.comm.all_gather(&flags.map(u8::from));
@@ -267,7 +274,7 @@ impl Simulation {
         };
         d.set_owned(n);
         d.active.clone_from(&d.owned);
-        d.active_ids = d.owned_runs.iter().flat_map(|r| r.clone().map(|e| e as u32)).collect();
+        d.list_active();
         self.domain = Some(Box::new(d));
         if resumed {
             self.set_up_ghosts(&pos);
@@ -413,13 +420,7 @@ impl Simulation {
                 ids
             })
             .collect();
-        d.active_ids = d
-            .owned_runs
-            .iter()
-            .flat_map(|r| r.clone().map(|e| e as u32))
-            .chain(d.recv.iter().flatten().copied())
-            .collect();
-        d.active_ids.sort_unstable();
+        d.list_active();
         d.send = send;
         d.synced_step = None;
     }

@@ -466,19 +466,12 @@ impl Simulation {
     /// refuses positions the cell grid cannot hold (non-finite, or beyond
     /// 1e12 Å, where the grid's cell count would overflow).
     fn rebuild_if_needed(&mut self) -> Result<(), &'static str> {
-        let pos = &self.elements.pos;
-        let runs = self.domain.as_deref().map(|d| d.owned_runs.as_slice());
         // Decomposed, a rank looks at its own elements only: the others' are stale here.
-        let mut due = match runs {
-            None => self.neighbours.needs_rebuild(pos),
-            Some(runs) => self.neighbours.max_displacement_in(pos, runs) > 0.5 * self.neighbours.skin,
-        };
+        let runs = self.own_runs();
+        let pos = &self.elements.pos;
+        let mut due = self.neighbours.max_displacement_in(pos, &runs) > 0.5 * self.neighbours.skin;
         let representable = |p: &Vec3| p.iter().all(|c| c.abs() < 1e12);
-        let mut bad = due
-            && !match runs {
-                None => pos.iter().all(representable),
-                Some(runs) => runs.iter().all(|r| pos[r.clone()].iter().all(representable)),
-            };
+        let mut bad = due && !runs.iter().all(|r| pos[r.clone()].iter().all(representable));
         if let Some(d) = &self.domain {
             // Every rank takes the same decision.
             [due, bad] = d.any([due, bad]);
