@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use crate::output::{append, summary_table, LiveCurves};
 use crate::provenance;
-use crate::run::{Observer, RunError, Summary, TensileTest};
+use crate::run::{Observer, RunError, Stage, Summary, TensileTest};
 use crate::trajectory::Trajectory;
 
 /// Saves a checkpoint every `protocol.checkpoint_every_ps` and after the
@@ -86,8 +86,10 @@ impl Progress {
         let step = t.bundle.sim.step;
         let rate = self.started.elapsed().as_secs_f64() / (step - self.first_step).max(1) as f64;
         // The estimate is made before relaxation shortens the bundle; a
-        // run may need a few more steps to reach its final strain.
-        let total = self.total_steps.max(step);
+        // run may need a few more steps to reach its final strain, and the
+        // stop rule may end it sooner: the last line gives the steps made.
+        let done = t.state.stage == Stage::Done;
+        let total = if done { step } else { self.total_steps.max(step) };
         let eta = rate * total.saturating_sub(step) as f64;
         let (e, s) = t.state.samples.last().map_or((0.0, 0.0), |s| (s.strain_percent, s.stress_gpa));
         format!(
@@ -103,7 +105,7 @@ impl Progress {
 
 impl Observer for Progress {
     fn after_step(&mut self, t: &TensileTest, last: bool) -> Result<(), RunError> {
-        let frac = (t.bundle.sim.step as f64 / self.total_steps as f64).min(1.0);
+        let frac = if last { 1.0 } else { (t.bundle.sim.step as f64 / self.total_steps as f64).min(1.0) };
         let pct = (frac * 100.0) as i64;
         if let Some(path) = &self.log {
             if pct / 5 > self.last_percent / 5 || last {

@@ -18,7 +18,8 @@ fn small_run_writes_every_output() {
     let out = tmp("ok");
     std::fs::create_dir_all(&out).unwrap();
     let cfg = out.with_extension("toml");
-    std::fs::write(&cfg, "[protocol]\nvtk_every_ps = 5\n").unwrap();
+    // A final strain the stop rule comes before, so the run ends short of its estimate.
+    std::fs::write(&cfg, "[protocol]\nvtk_every_ps = 5\nfinal_strain_percent = 12.0\nstop_fraction = 0.9\n").unwrap();
     let o = bt(&[
         "tension",
         "--preset",
@@ -72,6 +73,10 @@ fn small_run_writes_every_output() {
         .filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().starts_with("elements_0"))
         .count();
     assert!(frames >= 2, "{frames} VTK frames");
+    // The last progress line gives the steps made, not the estimate.
+    let log = std::fs::read_to_string(out.join("log.txt")).unwrap();
+    let steps = v["steps"].as_u64().unwrap();
+    assert!(log.contains(&format!("100% step {steps}/{steps} Done")), "{log}");
     // Resuming a finished run reproduces it.
     let o = bt(&["resume", out.to_str().unwrap(), "--quiet"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
