@@ -33,10 +33,7 @@ impl VerletList {
 
     /// Largest displacement since the last build, Å (infinite before the first).
     pub fn max_displacement(&self, pos: &[Vec3]) -> f64 {
-        if self.ref_pos.len() != pos.len() {
-            return f64::INFINITY;
-        }
-        pos.par_iter().zip(self.ref_pos.par_iter()).map(|(p, r)| (p - r).norm_squared()).reduce(|| 0.0, f64::max).sqrt()
+        self.max_displacement_in(pos, std::slice::from_ref(&(0..pos.len())))
     }
 
     /// Largest displacement since the last build among the elements in
