@@ -216,7 +216,10 @@ fn ln_lanes<const W: usize>(x: &[f64; W]) -> [f64; W] {
         0.047619047619047616,
     ];
     // ln x = k ln 2 + ln m, m in [1/√2, √2): exponent and mantissa from the bits.
-    std::array::from_fn(|j| {
+    // A plain loop, not array::from_fn: from_fn's closure is not inlined
+    // into the multiversioned kernel, so each fma became a libm call there.
+    let mut out = [0.0; W];
+    for (j, o) in out.iter_mut().enumerate() {
         let bits = x[j].to_bits();
         let biased = f64::from_bits(0x4330_0000_0000_0000 | (bits >> 52)) - TWO52;
         let m1 = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
@@ -232,8 +235,9 @@ fn ln_lanes<const W: usize>(x: &[f64; W]) -> [f64; W] {
         }
         let two_s = 2.0 * s;
         let ln_m = fma(two_s * z, q, two_s);
-        fma(k, LN2_HI, fma(k, LN2_LO, ln_m))
-    })
+        *o = fma(k, LN2_HI, fma(k, LN2_LO, ln_m));
+    }
+    out
 }
 
 /// e^y on every lane for |y| < 700 (the second half of [`pow_lanes`]).
@@ -257,7 +261,8 @@ fn exp_lanes<const W: usize>(y: &[f64; W]) -> [f64; W] {
     ];
     // e^y = 2^n e^r, n = round(y / ln 2) by the 1.5·2^52 trick (round to
     // nearest without an SSE4.1 instruction), |r| ≤ ln 2 / 2: Taylor to r^13.
-    std::array::from_fn(|j| {
+    let mut out = [0.0; W];
+    for (j, o) in out.iter_mut().enumerate() {
         let yc = y[j].clamp(-700.0, 700.0);
         let shifted = fma(yc, std::f64::consts::LOG2_E, 1.5 * TWO52);
         let n = shifted - 1.5 * TWO52;
@@ -269,8 +274,9 @@ fn exp_lanes<const W: usize>(y: &[f64; W]) -> [f64; W] {
         let e = fma(r, e, 1.0);
         // 2^n from n's bits in the shifted sum (n is its low mantissa bits).
         let n_int = shifted.to_bits().wrapping_sub((1.5 * TWO52).to_bits());
-        e * f64::from_bits(n_int.wrapping_add(1023) << 52)
-    })
+        *o = e * f64::from_bits(n_int.wrapping_add(1023) << 52);
+    }
+    out
 }
 
 /// V(D) and dV/dD of the radial part (eV), with the linear close-range continuation.
