@@ -542,9 +542,10 @@ fn check_spacing(cfg: &RunConfig, params: &ModelParams) -> Result<(), ConfigErro
             "{r0} Å puts the walls of tubes of radius {r:.3} Å within {:.2} Å of each other; allowed ≥ 2R + 2 Å = {:.2} Å{}",
             r0 - 2.0 * r,
             2.0 * r + 2.0,
-            params.tube_spacing_a.map_or(" (cnt-calib's table gives the tubes' equilibrium distance)".into(), |d| format!(
-                " (the parameter file's equilibrium distance of two tubes is {d:.3} Å)"
-            ))
+            crate::config::set_spacing(params, cfg.model.vdw)
+                .map_or(" (cnt-calib's table gives the tubes' equilibrium distance)".into(), |(d, key)| format!(
+                    " (the parameter file's {key}, the equilibrium of two tubes under this set, is {d:.3} Å)"
+                ))
         ),
     })
 }

@@ -97,6 +97,18 @@ pub enum VdwChoice {
     Isotropic,
 }
 
+/// The equilibrium row spacing (Å) a parameter file gives for the vdW set
+/// `vdw`, with the key it comes from; None for the isotropic law, which
+/// has none in the file.
+pub fn set_spacing(params: &ModelParams, vdw: VdwChoice) -> Option<(f64, &'static str)> {
+    let s = params.tube_spacing?;
+    match vdw {
+        VdwChoice::Paper => s.paper_a.map(|d| (d, "tube_spacing.paper_a")),
+        VdwChoice::Fitted => s.fitted_a.map(|d| (d, "tube_spacing.fitted_a")),
+        VdwChoice::Isotropic => None,
+    }
+}
+
 /// Intra-tube bond law (TOML: "parallel", "evm").
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -457,21 +469,25 @@ impl RunConfig {
     }
 
     /// Takes from a calibrated parameter file what the config file
-    /// `config_text` leaves unset: the row spacing (`tube_spacing_a`), and
-    /// the fitted vdW set when the published one is for another tube.
-    /// Returns one note per key taken, for the user.
-    pub fn adopt_from_params(&mut self, params: &ModelParams, config_text: &str) -> Vec<String> {
+    /// `config_text` leaves unset: the fitted vdW set when the published one
+    /// is for another tube, then the row spacing at the equilibrium of the
+    /// vdW set the run uses (`tube_spacing`). `vdw_chosen` says that the
+    /// command line chose the set. Returns one note per key taken, for the user.
+    pub fn adopt_from_params(&mut self, params: &ModelParams, config_text: &str, vdw_chosen: bool) -> Vec<String> {
         let mut notes = Vec::new();
-        if let (false, Some(d)) = (sets_key(config_text, "bundle.spacing_a"), params.tube_spacing_a) {
-            self.bundle.spacing_a = d;
-            notes.push(format!("bundle.spacing_a = {d:.4} Å from the parameter file's tube_spacing_a"));
-        }
-        if !params.paper_vdw_fits_tube() && params.vdw_fitted.is_some() && !sets_key(config_text, "model.vdw") {
+        let vdw_chosen = vdw_chosen || sets_key(config_text, "model.vdw");
+        if !params.paper_vdw_fits_tube() && params.vdw_fitted.is_some() && !vdw_chosen {
             self.model.vdw = VdwChoice::Fitted;
             notes.push(format!(
                 "model.vdw = \"fitted\": the published set is for radius {} Å, this tube's is {:.3} Å",
                 params.vdw_paper.radius_a, params.segment.radius_a
             ));
+        }
+        if let (false, Some((d, key))) =
+            (sets_key(config_text, "bundle.spacing_a"), set_spacing(params, self.model.vdw))
+        {
+            self.bundle.spacing_a = d;
+            notes.push(format!("bundle.spacing_a = {d:.4} Å from the parameter file's {key}"));
         }
         notes
     }

@@ -45,8 +45,9 @@ struct ModelArgs {
     /// TOML overriding any key of the preset (`bundle-test config` prints them all).
     #[arg(long, value_name = "FILE", help_heading = "Model")]
     config: Option<PathBuf>,
-    /// Model parameters written by `cnt-calib --out` [default: the paper's values]; their
-    /// `tube_spacing_a` sets `bundle.spacing_a` unless the config file sets it.
+    /// Model parameters written by `cnt-calib --out` [default: the paper's values]; the
+    /// equilibrium spacing of the vdW set the run uses (`tube_spacing`) sets `bundle.spacing_a`
+    /// unless the config file sets it.
     #[arg(long, value_name = "FILE", help_heading = "Model")]
     params: Option<PathBuf>,
 }
@@ -151,8 +152,9 @@ fn distance(v: &str) -> Result<f64, String> {
         .ok_or(format!("'{v}' is out of range; allowed > 0 to 1000 Å"))
 }
 
-/// The preset, overridden by the config file, validated.
-fn model(m: &ModelArgs) -> Result<(RunConfig, ModelParams), String> {
+/// The preset, overridden by the config file and the vdW set `law` when
+/// the command names one, validated.
+fn model(m: &ModelArgs, law: Option<VdwChoice>) -> Result<(RunConfig, ModelParams), String> {
     let mut cfg = RunConfig::preset(&m.preset).map_err(|e| e.to_string())?;
     let mut text = String::new();
     if let Some(path) = &m.config {
@@ -164,7 +166,10 @@ fn model(m: &ModelArgs) -> Result<(RunConfig, ModelParams), String> {
         Some(p) => ModelParams::read(p).map_err(|e| format!("--params: {e}"))?,
         None => ModelParams::paper_defaults(),
     };
-    for note in cfg.adopt_from_params(&params, &text) {
+    if let Some(l) = law {
+        cfg.model.vdw = l;
+    }
+    for note in cfg.adopt_from_params(&params, &text, law.is_some()) {
         eprintln!("bundle-test: {note}");
     }
     Ok((cfg, params))
@@ -191,7 +196,7 @@ fn check_folder(out: &Path, force: bool) -> Result<(), String> {
 /// The test `tension` asks for, and its output folder (checked by the
 /// `lead` process, the one that writes).
 fn tension(a: &TensionArgs, lead: bool) -> Result<(RunConfig, ModelParams, PathBuf), String> {
-    let (mut cfg, params) = model(&a.model)?;
+    let (mut cfg, params) = model(&a.model, None)?;
     if let Some(g) = a.gamma {
         cfg.crosslinks.gamma = g;
     }
@@ -226,8 +231,8 @@ fn finish(mut test: TensileTest, quiet: bool) -> Result<(), RunError> {
 
 /// `pullout`: runs it and writes `pullout.csv` and `pullout.svg`.
 fn pullout(a: &PulloutArgs) -> Result<(), String> {
-    let (cfg, params) = model(&a.model)?;
     let law: VdwChoice = toml::Value::String(a.law.clone()).try_into().map_err(|e| format!("--law: {e}"))?;
+    let (cfg, params) = model(&a.model, Some(law))?;
     let distance = a.distance.unwrap_or(3.0 * params.segment.length_a);
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/pullout-{}", a.law)));
     let speed = cfg.protocol.grip_speed_a_per_fs;

@@ -130,6 +130,26 @@ fn bad_input_names_the_problem_and_writes_nothing() {
 }
 
 #[test]
+fn each_vdw_set_starts_at_its_own_equilibrium_spacing() {
+    // A (10,10) file keeps the published set, whose two tubes sit 0.43 Å
+    // farther apart than the fitted set's; each run starts at its set's.
+    let model = cnt_calib::run(&cnt_calib::CalibInputs::default()).unwrap().model;
+    let s = model.tube_spacing.unwrap();
+    let (paper, fitted) = (s.paper_a.unwrap(), s.fitted_a.unwrap());
+    println!("spacing: atomistic {:.4}, paper set {paper:.4}, fitted set {fitted:.4} Å", s.atomistic_a);
+    assert!((paper - 17.13).abs() < 0.01 && (fitted - s.atomistic_a).abs() < 0.005 * s.atomistic_a);
+    let mut cfg = bundle_test::RunConfig::paper();
+    let notes = cfg.adopt_from_params(&model, "", false);
+    assert_eq!((cfg.model.vdw, cfg.bundle.spacing_a), (bundle_test::config::VdwChoice::Paper, paper), "{notes:?}");
+    assert!(notes[0].contains("tube_spacing.paper_a"), "{notes:?}");
+    let mut cfg = bundle_test::RunConfig::paper();
+    let text = "[model]\nvdw = \"fitted\"\n";
+    cfg = bundle_test::RunConfig::from_toml_over(&cfg, text).unwrap();
+    cfg.adopt_from_params(&model, text, false);
+    assert_eq!(cfg.bundle.spacing_a, fitted);
+}
+
+#[test]
 fn another_chirality_runs_from_its_calibration_alone() {
     // What `cnt-calib --chirality 14,14 --out params.toml` writes.
     let inputs = cnt_calib::CalibInputs { chirality: cnt_calib::Chirality { n: 14, m: 14 }, ..Default::default() };
@@ -141,7 +161,7 @@ fn another_chirality_runs_from_its_calibration_alone() {
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{stderr}");
     // The run takes the spacing and the fitted vdW set from the file, and says so.
-    let d = model.tube_spacing_a.unwrap();
+    let d = model.tube_spacing.unwrap().fitted_a.unwrap();
     assert!(stderr.contains(&format!("bundle.spacing_a = {d:.4} Å")) && stderr.contains("model.vdw = \"fitted\""));
     let used: toml::Value = toml::from_str(&std::fs::read_to_string(out.join("config.toml")).unwrap()).unwrap();
     assert_eq!(used["bundle"]["spacing_a"].as_float(), Some(d));

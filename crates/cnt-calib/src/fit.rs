@@ -75,6 +75,19 @@ pub fn shape_free() -> Vec<FitParam> {
     v
 }
 
+/// One segment beside an infinite straight tube, itself a chain of
+/// segments: where the segment sits (`config`: distance, registry along
+/// the tube as the offset, tilt as the crossing angle) and the atomistic
+/// energy of that segment against the whole tube per segment length, eV/Å.
+/// These are the sums a sliding tube feels.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ChainTarget {
+    /// Placement of the segment beside the tube.
+    pub config: SegmentConfig,
+    /// Atomistic energy per segment length, eV/Å.
+    pub ev_per_a: f64,
+}
+
 /// Data to fit.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct FitData {
@@ -82,12 +95,19 @@ pub struct FitData {
     pub segment_length_a: f64,
     /// Segment–segment configurations with target energies, eV.
     pub segments: Vec<(SegmentConfig, f64)>,
-    /// Tube–tube (distance Å, energy per length eV/Å) targets.
-    pub tube_tube: Vec<(f64, f64)>,
+    /// Segment beside an infinite tube, at several registries, tilts and distances.
+    pub chain: Vec<ChainTarget>,
     /// Uncertainty of a segment energy: abs + rel·|U|, eV.
     pub seg_sigma: (f64, f64),
-    /// Uncertainty of a tube–tube energy per length, eV/Å.
-    pub tt_sigma: f64,
+    /// Uncertainty of a chain energy per length, eV/Å.
+    pub chain_sigma_ev_per_a: f64,
+}
+
+impl FitData {
+    /// The number of residuals: one per datum and the Θ wall.
+    fn len(&self) -> usize {
+        self.segments.len() + self.chain.len() + 1
+    }
 }
 
 /// Law energy of one segment configuration, eV.
@@ -95,70 +115,29 @@ pub fn law_segment(p: &AnisoVdwParams, c: &SegmentConfig) -> f64 {
     vdw_aniso_geometry(p, c.centre(), Vec3::x(), c.axis_b())
 }
 
-/// Law energy per length (eV/Å) of a segment beside an infinite parallel
-/// chain of segments of length `t_a` at distance `d_a`.
-pub fn law_tube_tube(p: &AnisoVdwParams, d_a: f64, t_a: f64) -> f64 {
-    let k = (p.cutoff_a / t_a).ceil() as i64 + 1;
-    (-k..=k).map(|j| vdw_aniso_geometry(p, Vec3::new(j as f64 * t_a, d_a, 0.0), Vec3::x(), Vec3::x())).sum::<f64>()
+/// Law energy per length (eV/Å) of a segment placed as `c` says beside an
+/// infinite chain of parallel segments of length `t_a` along x, one of
+/// them centred at the origin: the law's segment–tube sum.
+pub fn law_chain(p: &AnisoVdwParams, c: &SegmentConfig, t_a: f64) -> f64 {
+    let k = (p.cutoff_a / t_a).ceil() as i64 + 2;
+    let (centre, axis) = (c.centre(), c.axis_b());
+    (-k..=k).map(|j| vdw_aniso_geometry(p, centre - Vec3::new(j as f64 * t_a, 0.0, 0.0), Vec3::x(), axis)).sum::<f64>()
         / t_a
 }
 
-/// Starting θ-coefficients from a linear least-squares solve.
-///
-/// For each configuration on the attractive side (perpendicular distance at
-/// least `d_min_a`, or coaxial, with energy between V_min and 0), invert V on its outer branch to
-/// get the gap D the data require, hence the Θ = L/(R(D + 2)) they require;
-/// Θ − 1 = Σ C_k[(−1)^(k−1) + T_2k(cos θ)] is linear in C, solved by faer
-/// QR. G = 1 there (parallel pairs only).
-pub fn linear_theta_guess(p: &AnisoVdwParams, data: &FitData, d_min_a: f64) -> Result<[f64; 5], CalibError> {
-    use dem_contacts::vdw_aniso::{radial, theta_norm};
-    let v = |d: f64| radial(p.eps_ev, p.a, p.b, p.alpha, p.beta, p.core_d, d).0;
-    let d_star = (p.alpha * p.a / (p.beta * p.b)).powf(1.0 / (p.alpha - p.beta));
-    let v_min = v(d_star);
-    let mut rows: Vec<([f64; 5], f64)> = Vec::new();
-    for (c, u) in &data.segments {
-        let coaxial = c.distance_a == 0.0;
-        if c.crossing_rad != 0.0 || (c.distance_a < d_min_a && !coaxial) || *u >= 0.0 {
-            continue;
-        }
-        let target = u.max(0.999 * v_min);
-        // Outer branch: V rises monotonically from V_min to 0 for D > D*.
-        let (mut lo, mut hi) = (d_star, d_star + 50.0);
-        for _ in 0..200 {
-            let mid = 0.5 * (lo + hi);
-            if v(mid) < target {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        let l = c.centre().norm();
-        let cos_t = c.offset_a / l;
-        let theta_req = l / (p.radius_a * (0.5 * (lo + hi) + 2.0));
-        let mut basis = [0.0; 5];
-        for (k, b) in basis.iter_mut().enumerate() {
-            let mut e = [0.0; 5];
-            e[k] = 1.0;
-            *b = theta_norm(&e, cos_t).0 - 1.0;
-        }
-        rows.push((basis, theta_req - 1.0));
-    }
-    if rows.len() < 5 {
-        return Err(CalibError::Fit(format!(
-            "{} attractive configurations; need at least 5 for the θ guess",
-            rows.len()
-        )));
-    }
-    let mut a = Mat::<f64>::zeros(rows.len(), 5);
-    let mut b = Mat::<f64>::zeros(rows.len(), 1);
-    for (i, (basis, y)) in rows.iter().enumerate() {
-        for k in 0..5 {
-            a[(i, k)] = basis[k];
-        }
-        b[(i, 0)] = *y;
-    }
-    let x = a.qr().solve_lstsq(&b);
-    Ok(std::array::from_fn(|k| x[(k, 0)]))
+/// Registries (fractions of the segment length) at which chain sums are
+/// sampled: by symmetry 0 … ½ covers every registry.
+pub const REGISTRIES: [f64; 5] = [0.0, 0.125, 0.25, 0.375, 0.5];
+
+/// Law energy per length (eV/Å) of two infinite parallel chains at centre
+/// distance `d_a`: the chain sum averaged over the registries, what two
+/// tubes feel on average as they slide.
+pub fn law_tube_tube(p: &AnisoVdwParams, d_a: f64, t_a: f64) -> f64 {
+    // Trapezoid over a full period from the half period by symmetry.
+    let e = |f: f64| law_chain(p, &SegmentConfig { distance_a: d_a, offset_a: f * t_a, crossing_rad: 0.0 }, t_a);
+    let n = REGISTRIES.len() - 1;
+    let inner: f64 = REGISTRIES[1..n].iter().map(|&f| e(f)).sum();
+    (0.5 * (e(REGISTRIES[0]) + e(REGISTRIES[n])) + inner) / n as f64
 }
 
 /// Outcome of a fit.
@@ -174,23 +153,41 @@ pub struct FitReport {
     pub seg_rms_ev: f64,
     /// Largest |segment residual|, eV.
     pub seg_max_ev: f64,
-    /// RMS of tube–tube residuals, eV/Å.
-    pub tt_rms_ev_per_a: f64,
+    /// RMS of the chain (segment beside a tube) residuals, eV/Å.
+    pub chain_rms_ev_per_a: f64,
+    /// Largest |chain residual|, eV/Å.
+    pub chain_max_ev_per_a: f64,
     /// Weighted cost ½Σ(r/σ)² at the start and end.
     pub cost_start: f64,
     /// Weighted cost at the end.
     pub cost_end: f64,
 }
 
+/// Least Θ a fitted set may have at any angle: below it the law's gap
+/// D = L/(RΘ) − 2 grows without bound and a pair stops seeing its partner.
+pub const THETA_MIN: f64 = 0.5;
+
+/// The least Θ(θ) over θ (sampled at 101 values of cos θ).
+pub fn theta_min(c: &[f64; 5]) -> f64 {
+    (0..=100).map(|k| dem_contacts::vdw_aniso::theta_norm(c, k as f64 / 100.0).0).fold(f64::MAX, f64::min)
+}
+
 fn weighted_residuals(p: &AnisoVdwParams, d: &FitData) -> Vec<f64> {
-    let mut r = Vec::with_capacity(d.segments.len() + d.tube_tube.len());
+    let mut r = Vec::with_capacity(d.len() + 1);
+    // A smooth wall keeps Θ above THETA_MIN (a hard one would break the
+    // finite-difference Jacobian at the boundary).
+    r.push(1e3 * (THETA_MIN - theta_min(&p.c)).max(0.0));
     for (c, u) in &d.segments {
         r.push((law_segment(p, c) - u) / (d.seg_sigma.0 + d.seg_sigma.1 * u.abs()));
     }
-    for (dd, e) in &d.tube_tube {
-        r.push((law_tube_tube(p, *dd, d.segment_length_a) - e) / d.tt_sigma);
+    for t in &d.chain {
+        r.push((law_chain(p, &t.config, d.segment_length_a) - t.ev_per_a) / d.chain_sigma_ev_per_a);
     }
     r
+}
+
+fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |a: f64, x| a.max(x.abs()))
 }
 
 fn cost(r: &[f64]) -> f64 {
@@ -201,7 +198,7 @@ fn cost(r: &[f64]) -> f64 {
 /// Fails, naming the parameter, when the data cannot determine one
 /// (rank-deficient Jacobian).
 pub fn fit(start: &AnisoVdwParams, free: &[FitParam], data: &FitData) -> Result<FitReport, CalibError> {
-    let m = data.segments.len() + data.tube_tube.len();
+    let m = data.len();
     let k = free.len();
     if m < k {
         return Err(CalibError::Fit(format!("{m} data points cannot determine {k} parameters")));
@@ -232,7 +229,7 @@ pub fn fit(start: &AnisoVdwParams, free: &[FitParam], data: &FitData) -> Result<
 /// column scaled to unit norm, and the scales. Fails, naming the
 /// parameter, for a non-finite column or one the data do not see.
 fn scaled_jacobian(p: &AnisoVdwParams, free: &[FitParam], data: &FitData) -> Result<(Mat<f64>, Vec<f64>), CalibError> {
-    let m = data.segments.len() + data.tube_tube.len();
+    let m = data.len();
     let mut jac = Mat::<f64>::zeros(m, free.len());
     let mut scale = vec![0.0; free.len()];
     for (c, fp) in free.iter().enumerate() {
@@ -345,8 +342,8 @@ fn report(
     cost_end: f64,
 ) -> FitReport {
     let seg_res: Vec<f64> = data.segments.iter().map(|(c, u)| law_segment(&p, c) - u).collect();
-    let tt_res: Vec<f64> =
-        data.tube_tube.iter().map(|(d, e)| law_tube_tube(&p, *d, data.segment_length_a) - e).collect();
+    let chain_res: Vec<f64> =
+        data.chain.iter().map(|t| law_chain(&p, &t.config, data.segment_length_a) - t.ev_per_a).collect();
     let rms =
         |v: &[f64]| if v.is_empty() { 0.0 } else { (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt() };
     FitReport {
@@ -354,8 +351,9 @@ fn report(
         free: free.iter().map(FitParam::name).collect(),
         iterations,
         seg_rms_ev: rms(&seg_res),
-        seg_max_ev: seg_res.iter().fold(0.0, |a: f64, x| a.max(x.abs())),
-        tt_rms_ev_per_a: rms(&tt_res),
+        seg_max_ev: max_abs(&seg_res),
+        chain_rms_ev_per_a: rms(&chain_res),
+        chain_max_ev_per_a: max_abs(&chain_res),
         cost_start,
         cost_end,
     }
@@ -378,64 +376,76 @@ pub struct Calibration {
 /// Staged calibration of the anisotropic law for a tube whose atomistic
 /// tube–tube equilibrium distance is `d_eq_a`:
 ///
-/// 1. LM on ε, A, α, β to the face-to-face parallel pairs (θ = 90°, where
-///    Θ = 1 whatever the C_k);
-/// 2. C_1..C_5 from the linear least-squares Θ guess on the parallel pairs
-///    beyond d_eq + 0.2 Å;
-/// 3. LM on ε, A, C_1..C_5 to those pairs and the tube–tube energies within
-///    0.6 Å of d_eq (the adhesion the bundle feels).
+/// 1. LM on ε and A to the face-to-face parallel pairs (θ = 90°, where
+///    Θ = 1 whatever the C_k), α and β at the published 9.5 and 4: the
+///    depth and place of the well;
+/// 2. LM on ε, A, C_1..C_5, α and β to the parallel chain sums (a segment
+///    beside the tube at every registry and at distances across the well)
+///    and the parallel pairs beyond d_eq − 0.5 Å and coaxial ones, from
+///    three starting shapes of Θ, keeping the best. The chain sums weigh
+///    most, so that sliding along the tube costs what the atomistic tube
+///    says: next to nothing. A smooth wall keeps Θ ≥ [`THETA_MIN`].
 ///
-/// Held: B (ε, A, B enter only as εA and εB), δ and C_g (crossed LJ pairs
-/// are less repulsive yet more attractive than parallel ones at the same
-/// distance, which the law's single factor G cannot represent: fitted, C_g
-/// goes negative), w_switch, the core gap and the taper.
+/// Held from the published set: B (ε, A and B enter only as εA and εB),
+/// δ and C_g (crossed LJ pairs are less repulsive yet more attractive than
+/// parallel ones at the same distance, which the single factor G cannot
+/// represent; tilted chain sums are in the data to show it), w_switch, the
+/// core gap and the taper.
 pub fn calibrate(start: &AnisoVdwParams, data: &FitData, d_eq_a: f64) -> Result<Calibration, CalibError> {
     use FitParam::*;
     let parallel = |c: &SegmentConfig| c.crossing_rad == 0.0;
     let face = FitData {
         segments: data.segments.iter().filter(|(c, _)| parallel(c) && c.offset_a == 0.0).cloned().collect(),
-        tube_tube: vec![],
+        chain: vec![],
         ..data.clone()
     };
-    let s1 = fit(&AnisoVdwParams { c: [0.0; 5], ..*start }, &[Eps, A, Alpha, Beta], &face)?;
-    let outer = FitData {
+    let s1 = fit(start, &[Eps, A], &face)?;
+    let sliding = FitData {
         segments: data
             .segments
             .iter()
-            .filter(|(c, _)| parallel(c) && (c.distance_a > d_eq_a + 0.2 || c.distance_a == 0.0))
+            .filter(|(c, _)| parallel(c) && (c.distance_a > d_eq_a - 0.5 || c.distance_a == 0.0))
             .cloned()
             .collect(),
-        tube_tube: data.tube_tube.iter().filter(|(d, _)| (d - d_eq_a).abs() < 0.6).cloned().collect(),
+        chain: data.chain.iter().filter(|t| t.config.crossing_rad == 0.0).cloned().collect(),
         ..data.clone()
     };
-    let c0 = linear_theta_guess(&s1.params, &outer, d_eq_a + 0.2)?;
-    let s3 = fit(&AnisoVdwParams { c: c0, ..s1.params }, &shape_free(), &outer)?;
-    let res: Vec<f64> = data.segments.iter().map(|(c, u)| law_segment(&s3.params, c) - u).collect();
+    // Three starting shapes of Θ (the published one, half of it, flat); the
+    // sliding path has several local minima and the best of these is kept.
+    let mut free = shape_free();
+    free.extend([Alpha, Beta]);
+    let starts = [1.0, 0.5, 0.0].map(|k| AnisoVdwParams { c: s1.params.c.map(|c| k * c), ..s1.params });
+    let mut s2: Option<FitReport> = None;
+    let mut last_err = None;
+    for st in &starts {
+        match fit(st, &free, &sliding) {
+            Ok(r) if s2.as_ref().is_none_or(|b| r.cost_end < b.cost_end) => s2 = Some(r),
+            Ok(_) => {}
+            Err(e) => last_err = Some(e),
+        }
+    }
+    let s2 = s2.ok_or_else(|| last_err.expect("a start failed"))?;
+    let res: Vec<f64> = data.segments.iter().map(|(c, u)| law_segment(&s2.params, c) - u).collect();
     let stages = vec![
         format!(
-            "1: LM on eps, A, alpha, beta, {} face-to-face pairs: rms {:.4} eV ({} iterations)",
+            "1: LM on eps, A, {} face-to-face pairs: rms {:.4} eV ({} iterations)",
             face.segments.len(),
             s1.seg_rms_ev,
             s1.iterations
         ),
         format!(
-            "2: linear QR guess of C1..C5 from {} parallel pairs beyond {:.2} A or coaxial",
-            outer.segments.len(),
-            d_eq_a + 0.2
-        ),
-        format!(
-            "3: LM on eps, A, C1..C5, {} pairs + {} tube-tube energies: pair rms {:.4} eV, tube-tube rms {:.2e} eV/A ({} iterations)",
-            outer.segments.len(),
-            outer.tube_tube.len(),
-            s3.seg_rms_ev,
-            s3.tt_rms_ev_per_a,
-            s3.iterations
+            "2: LM on eps, A, C1..C5, alpha, beta, {} chain sums + {} parallel pairs: chain rms {:.2e} eV/A, pair rms {:.4} eV ({} iterations)",
+            sliding.chain.len(),
+            sliding.segments.len(),
+            s2.chain_rms_ev_per_a,
+            s2.seg_rms_ev,
+            s2.iterations
         ),
     ];
     Ok(Calibration {
-        report: s3,
+        report: s2,
         stages,
         all_rms_ev: (res.iter().map(|x| x * x).sum::<f64>() / res.len().max(1) as f64).sqrt(),
-        all_max_ev: res.iter().fold(0.0, |a: f64, x| a.max(x.abs())),
+        all_max_ev: max_abs(&res),
     })
 }

@@ -43,6 +43,16 @@ pub struct TubeGeometry {
 }
 
 impl TubeGeometry {
+    /// Order of the tube's rotational symmetry about its axis, gcd(n, m):
+    /// a turn by 2π/gcd maps the tube onto itself.
+    pub fn rotational_symmetry(&self) -> u32 {
+        let (mut a, mut b) = (self.chirality.n, self.chirality.m);
+        while b != 0 {
+            (a, b) = (b, a % b);
+        }
+        a.max(1)
+    }
+
     /// Geometry of the (n, m) tube with bond length `a_cc_a` (Å).
     pub fn new(chirality: Chirality, a_cc_a: f64) -> Result<Self, CalibError> {
         let Chirality { n, m } = chirality;

@@ -102,7 +102,7 @@ pub fn segment_atoms(tube: &TubeGeometry, length_a: f64) -> Vec<Vec3> {
 /// of B about its own axis within one rotational period of the tube.
 pub fn segment_energy(lj: &LjParams, tube: &TubeGeometry, length_a: f64, cfg: &SegmentConfig, phases: usize) -> f64 {
     let a = segment_atoms(tube, length_a);
-    let sym = std::f64::consts::TAU / gcd_sym(tube) as f64;
+    let sym = std::f64::consts::TAU / tube.rotational_symmetry() as f64;
     let rot = rot_y(cfg.crossing_rad);
     let c = cfg.centre();
     let n = phases.max(1);
@@ -116,12 +116,24 @@ pub fn segment_energy(lj: &LjParams, tube: &TubeGeometry, length_a: f64, cfg: &S
         / n as f64
 }
 
-fn gcd_sym(tube: &TubeGeometry) -> u32 {
-    let (mut a, mut b) = (tube.chirality.n, tube.chirality.m);
-    while b != 0 {
-        (a, b) = (b, a % b);
-    }
-    a.max(1)
+/// Atomistic energy (eV) of one segment B, placed and turned as `cfg`
+/// says (axial offset = its registry along the tube, crossing = its tilt),
+/// beside an infinite straight tube A along x through the origin, B turned
+/// by `spin_rad` about its own axis: the segment against every atom of A
+/// within the cutoff.
+pub fn segment_tube_energy(
+    lj: &LjParams,
+    tube: &TubeGeometry,
+    length_a: f64,
+    cfg: &SegmentConfig,
+    spin_rad: f64,
+) -> f64 {
+    let seg = segment_atoms(tube, length_a);
+    let (rot, spin, c) = (rot_y(cfg.crossing_rad), rot_x(spin_rad), cfg.centre());
+    let b: Vec<Vec3> = seg.iter().map(|p| rot * (spin * p) + c).collect();
+    let reach = lj.cutoff_a + length_a / 2.0 + 1.0;
+    let a = tube.atoms_in(cfg.offset_a - reach, cfg.offset_a + reach);
+    pair_sum(lj, &b, &a)
 }
 
 /// Energy per length (eV/Å) of two infinite parallel tubes at centre
@@ -139,7 +151,7 @@ pub fn tube_tube_energy_at(lj: &LjParams, tube: &TubeGeometry, d_a: f64, spin_ra
 /// [`tube_tube_energy_at`] averaged over `phases` rotations of B within one
 /// rotational period and two axial registries (0 and half a period), eV/Å.
 pub fn tube_tube_energy(lj: &LjParams, tube: &TubeGeometry, d_a: f64, phases: usize) -> f64 {
-    let sym = std::f64::consts::TAU / gcd_sym(tube) as f64;
+    let sym = std::f64::consts::TAU / tube.rotational_symmetry() as f64;
     let n = phases.max(1);
     let mut total = 0.0;
     for k in 0..n {

@@ -33,12 +33,26 @@ pub struct ModelParams {
     pub vdw_fitted: Option<AnisoVdwParams>,
     /// Isotropic vdW set.
     pub vdw_isotropic: IsoVdwParams,
-    /// Equilibrium centre distance of two parallel tubes, Å: under the
-    /// fitted set, else from the atomistic sums (what `bundle.spacing_a`
-    /// should be for this tube). None in the paper defaults, whose bundle
-    /// uses the paper's 17.1 Å.
+    /// Equilibrium centre distance of two parallel tubes in the atomistic
+    /// sums and under each vdW set of the file. None in the paper
+    /// defaults, whose bundle uses the paper's 17.1 Å.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub tube_spacing_a: Option<f64>,
+    pub tube_spacing: Option<TubeSpacing>,
+}
+
+/// Equilibrium centre distances of two parallel tubes, Å: the row spacing
+/// a bundle of this tube starts from under each vdW set.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TubeSpacing {
+    /// In the atomistic Lennard-Jones sums, Å.
+    pub atomistic_a: f64,
+    /// Under `vdw_paper`, Å; absent when the published set is for another tube.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub paper_a: Option<f64>,
+    /// Under `vdw_fitted`, Å; absent without a fit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fitted_a: Option<f64>,
 }
 
 /// The allowed range of every number in a parameter file (the vdW limits
@@ -88,7 +102,9 @@ pub const PARAM_LIMITS: &[Limit] = &[
     Limit::above("vdw.taper_start_a", "Å", 0.0, 500.0),
     Limit::above("vdw.cutoff_a", "Å", 0.0, 500.0),
     Limit::above("vdw.core_d", "Å", 0.0, 100.0),
-    Limit::closed("tube_spacing_a", "Å", 2.0, 400.0),
+    Limit::closed("tube_spacing.atomistic_a", "Å", 2.0, 400.0),
+    Limit::closed("tube_spacing.paper_a", "Å", 2.0, 400.0),
+    Limit::closed("tube_spacing.fitted_a", "Å", 2.0, 400.0),
 ];
 
 /// The markdown table of [`PARAM_LIMITS`] (docs/calibration.md holds it; a
@@ -154,7 +170,7 @@ impl ModelParams {
             vdw_paper: AnisoVdwParams::default(),
             vdw_fitted: None,
             vdw_isotropic: IsoVdwParams::default(),
-            tube_spacing_a: None,
+            tube_spacing: None,
         }
     }
 

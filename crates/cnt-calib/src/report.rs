@@ -7,10 +7,12 @@ use serde::{Deserialize, Serialize};
 use std::fmt::Write;
 
 use crate::derive::{annulus, bond_params, crosslink, CrosslinkCalibration};
-use crate::fit::{calibrate, law_tube_tube, Calibration, FitData};
+use crate::fit::{calibrate, law_chain, law_tube_tube, Calibration, ChainTarget, FitData, REGISTRIES};
 use crate::geometry::{Chirality, SegmentParams, TubeGeometry};
-use crate::lj::{continuum_tube_tube, golden_min, segment_energy, tube_tube_energy, LjParams, SegmentConfig};
-use crate::params::ModelParams;
+use crate::lj::{
+    continuum_tube_tube, golden_min, segment_energy, segment_tube_energy, tube_tube_energy, LjParams, SegmentConfig,
+};
+use crate::params::{ModelParams, TubeSpacing};
 use crate::CalibError;
 
 /// Atomistic inputs, each with the paper's value as default.
@@ -128,6 +130,13 @@ pub struct CalibReport {
     pub tt_paper: TubeTubeEntry,
     /// Two parallel tubes: the fitted DEM law summed over a chain.
     pub tt_fitted: Option<TubeTubeEntry>,
+    /// The sliding path in the atomistic sums: a segment beside the tube at
+    /// the atomistic equilibrium distance, at each registry.
+    pub registry_atomistic: Vec<RegistryPoint>,
+    /// The sliding path under the published set (when it is for this tube).
+    pub registry_paper: Option<Vec<RegistryPoint>>,
+    /// The sliding path under the fitted set.
+    pub registry_fitted: Option<Vec<RegistryPoint>>,
     /// The vdW calibration.
     pub fit: Option<Calibration>,
     /// The fit data (segment configurations and atomistic energies).
@@ -171,7 +180,7 @@ pub fn design_configs(t_a: f64, r_a: f64) -> Vec<SegmentConfig> {
 /// Atomistic fit data: the designed segment configurations whose LJ
 /// energy is below `MAX_FIT_ENERGY_EV` (the steep repulsive wall is left
 /// out: the bundle never goes there and it would dominate the cost), and
-/// tube–tube energies per length around the atomistic equilibrium `d_at`.
+/// the chain sums of [`chain_configs`] around the atomistic equilibrium `d_at`.
 pub fn build_fit_data(lj: &LjParams, tube: &TubeGeometry, t: f64, d_at: f64) -> FitData {
     let r = tube.radius_a;
     let segments: Vec<(SegmentConfig, f64)> = design_configs(t, r)
@@ -179,11 +188,60 @@ pub fn build_fit_data(lj: &LjParams, tube: &TubeGeometry, t: f64, d_at: f64) -> 
         .map(|c| (c, segment_energy(lj, tube, t, &c, 4)))
         .filter(|(_, u)| *u < MAX_FIT_ENERGY_EV)
         .collect();
-    let tube_tube: Vec<(f64, f64)> = [-0.7, -0.4, -0.2, 0.0, 0.2, 0.5, 1.0, 1.8]
-        .iter()
-        .map(|&dd| (d_at + dd, tube_tube_energy(lj, tube, d_at + dd, 4)))
+    let chain = chain_configs(t, d_at)
+        .into_iter()
+        .map(|c| ChainTarget { config: c, ev_per_a: segment_tube_per_length(lj, tube, t, &c) })
         .collect();
-    FitData { segment_length_a: t, segments, tube_tube, seg_sigma: (0.01, 0.05), tt_sigma: 5e-4 }
+    FitData {
+        segment_length_a: t,
+        segments,
+        chain,
+        seg_sigma: (0.01, 0.05),
+        chain_sigma_ev_per_a: CHAIN_SIGMA_EV_PER_A,
+    }
+}
+
+/// Uncertainty given to a chain sum in the fit, eV/Å: 0.02 % of a (10,10)
+/// tube's adhesion, so that a registry dependence costs more than every
+/// segment pair's misfit together (at 2e-4 the fits kept 1–2 %).
+pub const CHAIN_SIGMA_EV_PER_A: f64 = 2e-5;
+
+/// Wall-gap offsets (Å) from the atomistic equilibrium at which chain sums
+/// are taken: across the well the bundle's rows sit in.
+pub const CHAIN_DISTANCES_A: [f64; 6] = [-0.4, -0.2, 0.0, 0.2, 0.5, 1.0];
+
+/// Tilts (degrees) of a segment beside the tube in the chain sums.
+pub const CHAIN_TILTS_DEG: [f64; 2] = [10.0, 25.0];
+
+/// Chain-sum placements: a segment parallel to the tube at every registry
+/// of [`REGISTRIES`] and every distance of [`CHAIN_DISTANCES_A`], and tilted
+/// by [`CHAIN_TILTS_DEG`] at the registries 0 and ½ near equilibrium.
+pub fn chain_configs(t_a: f64, d_at: f64) -> Vec<SegmentConfig> {
+    let mut v = Vec::new();
+    for dd in CHAIN_DISTANCES_A {
+        for f in REGISTRIES {
+            v.push(SegmentConfig { distance_a: d_at + dd, offset_a: f * t_a, crossing_rad: 0.0 });
+        }
+    }
+    for tilt in CHAIN_TILTS_DEG {
+        for dd in [0.0, 0.5] {
+            for f in [0.0, 0.5] {
+                v.push(SegmentConfig { distance_a: d_at + dd, offset_a: f * t_a, crossing_rad: tilt.to_radians() });
+            }
+        }
+    }
+    v
+}
+
+/// Atomistic segment–tube energy per tube length (eV/Å), averaged over four
+/// turns of the segment about its axis within the tube's rotational
+/// symmetry: the energy per atom of the segment times the tube's atoms per
+/// length, since a segment's whole atoms are not exactly T's share.
+pub fn segment_tube_per_length(lj: &LjParams, tube: &TubeGeometry, t: f64, c: &SegmentConfig) -> f64 {
+    let sym = std::f64::consts::TAU / tube.rotational_symmetry() as f64;
+    let atoms = crate::lj::segment_atoms(tube, t).len() as f64;
+    let e = (0..4).map(|k| segment_tube_energy(lj, tube, t, c, sym * k as f64 / 4.0)).sum::<f64>() / 4.0;
+    e / atoms * tube.atoms_per_length
 }
 
 /// Wall-to-wall gaps (Å) between which two parallel tubes' energy minimum
@@ -197,6 +255,40 @@ fn law_entry(p: &AnisoVdwParams, t_a: f64, r_a: f64) -> TubeTubeEntry {
     let (d, e) =
         golden_min(&|d| law_tube_tube(p, d, t_a), 2.0 * r_a + GAP_BRACKET_A.0, 2.0 * r_a + GAP_BRACKET_A.1, 1e-5);
     TubeTubeEntry { d_eq_a: d, e_min_ev_per_a: e }
+}
+
+/// A segment beside a parallel tube at one registry: the distance that
+/// minimises the energy there and that energy per length.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RegistryPoint {
+    /// Axial offset of the segment from a segment of the tube, in segment lengths.
+    pub registry: f64,
+    /// Centre distance of least energy, Å.
+    pub d_eq_a: f64,
+    /// Least energy per segment length, eV/Å.
+    pub e_min_ev_per_a: f64,
+}
+
+/// The law's sliding path: a segment beside an infinite chain of segments
+/// of length `t_a`, relaxed in distance at each of [`REGISTRIES`].
+pub fn registry_profile(p: &AnisoVdwParams, t_a: f64, r_a: f64) -> Vec<RegistryPoint> {
+    REGISTRIES
+        .iter()
+        .map(|&f| {
+            let cfg = |d| SegmentConfig { distance_a: d, offset_a: f * t_a, crossing_rad: 0.0 };
+            let (lo, hi) = (2.0 * r_a + GAP_BRACKET_A.0, 2.0 * r_a + GAP_BRACKET_A.1);
+            let (d, e) = golden_min(&|d| law_chain(p, &cfg(d), t_a), lo, hi, 1e-5);
+            RegistryPoint { registry: f, d_eq_a: d, e_min_ev_per_a: e }
+        })
+        .collect()
+}
+
+/// Registry corrugation of a profile: (max − min)/|mean| of the least
+/// energies, a fraction.
+pub fn corrugation(profile: &[RegistryPoint]) -> f64 {
+    let e: Vec<f64> = profile.iter().map(|q| q.e_min_ev_per_a).collect();
+    let (lo, hi) = e.iter().fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+    (hi - lo) / (e.iter().sum::<f64>() / e.len() as f64).abs()
 }
 
 /// The fit's start for a tube of radius `r_a` (Å): the published (10,10)
@@ -278,7 +370,28 @@ pub fn run(inputs: &CalibInputs) -> Result<CalibReport, CalibError> {
         vdw_paper: paper,
         vdw_fitted: fit_report.as_ref().map(|f| f.report.params),
         vdw_isotropic: IsoVdwParams { radius_a: r, taper_start_a: 6.0 * r, cutoff_a: 8.0 * r, ..IsoVdwParams::default() },
-        tube_spacing_a: Some(tt_fitted.map_or(d_at, |e| e.d_eq_a)),
+        tube_spacing: None,
+    };
+    let registry_atomistic = REGISTRIES
+        .iter()
+        .map(|&f| {
+            let c = SegmentConfig { distance_a: d_at, offset_a: f * t, crossing_rad: 0.0 };
+            RegistryPoint {
+                registry: f,
+                d_eq_a: d_at,
+                e_min_ev_per_a: segment_tube_per_length(&inputs.lj, &tube, t, &c),
+            }
+        })
+        .collect();
+    let registry_paper = model.paper_vdw_fits_tube().then(|| registry_profile(&paper, t, r));
+    let registry_fitted = fit_report.as_ref().map(|f| registry_profile(&f.report.params, t, r));
+    let model = ModelParams {
+        tube_spacing: Some(TubeSpacing {
+            atomistic_a: d_at,
+            paper_a: model.paper_vdw_fits_tube().then_some(tt_paper.d_eq_a),
+            fitted_a: tt_fitted.map(|e| e.d_eq_a),
+        }),
+        ..model
     };
     Ok(CalibReport {
         inputs: inputs.clone(),
@@ -290,6 +403,9 @@ pub fn run(inputs: &CalibInputs) -> Result<CalibReport, CalibError> {
         tt_continuum: TubeTubeEntry { d_eq_a: d_co, e_min_ev_per_a: e_co },
         tt_paper,
         tt_fitted,
+        registry_atomistic,
+        registry_paper,
+        registry_fitted,
         fit: fit_report,
         fit_data,
         wall_seconds: t0.elapsed().as_secs_f64(),
@@ -347,7 +463,8 @@ impl CalibReport {
                 "free_final": f.report.free,
                 "fitted_pairs_rms_eV": f.report.seg_rms_ev,
                 "fitted_pairs_max_eV": f.report.seg_max_ev,
-                "tube_tube_rms_eV_per_A": f.report.tt_rms_ev_per_a,
+                "chain_rms_eV_per_A": f.report.chain_rms_ev_per_a,
+                "chain_max_eV_per_A": f.report.chain_max_ev_per_a,
                 "all_pairs_rms_eV": f.all_rms_ev,
                 "all_pairs_max_eV": f.all_max_ev,
                 "params": f.report.params,
@@ -413,6 +530,7 @@ impl CalibReport {
         if let Some(t) = &self.tt_fitted {
             e(s, "DEM law, fitted set", t);
         }
+        self.registry_rows(s);
         let Some(f) = &self.fit else { return };
         let _ = writeln!(s, "vdW fit to the atomistic reference");
         for st in &f.stages {
@@ -421,13 +539,45 @@ impl CalibReport {
         let r = &f.report;
         row(s, "fitted pairs residual rms / max", format!("{:.4} / {:.4}", r.seg_rms_ev, r.seg_max_ev), "eV");
         row(s, "all designed pairs rms / max", format!("{:.4} / {:.4}", f.all_rms_ev, f.all_max_ev), "eV");
-        row(s, "tube-tube residual rms", format!("{:.2e}", r.tt_rms_ev_per_a), "eV/Å");
+        row(
+            s,
+            "chain sums residual rms / max",
+            format!("{:.2e} / {:.2e}", r.chain_rms_ev_per_a, r.chain_max_ev_per_a),
+            "eV/Å",
+        );
         let p = &r.params;
         row(s, "eps / A / B", format!("{:.5} / {:.5} / {:.3}", p.eps_ev, p.a, p.b), "eV, -, -");
         row(s, "C1..C5", format!("{:.4} {:.4} {:.4} {:.4} {:.4}", p.c[0], p.c[1], p.c[2], p.c[3], p.c[4]), "");
         row(s, "alpha / beta", format!("{:.4} / {:.4}", p.alpha, p.beta), "");
         row(s, "C_g (held)", format!("{:.3}", p.c_g), "");
     }
+}
+
+impl CalibReport {
+    fn registry_rows(&self, s: &mut String) {
+        let _ = writeln!(s, "a segment sliding beside a tube (registry 0, 1/8, 1/4, 3/8, 1/2 of T)");
+        let line = |s: &mut String, name: &str, p: &[RegistryPoint], with_d: bool| {
+            let e: Vec<String> = p.iter().map(|q| format!("{:.5}", q.e_min_ev_per_a)).collect();
+            let d = if with_d { format!(" at {:.3}-{:.3} Å", min_d(p), max_d(p)) } else { String::new() };
+            row(s, name, format!("{}{d}", e.join(" ")), "eV/Å");
+            row(s, "  corrugation (max - min)/|mean|", format!("{:.3} %", 100.0 * corrugation(p)), "");
+        };
+        line(s, "atomistic LJ at its d_eq", &self.registry_atomistic, false);
+        if let Some(p) = &self.registry_paper {
+            line(s, "DEM law, paper set, relaxed", p, true);
+        }
+        if let Some(p) = &self.registry_fitted {
+            line(s, "DEM law, fitted set, relaxed", p, true);
+        }
+    }
+}
+
+fn min_d(p: &[RegistryPoint]) -> f64 {
+    p.iter().map(|q| q.d_eq_a).fold(f64::MAX, f64::min)
+}
+
+fn max_d(p: &[RegistryPoint]) -> f64 {
+    p.iter().map(|q| q.d_eq_a).fold(f64::MIN, f64::max)
 }
 
 /// One line of the table: name, value, unit.

@@ -1,0 +1,33 @@
+//! Pulling one tube through a 7-tube bundle: a vdW set whose sliding path
+//! is flat drags with a steady force, not one that swings with the
+//! segment period.
+
+use bundle_test::config::VdwChoice;
+use bundle_test::pullout::pullout;
+use bundle_test::RunConfig;
+
+/// Peak-to-peak drag over the second half as a fraction of its mean, for
+/// the (n,n) tube's calibrated parameters and the vdW set `law` at its
+/// own equilibrium spacing.
+fn swing(n: u32, law: VdwChoice) -> (f64, f64) {
+    let inputs = cnt_calib::CalibInputs { chirality: cnt_calib::Chirality { n, m: n }, ..Default::default() };
+    let model = cnt_calib::run(&inputs).unwrap().model;
+    let mut cfg = RunConfig::paper();
+    cfg.model.vdw = law;
+    cfg.adopt_from_params(&model, "", true);
+    let speed = cfg.protocol.grip_speed_a_per_fs;
+    let p = pullout(&cfg, &model, law, 20, speed, 3.0 * model.segment.length_a).unwrap();
+    println!("({n},{n}) {law:?}: mean {:.3} nN, peak-to-peak {:.3} nN", p.mean_force_nn, p.force_span_nn);
+    (p.mean_force_nn, p.force_span_nn / p.mean_force_nn.abs())
+}
+
+#[test]
+fn the_fitted_set_drags_as_steadily_as_the_published_one() {
+    let (paper_mean, paper_swing) = swing(10, VdwChoice::Paper);
+    let (fitted_mean, fitted_swing) = swing(10, VdwChoice::Fitted);
+    println!("swing: published {:.1} %, fitted {:.1} %", 100.0 * paper_swing, 100.0 * fitted_swing);
+    assert!(paper_mean > 0.0 && fitted_mean > 0.0);
+    assert!(fitted_swing <= 0.2, "fitted (10,10) drag swings by {:.1} % of its mean", 100.0 * fitted_swing);
+    let (_, thick) = swing(12, VdwChoice::Fitted);
+    assert!(thick <= 0.2, "fitted (12,12) drag swings by {:.1} % of its mean", 100.0 * thick);
+}
