@@ -23,7 +23,7 @@ mod schedule;
 pub mod study;
 pub use study::{study, StudyOptions};
 
-use cases::{cases, Case};
+use cases::{cases, Case, Kind};
 use report::{paper_table, report, Exec, Outcome, RunInfo};
 use schedule::{fork_bases, load_done, run_cases, CaseResult, Done};
 
@@ -89,7 +89,7 @@ pub fn reproduce(opts: &Options) -> Result<PathBuf, String> {
     let paper = paper_table(&root)?;
     let (calib, params) = suite_params()?;
     let base = if opts.quick { RunConfig::small() } else { RunConfig::paper() };
-    let list = cases(&base);
+    let list = at_set_spacing(cases(&base), &params);
     let pulls = pullouts(&out, &base, &params, opts)?;
     let mut slots = read_back(&list, &out, opts);
     let pending: Vec<usize> = (0..list.len()).filter(|&k| slots[k].is_none()).collect();
@@ -107,7 +107,7 @@ pub fn reproduce(opts: &Options) -> Result<PathBuf, String> {
     let bases = if opts.no_share { vec![None; list.len()] } else { fork_bases(&list) };
     let ran = run_cases(&list, &bases, &pending, &out, &params, (jobs, per_job))?;
     let steal = steal_fraction(cpu0, cpu_jiffies());
-    let exec = (!pending.is_empty()).then_some(Exec { jobs, threads: per_job, steal });
+    let exec = (!pending.is_empty()).then_some(Exec { jobs, threads: per_job, steal, ran: pending.len() });
     for (k, r) in ran {
         slots[k] = Some(r);
     }
@@ -171,12 +171,29 @@ fn sort_out(list: &[Case], slots: Vec<Option<CaseResult>>) -> (Vec<Done>, Vec<(S
 }
 
 /// The one parameter set of every case: the paper's values for
-/// everything, plus cnt-calib's fitted vdW set; with the calibration report.
+/// everything, plus cnt-calib's fitted vdW set and its equilibrium
+/// spacing; with the calibration report.
 fn suite_params() -> Result<(cnt_calib::CalibReport, ModelParams), String> {
     eprintln!("calibrating (cnt-calib) ...");
     let calib = cnt_calib::run(&CalibInputs::default()).map_err(|e| e.to_string())?;
-    let params = ModelParams { vdw_fitted: calib.model.vdw_fitted, ..ModelParams::paper_defaults() };
+    let spacing = calib.model.tube_spacing.map(|s| cnt_calib::params::TubeSpacing { paper_a: None, ..s });
+    let params =
+        ModelParams { vdw_fitted: calib.model.vdw_fitted, tube_spacing: spacing, ..ModelParams::paper_defaults() };
     Ok((calib, params))
+}
+
+/// The cases with the fitted vdW set start at its equilibrium spacing; the
+/// others keep the paper's 17.1 Å.
+fn at_set_spacing(list: Vec<Case>, params: &ModelParams) -> Vec<Case> {
+    let fitted = bundle_test::config::set_spacing(params, VdwChoice::Fitted);
+    list.into_iter()
+        .map(|mut c| {
+            if let (Kind::FittedVdw { .. }, Some((d, _))) = (c.kind, fitted) {
+                c.cfg.bundle.spacing_a = d;
+            }
+            c
+        })
+        .collect()
 }
 
 /// The two pull-outs (anisotropic and isotropic law), read from

@@ -45,6 +45,8 @@ pub(crate) struct Exec {
     pub(crate) threads: usize,
     /// Fraction of CPU time stolen by the VM's host during the suite.
     pub(crate) steal: Option<f64>,
+    /// Runs computed by this invocation (the others were read back).
+    pub(crate) ran: usize,
 }
 
 pub(crate) fn find(done: &[Done], kind: Kind) -> Option<&Done> {
@@ -343,7 +345,13 @@ fn cost_section(r: &mut String, done: &[Done], suite_seconds: f64, exec: Option<
         1e3 * run_seconds / (total_steps - shared).max(1) as f64,
     );
     let _ = match exec {
-        Some(Exec { jobs, threads, steal }) => writeln!(
+        Some(Exec { jobs, threads, steal, ran }) if ran < done.len() => writeln!(
+            r,
+            "This invocation computed {ran} of the {} runs in {suite_seconds:.0} s, calibration included, {jobs} run(s) at a time with {threads} thread(s) each; the others were read from their saved folders, so the whole suite's wall time was not measured. A run's own ms/step (table \"Every run\") is measured with the threads of its own invocation. CPU steal during this invocation: {}. docs/performance.md has the benchmarks.",
+            done.len(),
+            steal.map_or("not available on this system".into(), |f| format!("{:.1} %", 100.0 * f)),
+        ),
+        Some(Exec { jobs, threads, steal, .. }) => writeln!(
             r,
             "Suite wall time, calibration and pull-outs included: {suite_seconds:.0} s ({:.1} min), {jobs} run(s) at a time with {threads} thread(s) each, so {:.2} ms of suite time per step ({:.2} per computed step). A run's own ms/step (table \"Every run\") is measured with {threads} thread(s) per run. CPU steal during the suite (/proc/stat: time the virtual machine's host took these CPUs for other work, which slows every run on a shared machine): {}. docs/performance.md has the benchmarks.",
             suite_seconds / 60.0,
