@@ -206,9 +206,10 @@ pub fn build_fit_data(lj: &LjParams, tube: &TubeGeometry, t: f64, d_at: f64) -> 
 /// segment pair's misfit together (at 2e-4 the fits kept 1–2 %).
 pub const CHAIN_SIGMA_EV_PER_A: f64 = 2e-5;
 
-/// Wall-gap offsets (Å) from the atomistic equilibrium at which chain sums
-/// are taken: across the well the bundle's rows sit in.
-pub const CHAIN_DISTANCES_A: [f64; 6] = [-0.4, -0.2, 0.0, 0.2, 0.5, 1.0];
+/// Offsets (Å) from the atomistic equilibrium at which chain sums are
+/// taken: across the well the bundle's rows sit in. Sums farther out (+1 Å)
+/// held the (25,25) set at 1.4 % corrugation; without them it is 0.9 %.
+pub const CHAIN_DISTANCES_A: [f64; 5] = [-0.4, -0.2, 0.0, 0.2, 0.5];
 
 /// Tilts (degrees) of a segment beside the tube in the chain sums.
 pub const CHAIN_TILTS_DEG: [f64; 2] = [10.0, 25.0];

@@ -224,11 +224,8 @@ fn fitted_law_meets_the_targets(rep: &cnt_calib::CalibReport, max_corrugation: f
 fn calibration_fits_thin_and_thick_tubes() {
     // Radii 5.4 to 16.9 Å, armchair, zigzag and chiral: the design samples
     // the same wall gaps for each.
-    for (n, m) in [(8, 8), (11, 11), (12, 12), (14, 14), (17, 0), (12, 6), (20, 20)] {
+    for (n, m) in [(8, 8), (11, 11), (12, 12), (14, 14), (17, 0), (12, 6), (20, 20), (25, 25)] {
         let inputs = CalibInputs { chirality: Chirality { n, m }, ..CalibInputs::default() };
         fitted_law_meets_the_targets(&run(&inputs).unwrap_or_else(|e| panic!("({n},{m}): {e}")), 0.01);
     }
-    // The thickest tube keeps 1.4 % (docs/calibration.md): over the 1 % target.
-    let inputs = CalibInputs { chirality: Chirality { n: 25, m: 25 }, ..CalibInputs::default() };
-    fitted_law_meets_the_targets(&run(&inputs).unwrap(), 0.015);
 }
