@@ -243,7 +243,7 @@ fn every_run_section(r: &mut String, done: &[Done], failed: &[(String, String)])
     if !at_end.is_empty() {
         let _ = writeln!(
             r,
-            "\n≥: the stress was still rising when the test stopped at its final strain, so σ_c and ε_c are lower bounds: {}.",
+            "\n≥: the loading ended before its peak (the stress never fell 5 % below its maximum), so σ_c and ε_c are lower bounds: {}.",
             at_end.join(", ")
         );
     }
@@ -536,8 +536,10 @@ pub(crate) fn table1_score(score: &Table1Score) -> String {
 }
 
 /// True when the peak is at the end of the test (within 2 % of the final strain).
+/// Whether a run ended before its peak (from its summary, or from its curve
+/// for summaries older than the key).
 pub(crate) fn peak_at_end(d: &Done) -> bool {
-    d.summary.eps_c_percent >= 0.98 * d.summary.final_strain_percent
+    !d.summary.peak_reached.unwrap_or_else(|| bundle_test::observables::peak_reached(&d.curve))
 }
 
 pub(crate) fn toml_of(cfg: &RunConfig) -> String {

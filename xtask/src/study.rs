@@ -154,7 +154,7 @@ fn s_per_ns(d: &Done) -> f64 {
 }
 
 fn csv(rows: &[Row]) -> String {
-    let mut s = String::from("id,group,dt_fs,gamma,seed,E_GPa,E_secant_GPa,sigma_c_GPa,eps_c_percent,crosslinks,crosslinks_broken,energy_balance_max_rel_error,temperature_rise_K,final_strain_percent,steps,ms_per_step,machine_s_per_simulated_ns,error\n");
+    let mut s = String::from("id,group,dt_fs,gamma,seed,E_GPa,E_secant_GPa,sigma_c_GPa,eps_c_percent,peak_reached,crosslinks,crosslinks_broken,energy_balance_max_rel_error,temperature_rise_K,final_strain_percent,steps,ms_per_step,machine_s_per_simulated_ns,error\n");
     for ((c, g), r) in rows {
         let p = &c.cfg;
         let g = g.join("+");
@@ -164,11 +164,12 @@ fn csv(rows: &[Row]) -> String {
                 let m = &d.summary;
                 let _ = writeln!(
                     s,
-                    "{},{},{:.4},{:.4},{},{},{:.3e},{:.1},{:.3},{},{:.3},{:.1},",
+                    "{},{},{:.4},{:.4},{},{},{},{:.3e},{:.1},{:.3},{},{:.3},{:.1},",
                     m.E_GPa.map_or(String::new(), |e| format!("{e:.2}")),
                     m.E_secant_GPa.map_or(String::new(), |e| format!("{e:.2}")),
                     m.sigma_c_GPa,
                     m.eps_c_percent,
+                    !crate::report::peak_at_end(d),
                     m.crosslinks,
                     m.crosslinks_broken,
                     m.energy_balance_max_rel_error,
@@ -180,7 +181,7 @@ fn csv(rows: &[Row]) -> String {
                 );
             }
             Err(e) => {
-                let _ = writeln!(s, ",,,,,,,,,,,,\"{}\"", e.replace('"', "'"));
+                let _ = writeln!(s, ",,,,,,,,,,,,,\"{}\"", e.replace('"', "'"));
             }
         }
     }
@@ -196,9 +197,10 @@ fn markdown(title: &str, rows: &[Row], paper: &[[f64; 4]]) -> String {
         match r {
             Ok(d) => {
                 let m = &d.summary;
+                let bound = if crate::report::peak_at_end(d) { "≥ " } else { "" };
                 let _ = writeln!(
                     s,
-                    "{head} {} | {:.3} | {:.3} | {}/{} | {:.1e} | {} | {:.2} | {:.0} |",
+                    "{head} {} | {bound}{:.3} | {bound}{:.3} | {}/{} | {:.1e} | {} | {:.2} | {:.0} |",
                     m.E_GPa.map_or("n/a".into(), |e| format!("{e:.1}")),
                     m.sigma_c_GPa,
                     m.eps_c_percent,
@@ -214,6 +216,17 @@ fn markdown(title: &str, rows: &[Row], paper: &[[f64; 4]]) -> String {
                 let _ = writeln!(s, "{head} failed: {e} |||||||");
             }
         }
+    }
+    let before_peak: Vec<&str> = rows
+        .iter()
+        .filter_map(|((c, _), r)| r.as_ref().ok().filter(|d| crate::report::peak_at_end(d)).map(|_| c.id.as_str()))
+        .collect();
+    if !before_peak.is_empty() {
+        let _ = writeln!(
+            s,
+            "\n≥: the loading ended before its peak (the stress never fell 5 % below its maximum), so σ_c and ε_c are lower bounds and E's window follows them; raise protocol.final_strain_percent: {}.",
+            before_peak.join(", ")
+        );
     }
     let scores = scores(rows, paper);
     if !scores.is_empty() {

@@ -432,7 +432,7 @@ impl RunConfig {
                 equilibrate_ps: 2.0,
                 ramp_ps: 10.0,
                 grip_speed_a_per_fs: 5.0e-4,
-                final_strain_percent: 4.0,
+                final_strain_percent: 15.0,
                 sample_every_ps: 0.2,
                 checkpoint_every_ps: 20.0,
                 ..ProtocolConfig::default()

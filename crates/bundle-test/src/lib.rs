@@ -11,6 +11,7 @@
 pub mod assembly;
 pub mod config;
 pub mod fork;
+pub mod interrupt;
 pub mod observables;
 pub mod observe;
 pub mod output;

@@ -14,7 +14,7 @@ const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (commit ", env!("CNT_
 
 /// Tensile test of a cross-linked (10,10) CNT bundle (mesoscopic DEM).
 #[derive(Parser)]
-#[command(name = "bundle-test", version = VERSION, after_help = "Exit codes: 0 done, 2 bad input (nothing run), 1 failure during the run.\nEvery configuration key, its unit and range: docs/bundle-test.md, or `bundle-test config`.")]
+#[command(name = "bundle-test", version = VERSION, after_help = "Exit codes: 0 done, 2 bad input (nothing run), 1 failure during the run, 130 (SIGINT) or 143 (SIGTERM): stopped after the current step with a checkpoint (one process; `bundle-test resume DIR` continues it).\nEvery configuration key, its unit and range: docs/bundle-test.md, or `bundle-test config`.")]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -277,6 +277,9 @@ fn share_and_run(
     quiet: bool,
 ) -> Result<(), RunError> {
     let lead = comm.as_ref().is_none_or(|c| c.rank() == 0);
+    // One process stops cleanly on SIGINT/SIGTERM; ranks keep the default
+    // (the signal ends them), since they would have to agree on the step.
+    test.stop_on_signal = comm.is_none();
     if let Some(c) = comm {
         test.decompose(c);
     }
@@ -291,6 +294,7 @@ fn share_and_run(
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    bundle_test::interrupt::install();
     let bad = |e: String| {
         eprintln!("bundle-test: {e}");
         ExitCode::from(2)

@@ -20,6 +20,18 @@ pub fn peak(samples: &[(f64, f64)]) -> Option<(f64, f64)> {
     })
 }
 
+/// How far (a fraction of σ_c) the stress must fall after its maximum for
+/// the maximum to count as the peak: a curve still rising, or one that ends
+/// on a plateau at the maximum, has not shown its peak.
+pub const PEAK_DROP: f64 = 0.05;
+
+/// Whether the maximum of `samples` (strain %, stress GPa) is a peak the
+/// curve went past: some later sample is at least [`PEAK_DROP`] below it.
+pub fn peak_reached(samples: &[(f64, f64)]) -> bool {
+    let Some((eps_c, sig_c)) = peak(samples) else { return false };
+    sig_c > 0.0 && samples.iter().any(|&(e, s)| e > eps_c && s <= (1.0 - PEAK_DROP) * sig_c)
+}
+
 /// Young's modulus (GPa): slope of the least-squares line through the
 /// samples with strain between `E_WINDOW_LO` and `E_WINDOW_HI` of the peak
 /// strain. Returns (E, number of points, window lo %, window hi %).
@@ -113,6 +125,11 @@ mod tests {
         assert!((e - 100.0).abs() < 1e-9, "{e}");
         assert!(n >= 3 && (lo - 0.25).abs() < 1e-12 && (hi - 1.25).abs() < 1e-12);
         assert_eq!(peak(&s).unwrap().0, 2.5);
+        assert!(peak_reached(&s));
+        // Cut at the maximum, or still rising: no peak shown.
+        let rising: Vec<(f64, f64)> = s.iter().copied().filter(|&(e, _)| e <= 2.5).collect();
+        assert!(!peak_reached(&rising));
+        assert!(!peak_reached(&[(0.0, 0.0), (1.0, 1.0), (2.0, 1.0)]));
     }
 
     #[test]

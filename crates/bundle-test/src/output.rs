@@ -173,6 +173,15 @@ pub fn summary_table(s: &Summary, dir: &Path) -> String {
     t += &format!("  secant modulus sigma_c/eps_c {:>8} GPa\n", f(s.E_secant_GPa));
     t += &format!("  peak stress sigma_c        {:>10.3} GPa\n", s.sigma_c_GPa);
     t += &format!("  strain at peak eps_c       {:>10.3} %\n", s.eps_c_percent);
+    if s.peak_reached == Some(false) {
+        let end = s.unloaded_at_strain_percent.map_or_else(
+            || format!("the test ended at {:.3} % strain (protocol.final_strain_percent)", s.final_strain_percent),
+            |u| format!("unloading began at {u:.3} % strain"),
+        );
+        t += &format!(
+            "  PEAK NOT REACHED: the stress was still rising (or level) when {end}; sigma_c and eps_c are lower bounds and E's window follows them; raise the strain to see the peak\n"
+        );
+    }
     t += &format!("  cross-links (broken)       {:>10} ({})\n", s.crosslinks, s.crosslinks_broken);
     t += &format!("  energy balance max error   {:>10.2e} of external work\n", s.energy_balance_max_rel_error);
     if let (Some(r), Some(h)) = (s.residual_strain_percent, s.hysteresis_mj_per_m3) {

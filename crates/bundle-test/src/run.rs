@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::assembly::{build, slot, Bundle};
 use crate::config::{ConfigError, RunConfig};
-use crate::observables::{modulus, peak, temperature_rise_k, SlipReference};
+use crate::observables::{modulus, peak, peak_reached, temperature_rise_k, SlipReference};
 use crate::provenance;
 
 /// Protocol stage.
@@ -193,10 +193,22 @@ pub struct Summary {
     /// Secant modulus to the peak, σ_c/ε_c, GPa (the paper's E values lie within
     /// 10 % of 0.9 × this; docs/bundle-test.md).
     pub E_secant_GPa: Option<f64>,
-    /// Peak stress, GPa.
+    /// Peak stress, GPa: the largest stress of the loading; a lower bound
+    /// when `peak_reached` is false.
     pub sigma_c_GPa: f64,
     /// Strain at the peak, %.
     pub eps_c_percent: f64,
+    /// Whether the loading went past its peak (the stress fell at least
+    /// `observables::PEAK_DROP` below it afterwards). When false, σ_c and
+    /// ε_c are where the loading ended (the final strain or the unloading
+    /// point) and E's window follows that strain. None in files older than the key.
+    #[serde(default)]
+    pub peak_reached: Option<bool>,
+    /// With unloading: the strain of the last loading sample, where the
+    /// grips began to turn back (they decelerate over the ramp time, so the
+    /// strain still rises a little after it), %.
+    #[serde(default)]
+    pub unloaded_at_strain_percent: Option<f64>,
     /// Cross-links placed.
     pub crosslinks: usize,
     /// Cross-links broken by the end.
@@ -288,6 +300,16 @@ pub enum RunError {
         /// Cause.
         source: std::io::Error,
     },
+    /// Stopped on SIGINT or SIGTERM with a checkpoint at the step it ended.
+    #[error("stopped by {} at step {step}; checkpoint written: `bundle-test resume {dir}` continues the run", crate::interrupt::name(*.signal))]
+    Interrupted {
+        /// The signal number.
+        signal: i32,
+        /// The step the run stopped after.
+        step: u64,
+        /// The output folder.
+        dir: String,
+    },
 }
 
 /// What a checkpoint stores besides the simulation: the run's identity and
@@ -330,6 +352,15 @@ fn changed_keys(a: &str, b: &str) -> String {
     }
 }
 
+/// The exclusive lock of an output folder; a folder another run holds is
+/// bad input (exit 2), named with the reason.
+fn lock(dir: &Path) -> Result<dem_core::io::FolderLock, RunError> {
+    dem_core::io::lock_folder(dir).map_err(|e| match e.kind() {
+        std::io::ErrorKind::WouldBlock => RunError::Input(format!("{}: {e}", dir.display())),
+        _ => RunError::Io { path: dir.join(dem_core::io::LOCK_FILE).display().to_string(), source: e },
+    })
+}
+
 /// A tensile test in progress.
 pub struct TensileTest {
     /// Configuration.
@@ -341,8 +372,14 @@ pub struct TensileTest {
     /// Protocol state.
     pub state: ProtocolState,
     out_dir: Option<PathBuf>,
+    /// The output folder's lock, held while the test writes there.
+    lock: Option<dem_core::io::FolderLock>,
     /// Print progress to stderr (read by [`TensileTest::run`]).
     pub progress: bool,
+    /// Stop after the step in which SIGINT or SIGTERM came
+    /// ([`crate::interrupt`]), with a checkpoint (one process only: ranks
+    /// would have to agree on the step).
+    pub stop_on_signal: bool,
 }
 
 /// Something that follows a run step by step (checkpoints, frames, forks,
@@ -378,10 +415,12 @@ fn energies(b: &Bundle) -> [f64; 5] {
 
 impl RunError {
     /// The exit code of a command that failed with this error: 2 for bad
-    /// input (refused before any step), 1 for a failure during the run.
+    /// input (refused before any step), 128 + the signal for a run stopped
+    /// by SIGINT (130) or SIGTERM (143), 1 for a failure during the run.
     pub fn exit_code(&self) -> u8 {
         match self {
             RunError::Config(_) | RunError::Input(_) => 2,
+            RunError::Interrupted { signal, .. } => (128 + signal).clamp(129, 255) as u8,
             _ => 1,
         }
     }
@@ -409,17 +448,22 @@ impl TensileTest {
                 inherited_wall_seconds: 0.0,
             },
             out_dir: None,
+            lock: None,
             progress: false,
+            stop_on_signal: false,
         })
     }
 
-    /// Writes checkpoints and results to `dir` (created; config and params
-    /// saved there; temporary files an interrupted write left are removed).
+    /// Writes checkpoints and results to `dir` (created, and locked against
+    /// any other run for as long as this test lives; config and params saved
+    /// there; temporary files an interrupted write left are removed).
     pub fn with_output(mut self, dir: &Path) -> Result<Self, RunError> {
         if dir.as_os_str().is_empty() {
             return Err(RunError::Input("the output folder is empty; give a folder".into()));
         }
-        std::fs::create_dir_all(dir).map_err(|source| RunError::Io { path: dir.display().to_string(), source })?;
+        dem_core::io::create_dir_no_link(dir)
+            .map_err(|source| RunError::Io { path: dir.display().to_string(), source })?;
+        self.lock = Some(lock(dir)?);
         dem_core::io::remove_stale_temporaries(dir);
         crate::trajectory::remove_previous_run(dir)?;
         let w = |name: &str, text: String| {
@@ -470,6 +514,7 @@ impl TensileTest {
         }
         t.state = saved.state;
         if lead {
+            t.lock = Some(lock(dir)?);
             dem_core::io::remove_stale_temporaries(dir);
             dem_core::io::remove_stale_temporaries(&dir.join("vtk"));
             t.out_dir = Some(dir.to_path_buf());
@@ -781,11 +826,24 @@ impl TensileTest {
             if !more {
                 break;
             }
+            if let (true, Some(signal)) = (self.stop_on_signal, crate::interrupt::requested()) {
+                return Err(self.stop_for(signal));
+            }
         }
         for o in observers.iter_mut() {
             o.at_end(self)?;
         }
         Ok(self.summary())
+    }
+
+    /// Writes a checkpoint at this step and the error that says how to resume.
+    fn stop_for(&mut self, signal: i32) -> RunError {
+        self.bundle.sim.sync_view();
+        let dir = self.out_dir.as_ref().map_or(String::new(), |d| d.display().to_string());
+        match self.checkpoint() {
+            Ok(()) => RunError::Interrupted { signal, step: self.bundle.sim.step, dir },
+            Err(e) => e,
+        }
     }
 
     /// Summary of the results so far.
@@ -810,6 +868,8 @@ impl TensileTest {
             E_secant_GPa: (eps_c > 0.0).then(|| 100.0 * sig_c / eps_c),
             sigma_c_GPa: sig_c,
             eps_c_percent: eps_c,
+            peak_reached: Some(peak_reached(&curve)),
+            unloaded_at_strain_percent: self.state.unload_from.and_then(|k| curve.get(k.checked_sub(1)?)).map(|c| c.0),
             crosslinks: self.bundle.layout.crosslinks,
             crosslinks_broken: self.bundle.sim.bond_set(self.bundle.sets.links).broken().len(),
             energy_balance_max_rel_error: balance,

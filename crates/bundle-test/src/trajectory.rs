@@ -46,7 +46,8 @@ impl Trajectory {
             return Ok(());
         }
         let vtk = dir.join("vtk");
-        std::fs::create_dir_all(&vtk).map_err(|source| RunError::Io { path: vtk.display().to_string(), source })?;
+        dem_core::io::create_dir_no_link(&vtk)
+            .map_err(|source| RunError::Io { path: vtk.display().to_string(), source })?;
         write(&vtk.join(format!("elements_{step:09}.vtp")), &elements_vtp(t))?;
         write(&vtk.join(format!("chains_{step:09}.vtp")), &chains_vtp(t))?;
         for kind in ["elements", "chains"] {
@@ -90,7 +91,16 @@ fn strain_percent(t: &TensileTest) -> f64 {
 /// Removes what an earlier run left in `dir` that a new run would not
 /// overwrite: its trajectory frames (a `.pvd` lists every frame in `vtk/`),
 /// its dump, its checkpoint and its summary.
+/// Refuses a `vtk` entry of `dir` that is a link or not a folder, before the
+/// run starts: frames would go, and earlier frames be deleted, elsewhere.
 pub fn remove_previous_run(dir: &Path) -> Result<(), RunError> {
+    let vtk = dir.join("vtk");
+    if std::fs::symlink_metadata(&vtk).is_ok_and(|m| !m.file_type().is_dir()) {
+        return Err(RunError::Input(format!(
+            "{}: is a link or not a folder; refusing to write frames through it (remove it, or choose another --out)",
+            vtk.display()
+        )));
+    }
     let gone = |p: &Path| match std::fs::remove_file(p) {
         Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
             Err(RunError::Io { path: p.display().to_string(), source: e })
@@ -100,7 +110,6 @@ pub fn remove_previous_run(dir: &Path) -> Result<(), RunError> {
     for name in ["dump.lammpstrj", "checkpoint.bin", "summary.json"] {
         gone(&dir.join(name))?;
     }
-    let vtk = dir.join("vtk");
     let Ok(entries) = std::fs::read_dir(&vtk) else { return Ok(()) };
     for e in entries.flatten() {
         let name = e.file_name().to_string_lossy().into_owned();

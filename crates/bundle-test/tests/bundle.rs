@@ -478,4 +478,8 @@ fn unloading_follows_the_plain_run_then_returns_to_a_residual_strain() {
     assert!(r > 0.0 && r < max, "residual {r} % of {max} %");
     assert!(s.hysteresis_mj_per_m3.unwrap() > 0.0);
     println!("unloaded from {max:.2} %: residual {r:.3} %, loop {:.2} MJ/m³", s.hysteresis_mj_per_m3.unwrap());
+    // Unloaded before its peak: the summary says so and names the turning point.
+    let u = s.unloaded_at_strain_percent.expect("the unloading point");
+    assert_eq!(s.peak_reached, Some(false));
+    assert!((u - 2.0).abs() < 0.1 && (s.eps_c_percent - u).abs() < 0.1, "peak {} at unloading {u}", s.eps_c_percent);
 }

@@ -68,6 +68,25 @@ fn small_run_writes_every_output() {
     }
     assert_unit_style(&v, "");
     assert!(v["final_energy"]["force_left_nN"].as_f64().unwrap() > 0.0);
+    assert_eq!(v["peak_reached"].as_bool(), Some(true), "{v}");
+    // The preset's own final strain reaches the peak too; a shorter one says it did not.
+    for (strain, reached) in [(None, true), (Some(3.0), false)] {
+        let dir = tmp(&format!("peak-{reached}"));
+        let mut args =
+            vec!["tension", "--preset", "small", "--gamma", "0.2", "--out", dir.to_str().unwrap(), "--quiet"];
+        let c = dir.with_extension("toml");
+        if let Some(e) = strain {
+            std::fs::write(&c, format!("[protocol]\nfinal_strain_percent = {e}\n")).unwrap();
+            args.extend(["--config", c.to_str().unwrap()]);
+        }
+        let o = bt(&args);
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+        assert_eq!(s["peak_reached"].as_bool(), Some(reached), "final strain {strain:?}: {s}");
+        assert_eq!(String::from_utf8_lossy(&o.stdout).contains("PEAK NOT REACHED"), !reached);
+        std::fs::remove_dir_all(&dir).ok();
+        std::fs::remove_file(&c).ok();
+    }
     let frames = std::fs::read_dir(out.join("vtk"))
         .unwrap()
         .filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().starts_with("elements_0"))
@@ -127,6 +146,35 @@ fn bad_input_names_the_problem_and_writes_nothing() {
     );
     expect_failure(&["tension", "--preset", "huge", "--out", o], &out, "--preset");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_busy_folder_and_a_planted_link_are_refused() {
+    let out = tmp("busy");
+    std::fs::create_dir_all(&out).unwrap();
+    let o = out.to_str().unwrap();
+    // Another run holds the folder.
+    let held = dem_core::io::lock_folder(&out).unwrap();
+    let r = bt(&["tension", "--preset", "small", "--out", o, "--quiet"]);
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("another run") && !out.join("config.toml").exists(), "{stderr}");
+    drop(held);
+    #[cfg(unix)]
+    {
+        // A link planted where the frames go: refused before any output.
+        let elsewhere = out.with_extension("elsewhere");
+        std::fs::create_dir_all(&elsewhere).unwrap();
+        std::fs::write(elsewhere.join("elements_000000001.vtp"), "not ours").unwrap();
+        std::os::unix::fs::symlink(&elsewhere, out.join("vtk")).unwrap();
+        let r = bt(&["tension", "--preset", "small", "--out", o, "--quiet"]);
+        let stderr = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{stderr}");
+        assert!(stderr.contains("vtk") && stderr.contains("link"), "{stderr}");
+        assert!(elsewhere.join("elements_000000001.vtp").exists(), "a frame elsewhere was deleted");
+        std::fs::remove_dir_all(&elsewhere).ok();
+    }
+    std::fs::remove_dir_all(&out).ok();
 }
 
 #[test]

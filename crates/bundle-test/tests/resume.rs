@@ -68,6 +68,52 @@ fn kill_when(cfg: &Path, out: &Path, ready: &Ready) -> bool {
     }
 }
 
+/// Sends SIGTERM (or SIGINT) to a run once `ready(out)` holds; the exit
+/// status, or None if it ended first.
+#[cfg(unix)]
+#[allow(unsafe_code)]
+fn signal_when(cfg: &Path, out: &Path, signal: i32, ready: &Ready) -> Option<(Option<i32>, String)> {
+    let mut child = tension(cfg, out, &[]).spawn().unwrap();
+    let t0 = Instant::now();
+    while !ready(out) {
+        if child.try_wait().unwrap().is_some() || t0.elapsed() > Duration::from_secs(120) {
+            return None;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    // SAFETY: kill(2) on our own child's pid.
+    unsafe { libc::kill(child.id() as i32, signal) };
+    let o = child.wait_with_output().unwrap();
+    Some((o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned()))
+}
+
+#[cfg(unix)]
+#[test]
+fn sigterm_and_sigint_stop_with_a_checkpoint_that_resumes_to_the_same_bytes() {
+    let base = folder("signal");
+    let cfg = config(&base);
+    let whole = base.join("whole");
+    assert!(tension(&cfg, &whole, &[]).status().unwrap().success());
+    let files = ["stress_strain.csv", "energy.csv", "relax.csv", "slip.csv", "dump.lammpstrj", "vtk/elements.pvd"];
+    let mut stopped = 0;
+    for (signal, code, name) in [(libc::SIGTERM, 143, "SIGTERM"), (libc::SIGINT, 130, "SIGINT")] {
+        let out = base.join(name);
+        let ready = |o: &Path| lines(&o.join("stress_strain.csv")) >= 3;
+        let Some((status, stderr)) = signal_when(&cfg, &out, signal, &ready) else { continue };
+        stopped += 1;
+        assert_eq!(status, Some(code), "{name}: {stderr}");
+        assert!(stderr.contains(&format!("stopped by {name}")) && stderr.contains("bundle-test resume"), "{stderr}");
+        assert!(!out.join("summary.json").exists());
+        let r = Command::new(EXE).args(["resume", "--quiet"]).arg(&out).output().unwrap();
+        assert!(r.status.success(), "{name}: {}", String::from_utf8_lossy(&r.stderr));
+        for f in files {
+            assert_eq!(std::fs::read(out.join(f)).unwrap(), std::fs::read(whole.join(f)).unwrap(), "{name}: {f}");
+        }
+    }
+    assert!(stopped >= 1, "every run ended before the signal");
+    let _ = std::fs::remove_dir_all(&base);
+}
+
 #[test]
 fn killed_runs_resume_to_the_same_bytes_and_folders_take_only_their_run() {
     let base = folder("base");

@@ -1,24 +1,53 @@
-//! Atomic file output: a reader never sees a half-written file, and a
-//! write never replaces anything but a regular file.
+//! File output that never goes through a link and never mixes runs: a
+//! reader never sees a half-written file, a write never replaces anything
+//! but a regular file, temporary files are created exclusively under
+//! unpredictable names, and an output folder can be locked by one process.
 
 use std::fs;
 use std::io::Write;
 use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Opens a new file exclusively: fails if anything, a link included, is at `path`.
+fn create_exclusive(path: &Path) -> std::io::Result<fs::File> {
+    let mut o = fs::OpenOptions::new();
+    o.write(true).create_new(true);
+    no_follow(&mut o);
+    o.open(path)
+}
+
+#[cfg(unix)]
+fn no_follow(o: &mut fs::OpenOptions) {
+    use std::os::unix::fs::OpenOptionsExt;
+    o.custom_flags(libc::O_NOFOLLOW);
+}
+
+#[cfg(not(unix))]
+fn no_follow(_: &mut fs::OpenOptions) {}
+
+/// A temporary name no other process or earlier call uses: pid, a counter
+/// and the clock's nanoseconds, so that nobody can plant a link at it beforehand.
+fn temporary_name(name: &str) -> String {
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let k = COUNTER.fetch_add(1, Ordering::Relaxed);
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.subsec_nanos());
+    format!(".{name}.tmp{}-{k}-{nanos}", std::process::id())
+}
 
 /// Writes `bytes` to `path` through a temporary file in the same folder,
-/// synced and then renamed over the target. Refuses a target that exists
-/// and is not a regular file (a folder, a symlink, a device).
+/// created exclusively, synced and then renamed over the target. Refuses a
+/// target that exists and is not a regular file (a folder, a symlink, a
+/// device); a failed write (a full disk) leaves no temporary behind.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     check_replaceable(path)?;
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    {
-        let mut f = fs::File::create(&tmp)?;
+    let tmp = dir.join(temporary_name(&name));
+    let written = create_exclusive(&tmp).and_then(|mut f| {
         f.write_all(bytes)?;
-        f.sync_all()?;
-    }
-    fs::rename(&tmp, path).inspect_err(|_| {
+        f.sync_all()
+    });
+    written.and_then(|()| fs::rename(&tmp, path)).inspect_err(|_| {
         let _ = fs::remove_file(&tmp);
     })
 }
@@ -34,16 +63,61 @@ pub fn check_replaceable(path: &Path) -> std::io::Result<()> {
 }
 
 /// Appends `bytes` to `path` in one write, creating it; refuses a target
-/// that is not a regular file, as [`atomic_write`] does.
+/// that is not a regular file, as [`atomic_write`] does, and never opens
+/// through a link (also one planted after the check).
 pub fn append(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     check_replaceable(path)?;
-    fs::OpenOptions::new().create(true).append(true).open(path)?.write_all(bytes)
+    let mut o = fs::OpenOptions::new();
+    o.create(true).append(true);
+    no_follow(&mut o);
+    o.open(path)?.write_all(bytes)
 }
 
-/// True for the name of a temporary file of [`atomic_write`]: `.NAME.tmpPID`.
+/// Creates the folder `path` (and its parents) unless it is there; refuses
+/// a `path` that is a link or not a folder, so that output cannot be
+/// sent elsewhere through a link planted in the output folder.
+pub fn create_dir_no_link(path: &Path) -> std::io::Result<()> {
+    match fs::symlink_metadata(path) {
+        Ok(m) if m.file_type().is_dir() => Ok(()),
+        Ok(_) => Err(std::io::Error::other("exists and is not a folder (a link or a file); refusing to write into it")),
+        Err(_) => fs::create_dir_all(path),
+    }
+}
+
+/// An exclusive lock on an output folder, held until dropped (or the
+/// process ends, however it ends).
+#[derive(Debug)]
+pub struct FolderLock {
+    _file: fs::File,
+}
+
+/// The name of the lock file [`lock_folder`] keeps in a folder.
+pub const LOCK_FILE: &str = ".lock";
+
+/// Takes the exclusive lock of folder `dir` (file [`LOCK_FILE`], never
+/// through a link), or fails at once if another process holds it.
+pub fn lock_folder(dir: &Path) -> std::io::Result<FolderLock> {
+    let path = dir.join(LOCK_FILE);
+    check_replaceable(&path)?;
+    let mut o = fs::OpenOptions::new();
+    o.create(true).truncate(false).write(true);
+    no_follow(&mut o);
+    let file = o.open(&path)?;
+    match file.try_lock() {
+        Ok(()) => Ok(FolderLock { _file: file }),
+        Err(fs::TryLockError::WouldBlock) => Err(std::io::Error::new(
+            std::io::ErrorKind::WouldBlock,
+            "another run is writing to this folder (it holds .lock); wait for it to end or choose another folder",
+        )),
+        Err(fs::TryLockError::Error(e)) => Err(e),
+    }
+}
+
+/// True for the name of a temporary file of [`atomic_write`]:
+/// `.NAME.tmpPID-K-NANOS` (or `.NAME.tmpPID`, the older form).
 fn is_temporary(name: &str) -> bool {
-    name.starts_with('.')
-        && name.rsplit_once(".tmp").is_some_and(|(_, pid)| !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()))
+    let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
+    name.starts_with('.') && name.rsplit_once(".tmp").is_some_and(|(_, tail)| tail.split('-').all(digits))
 }
 
 /// Removes the temporary files an interrupted [`atomic_write`] left in `dir`;
@@ -77,9 +151,33 @@ mod tests {
             assert_eq!(fs::read(dir.join("a.txt")).unwrap(), b"two");
         }
         fs::write(dir.join(".a.txt.tmp123"), b"half").unwrap();
+        fs::write(dir.join(".a.txt.tmp123-4-567"), b"half").unwrap();
         fs::write(dir.join(".keep.tmpx"), b"not ours").unwrap();
-        assert_eq!(remove_stale_temporaries(&dir), 1);
+        assert_eq!(remove_stale_temporaries(&dir), 2);
         assert!(dir.join(".keep.tmpx").exists() && !dir.join(".a.txt.tmp123").exists());
+        let _ = fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn links_are_never_followed_and_a_locked_folder_refuses_a_second_lock() {
+        let dir = std::env::temp_dir().join(format!("dem-core-io-links-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(dir.join("elsewhere")).unwrap();
+        #[cfg(unix)]
+        {
+            std::os::unix::fs::symlink(dir.join("elsewhere"), dir.join("vtk")).unwrap();
+            assert!(create_dir_no_link(&dir.join("vtk")).is_err());
+            std::os::unix::fs::symlink(dir.join("elsewhere/x.csv"), dir.join("log.csv")).unwrap();
+            assert!(append(&dir.join("log.csv"), b"x").is_err());
+            assert!(!dir.join("elsewhere/x.csv").exists());
+        }
+        create_dir_no_link(&dir.join("real")).unwrap();
+        create_dir_no_link(&dir.join("real")).unwrap();
+        let held = lock_folder(&dir).unwrap();
+        let e = lock_folder(&dir).unwrap_err();
+        assert!(e.to_string().contains("another run"), "{e}");
+        drop(held);
+        lock_folder(&dir).unwrap();
         let _ = fs::remove_dir_all(&dir);
     }
 }
