@@ -49,3 +49,23 @@ wait || true
 $mpi -np 3 "$bin" resume "$out/killed" --quiet > /dev/null
 same "$out/whole" "$out/killed"
 echo "killed on 2 ranks, resumed on 3: every result file equals the uninterrupted run's"
+
+# A refusal only rank 0 sees (its output folder holds a finished run, or
+# another run holds the folder's lock) ends every rank within seconds, with
+# exit code 2 and the message once.
+refused() {
+    local start=$SECONDS code=0
+    timeout 60 $mpi -np 2 "$bin" tension --preset small --out "$1" --quiet > /dev/null 2> "$out/refusal.err" || code=$?
+    [ "$code" -eq 2 ] || { echo "$2: exit $code, want 2"; cat "$out/refusal.err"; exit 1; }
+    [ "$(grep -c "bundle-test: " "$out/refusal.err")" -eq 1 ] || { echo "$2: not one message"; cat "$out/refusal.err"; exit 1; }
+    grep -q "$3" "$out/refusal.err" || { echo "$2: message lacks '$3'"; cat "$out/refusal.err"; exit 1; }
+    echo "mpirun -np 2, $2: every rank exited with 2 in $((SECONDS - start)) s, one message"
+}
+refused "$out/single" "a folder holding a run" "holds a finished run"
+mkdir -p "$out/busy"
+flock "$out/busy/.lock" sleep 30 &
+holder=$!
+sleep 0.5
+refused "$out/busy" "a folder another run holds" "another run"
+kill "$holder" 2> /dev/null || true
+wait "$holder" 2> /dev/null || true

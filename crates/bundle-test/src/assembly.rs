@@ -550,6 +550,23 @@ fn check_spacing(cfg: &RunConfig, params: &ModelParams) -> Result<(), ConfigErro
     })
 }
 
+/// Refuses rows so far apart that the vdW law never reaches from one to the
+/// next: the "bundle" would be separate tubes.
+fn check_rows_within_reach(cfg: &RunConfig, params: &ModelParams, vdw: &VdwLaw) -> Result<(), ConfigError> {
+    let (r0, cut) = (cfg.bundle.spacing_a, vdw.cutoff_a());
+    if r0 < cut {
+        return Ok(());
+    }
+    Err(ConfigError {
+        key: "bundle.spacing_a".into(),
+        msg: format!(
+            "{r0} Å is beyond the vdW law's cutoff of {cut} Å, so neighbouring rows never interact; allowed below {cut} Å{}",
+            crate::config::set_spacing(params, cfg.model.vdw)
+                .map_or(String::new(), |(d, key)| format!(" (the parameter file's {key} is {d:.3} Å)"))
+        ),
+    })
+}
+
 /// Assembles the bundle and its simulation.
 pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigError> {
     cfg.validate()?;
@@ -558,6 +575,7 @@ pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigErro
     let g = Geometry::new(cfg);
     let chosen = place_crosslinks(cfg, &g)?;
     let vdw = vdw_law(cfg, params)?;
+    check_rows_within_reach(cfg, params, &vdw)?;
     let mut sim = Simulation::new(g.elements(params), step_params(cfg, &vdw));
     let slots = add_slots(&mut sim);
     let dashpot = ViscousParams { c_ev_fs_per_a2: cfg.model.viscous_c, c_rot_ev_fs: cfg.model.viscous_c_rot };

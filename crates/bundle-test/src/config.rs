@@ -538,12 +538,61 @@ impl RunConfig {
                 "protocol.unload_at_strain_percent",
                 format!(
                     "{} % is not below protocol.final_strain_percent = {} %; allowed 0 (no unloading) or below the final strain",
-                    p.unload_at_strain_percent, p.final_strain_percent
+                    dem_core::limits::number(p.unload_at_strain_percent),
+                    dem_core::limits::number(p.final_strain_percent)
                 ),
             ));
         }
+        self.validate_unloading()?;
         self.validate_duration()?;
         self.validate_memory()
+    }
+
+    /// Unloading must come after at least 10 samples of loading: before
+    /// that the loading branch has no modulus or peak to report.
+    fn validate_unloading(&self) -> Result<(), ConfigError> {
+        let p = &self.protocol;
+        if p.unload_at_strain_percent == 0.0 {
+            return Ok(());
+        }
+        let b = &self.bundle;
+        let length = (b.segments_per_tube * b.tubes_per_row) as f64 * SEGMENT_LENGTH_NOMINAL_A;
+        let n = p.steps();
+        // Loading steps until the strain reaches `strain` (%): each grip
+        // moves v t²/(2 t_ramp) during the ramp, then v per unit time.
+        let per_step = p.grip_speed_a_per_fs * p.dt_fs;
+        let u_ramp = per_step * n.ramp as f64 / 2.0;
+        let loading_to = |strain: f64| {
+            let u = strain / 100.0 * length / 2.0;
+            let steps = if u <= u_ramp {
+                (2.0 * n.ramp as f64 * u / per_step).sqrt()
+            } else {
+                n.ramp as f64 + (u - u_ramp) / per_step
+            };
+            steps.ceil().min(1e18) as u64
+        };
+        let need = n.sample_every.saturating_mul(10);
+        if loading_to(p.unload_at_strain_percent) >= need {
+            return Ok(());
+        }
+        // The least strain that gives 10 samples, by bisection.
+        let (mut lo, mut hi) = (0.0, p.final_strain_percent);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if loading_to(mid) >= need {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        Err(err(
+            "protocol.unload_at_strain_percent",
+            format!(
+                "{} % comes before 10 samples of loading (protocol.sample_every_ps = {} ps); allowed 0 (no unloading) or at least {hi:.4} %",
+                dem_core::limits::number(p.unload_at_strain_percent),
+                dem_core::limits::number(p.sample_every_ps)
+            ),
+        ))
     }
 
     /// The loading must give at least 10 samples before the final strain,

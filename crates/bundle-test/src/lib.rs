@@ -17,6 +17,7 @@ pub mod observe;
 pub mod output;
 pub mod provenance;
 pub mod pullout;
+pub mod ranks;
 pub mod run;
 pub mod svg;
 pub mod trajectory;

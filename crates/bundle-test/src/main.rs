@@ -268,14 +268,9 @@ fn set_threads(n: Option<usize>) {
 }
 
 /// A tensile test shared between the ranks of `comm` when there are
-/// several: rank 0 writes the outputs (to `out`, or the folder it resumes),
-/// the others only compute.
-fn share_and_run(
-    mut test: TensileTest,
-    comm: Option<Box<dyn Comm>>,
-    out: Option<&Path>,
-    quiet: bool,
-) -> Result<(), RunError> {
+/// several: rank 0 writes the outputs (its test has the output folder), the
+/// others only compute.
+fn share_and_run(mut test: TensileTest, comm: Option<Box<dyn Comm>>, quiet: bool) -> Result<(), RunError> {
     let lead = comm.as_ref().is_none_or(|c| c.rank() == 0);
     // One process stops cleanly on SIGINT/SIGTERM; ranks keep the default
     // (the signal ends them), since they would have to agree on the step.
@@ -286,14 +281,43 @@ fn share_and_run(
     if !lead {
         return test.run_with(&mut []).map(|_| ());
     }
-    match out {
-        Some(out) => finish(test.with_output(out)?, quiet),
-        None => finish(test, quiet),
+    finish(test, quiet)
+}
+
+/// A run error as the message and exit code of a refused setup.
+fn refused(e: RunError) -> (String, u8) {
+    (e.to_string(), e.exit_code())
+}
+
+/// Ends the process after a failure during a run; with several ranks it
+/// ends them all at once (MPI_Abort), since the others would wait for ever
+/// in their next collective.
+fn fail(code: u8, ranks: usize) -> ExitCode {
+    #[cfg(feature = "mpi")]
+    if ranks > 1 {
+        dem_core::mpi_comm::abort(i32::from(code));
     }
+    let _ = ranks;
+    ExitCode::from(code)
+}
+
+/// This process's rank as the MPI launcher set it in the environment
+/// (known before MPI starts); None outside a launcher.
+fn launcher_rank() -> Option<u32> {
+    ["OMPI_COMM_WORLD_RANK", "PMIX_RANK", "PMI_RANK"].iter().find_map(|k| std::env::var(k).ok()?.parse().ok())
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    // A bad flag is the same on every rank: said once, by rank 0.
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            if launcher_rank().is_none_or(|r| r == 0) {
+                let _ = e.print();
+            }
+            return ExitCode::from(e.exit_code().clamp(0, 255) as u8);
+        }
+    };
     bundle_test::interrupt::install();
     let bad = |e: String| {
         eprintln!("bundle-test: {e}");
@@ -316,18 +340,25 @@ fn main() -> ExitCode {
     #[cfg(not(feature = "mpi"))]
     let comm: Option<Box<dyn Comm>> = None;
     let lead = comm.as_ref().is_none_or(|c| c.rank() == 0);
-    let result = match &cli.cmd {
-        Cmd::Tension(a) => {
-            let (cfg, params, out) = match tension(a, lead) {
-                Ok(x) => x,
-                Err(e) => return bad(e),
-            };
-            set_threads(a.run.threads);
-            TensileTest::new(cfg, params).and_then(|t| share_and_run(t, comm, Some(&out), a.run.quiet || !lead))
-        }
+    let ranks = comm.as_ref().map_or(1, |c| c.size());
+    // Every rank sets up; a refusal any rank meets (rank 0 alone checks and
+    // locks the output folder) then ends them all, printed once.
+    let setup = match &cli.cmd {
+        Cmd::Tension(a) => tension(a, lead)
+            .map_err(|e| (e, 2))
+            .and_then(|(cfg, params, out)| {
+                set_threads(a.run.threads);
+                let t = TensileTest::new(cfg, params).map_err(refused)?;
+                if lead {
+                    t.with_output(&out).map_err(refused)
+                } else {
+                    Ok(t)
+                }
+            })
+            .map(|t| (t, a.run.quiet)),
         Cmd::Resume(a) => {
             set_threads(a.threads);
-            TensileTest::resume_as(&a.dir, lead).and_then(|t| share_and_run(t, comm, None, a.quiet || !lead))
+            TensileTest::resume_as(&a.dir, lead).map_err(refused).map(|t| (t, a.quiet))
         }
         Cmd::Config { preset } => {
             return match RunConfig::preset(preset) {
@@ -345,11 +376,20 @@ fn main() -> ExitCode {
             };
         }
     };
-    match result {
+    let (test, quiet) = match bundle_test::ranks::agree(comm.as_deref(), setup) {
+        Ok(x) => x,
+        Err(r) => {
+            if let Some(m) = r.message {
+                eprintln!("bundle-test: {m}");
+            }
+            return ExitCode::from(r.code);
+        }
+    };
+    match share_and_run(test, comm, quiet || !lead) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("bundle-test: {e}");
-            ExitCode::from(e.exit_code())
+            fail(e.exit_code(), ranks)
         }
     }
 }

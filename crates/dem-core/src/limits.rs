@@ -31,9 +31,9 @@ impl Limit {
     /// The range as the docs write it, e.g. "> 0 to 0.1" or "0 to 1".
     pub fn range_text(&self) -> String {
         if self.min_open {
-            format!("> {} to {}", fmt(self.min), fmt(self.max))
+            format!("> {} to {}", number(self.min), number(self.max))
         } else {
-            format!("{} to {}", fmt(self.min), fmt(self.max))
+            format!("{} to {}", number(self.min), number(self.max))
         }
     }
 
@@ -44,12 +44,13 @@ impl Limit {
             return Ok(());
         }
         let unit = if self.unit.is_empty() { String::new() } else { format!(" {}", self.unit) };
-        Err(format!("{} is out of range; allowed {}{unit}", fmt(v), self.range_text()))
+        Err(format!("{} is out of range; allowed {}{unit}", number(v), self.range_text()))
     }
 }
 
-/// A number in the docs' spelling: 1e6 rather than 1000000.
-fn fmt(v: f64) -> String {
+/// A number in the docs' spelling, for messages: 1e6 rather than 1000000,
+/// 1e-300 rather than 300 digits.
+pub fn number(v: f64) -> String {
     if v.is_finite() && v != 0.0 && (v.abs() >= 1e4 || v.abs() < 1e-2) {
         format!("{v:e}")
     } else {

@@ -29,6 +29,13 @@ impl MpiComm {
     }
 }
 
+/// Ends every rank of the run at once with exit code `code` (MPI_Abort):
+/// for a failure one rank meets during a run, which the other ranks would
+/// otherwise wait on in their next collective for ever.
+pub fn abort(code: i32) -> ! {
+    world().abort(code)
+}
+
 fn world() -> SimpleCommunicator {
     SimpleCommunicator::world()
 }
