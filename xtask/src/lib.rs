@@ -21,7 +21,7 @@ mod cases;
 mod report;
 mod schedule;
 pub mod study;
-pub use study::{study, StudyOptions};
+pub use study::{study, StudyError, StudyOptions};
 
 use cases::{cases, Case, Kind};
 use report::{paper_table, report, Exec, Outcome, RunInfo};
@@ -85,6 +85,9 @@ pub fn reproduce(opts: &Options) -> Result<PathBuf, String> {
             root.join("docs/reproduction")
         }
     });
+    if opts.report_only && !out.join("runs").is_dir() {
+        return Err(format!("--report-only: {} holds no runs to report on; run the suite first", out.display()));
+    }
     std::fs::create_dir_all(out.join("runs")).map_err(|e| format!("{}: {e}", out.display()))?;
     let paper = paper_table(&root)?;
     let (calib, params) = suite_params()?;

@@ -99,7 +99,7 @@ fn study(args: &[String]) -> ExitCode {
         }
         Err(e) => {
             eprintln!("cargo xtask study: {e}");
-            ExitCode::from(1)
+            ExitCode::from(e.exit_code())
         }
     }
 }

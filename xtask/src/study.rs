@@ -19,7 +19,7 @@
 //! and ε_c, each the mean over the group's seeds at that γ.
 
 use std::fmt::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use bundle_test::RunConfig;
 use serde::Deserialize;
@@ -87,9 +87,12 @@ fn parse(text: &str, origin: &str) -> Result<Study, String> {
     let base = over(&preset, &f.base, "base")?;
     let mut cases = Vec::new();
     for c in f.case {
-        let ok_id = !c.id.is_empty() && c.id.chars().all(|ch| ch.is_ascii_alphanumeric() || "-_.".contains(ch));
+        // The id names the case's folder under runs/: never "." or "..".
+        let ok_id = !c.id.is_empty()
+            && c.id.chars().all(|ch| ch.is_ascii_alphanumeric() || "-_.".contains(ch))
+            && !c.id.chars().all(|ch| ch == '.');
         if !ok_id {
-            return Err(format!("{origin}: case id '{}': use letters, digits, '-', '_' and '.'", c.id));
+            return Err(format!("{origin}: case id '{}': use letters, digits, '-', '_' and '.', not only dots", c.id));
         }
         if cases.iter().any(|(k, _): &(Case, Vec<String>)| k.id == c.id) {
             return Err(format!("{origin}: case id '{}' is used twice", c.id));
@@ -106,15 +109,50 @@ fn parse(text: &str, origin: &str) -> Result<Study, String> {
     Ok(Study { title: f.title, cases })
 }
 
+/// Why a study did not finish.
+#[derive(Debug, PartialEq)]
+pub enum StudyError {
+    /// The study file or the output folder is unusable; nothing ran (exit code 2).
+    Input(String),
+    /// A failure while running or writing the results (exit code 1).
+    Run(String),
+}
+
+impl std::fmt::Display for StudyError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StudyError::Input(m) | StudyError::Run(m) => f.write_str(m),
+        }
+    }
+}
+
+impl StudyError {
+    /// The exit code of `cargo xtask study` for this error.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            StudyError::Input(_) => 2,
+            StudyError::Run(_) => 1,
+        }
+    }
+}
+
 /// Runs the study; returns the output folder.
-pub fn study(opts: &StudyOptions) -> Result<PathBuf, String> {
+pub fn study(opts: &StudyOptions) -> Result<PathBuf, StudyError> {
     let origin = opts.file.display().to_string();
-    let text = std::fs::read_to_string(&opts.file).map_err(|e| format!("{origin}: {e}"))?;
-    let s = parse(&text, &origin)?;
+    let text = std::fs::read_to_string(&opts.file).map_err(|e| StudyError::Input(format!("{origin}: {e}")))?;
+    let s = parse(&text, &origin).map_err(StudyError::Input)?;
     let stem = opts.file.file_stem().and_then(|x| x.to_str()).unwrap_or("study");
     let out = opts.out.clone().unwrap_or_else(|| workspace_root().join("target/studies").join(stem));
-    std::fs::create_dir_all(out.join("runs")).map_err(|e| format!("{}: {e}", out.display()))?;
-    write(&out, "study.toml", &text)?;
+    dem_core::io::create_dir_no_link(&out.join("runs"))
+        .map_err(|e| StudyError::Input(format!("{}: {e}", out.join("runs").display())))?;
+    write(&out, "study.toml", &text).map_err(StudyError::Input)?;
+    run_study(opts, &s, &out).map_err(StudyError::Run)?;
+    Ok(out)
+}
+
+/// Runs the cases of `s` into `out` and writes study.csv and study.md.
+fn run_study(opts: &StudyOptions, s: &Study, out: &Path) -> Result<(), String> {
+    let out = out.to_path_buf();
     let (_, params) = suite_params()?;
     let list: Vec<Case> = s.cases.iter().map(|(c, _)| c.clone()).collect();
     let mut slots: Vec<Option<Result<Done, String>>> =
@@ -143,7 +181,7 @@ pub fn study(opts: &StudyOptions) -> Result<PathBuf, String> {
         .collect();
     write(&out, "study.csv", &csv(&rows))?;
     write(&out, "study.md", &markdown(&s.title, &rows, &paper))?;
-    Ok(out)
+    Ok(())
 }
 
 type Row<'a> = (&'a (Case, Vec<String>), Result<&'a Done, String>);
@@ -323,5 +361,24 @@ mod tests {
         let e =
             parse("title = \"t\"\n[[case]]\nid = \"a\"\nconfig = { crosslinks = { gamma = 2 } }\n", "f").err().unwrap();
         assert!(e.contains("crosslinks.gamma"), "{e}");
+        for id in [".", ".."] {
+            let e = parse(&format!("title = \"t\"\n[[case]]\nid = \"{id}\"\n"), "f").err().unwrap();
+            assert!(e.contains("not only dots"), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_malformed_study_file_is_bad_input() {
+        let dir = std::env::temp_dir().join(format!("xtask-study-bad-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("bad.toml");
+        std::fs::write(&file, "title = \"t\"\n[[case]]\nid = \"..\"\n").unwrap();
+        let opts = StudyOptions { file: file.clone(), out: Some(dir.join("out")), ..StudyOptions::default() };
+        let e = study(&opts).unwrap_err();
+        assert_eq!(e.exit_code(), 2, "{e}");
+        assert!(!dir.join("out").exists(), "a refused study wrote output");
+        let missing = StudyOptions { file: dir.join("none.toml"), ..StudyOptions::default() };
+        assert_eq!(study(&missing).unwrap_err().exit_code(), 2);
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

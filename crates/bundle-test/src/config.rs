@@ -301,7 +301,10 @@ impl ProtocolConfig {
         let per_step = self.grip_speed_a_per_fs * self.dt_fs;
         let u_ramp = per_step * n.ramp as f64 / 2.0;
         let pull = ((u_final - u_ramp).max(0.0) / per_step).ceil().min(1e18) as u64;
-        n.relax + n.equilibrate + n.ramp + pull
+        // The run checks the final strain when it samples, every
+        // `sample_every` steps from the start of the ramp.
+        let loading = (n.ramp + pull).div_ceil(n.sample_every).saturating_mul(n.sample_every);
+        n.relax + n.equilibrate + loading
     }
 
     /// The step counts at this Δt (durations rounded to whole steps).

@@ -494,6 +494,13 @@ impl TensileTest {
         let cfg = RunConfig::from_toml_over(&RunConfig::default(), &read("config.toml")?)?;
         let params =
             ModelParams::from_toml(&read("params.toml")?).map_err(|e| RunError::Input(format!("params.toml: {e}")))?;
+        if !dir.join("checkpoint.bin").exists() {
+            return Err(RunError::Input(format!(
+                "{}: no checkpoint.bin yet: the run stopped before its first checkpoint (protocol.checkpoint_every_ps = {} ps); start it again with the same `bundle-test tension` command and --force (the folder's config.toml and params.toml hold its settings)",
+                dir.display(),
+                dem_core::limits::number(cfg.protocol.checkpoint_every_ps),
+            )));
+        }
         let mut t = Self::new(cfg, params)?;
         // A checkpoint that does not load is bad input, like a bad file.
         let user =

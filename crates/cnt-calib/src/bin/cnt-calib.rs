@@ -102,11 +102,28 @@ fn main() -> ExitCode {
     }
     let report = match run(&inputs) {
         Ok(r) => r,
+        Err(e @ cnt_calib::CalibError::Fit(_)) => {
+            let Chirality { n, m } = inputs.chirality;
+            let r = cnt_calib::TubeGeometry::new(inputs.chirality, inputs.a_cc_a).map_or(f64::NAN, |t| t.radius_a);
+            eprintln!(
+                "cnt-calib: --chirality {n},{m} (radius {r:.2} Å): the vdW {e}; the fit is tested for radii 5.4 to 16.9 Å ((8,8) to (25,25), zigzag and chiral); --no-fit writes the parameters without a fitted vdW set"
+            );
+            return ExitCode::from(2);
+        }
         Err(e) => {
             eprintln!("cnt-calib: {e}");
             return ExitCode::from(2);
         }
     };
+    if let Some(p) = &report.registry_fitted {
+        let c = cnt_calib::report::corrugation(p);
+        if c > 0.01 {
+            eprintln!(
+                "cnt-calib: warning: the fitted vdW set's energy changes by {:.2} % along the sliding path (registry), above the 1 % the fit meets from (8,8) to (25,25); a bundle of these tubes slides with that corrugation",
+                100.0 * c
+            );
+        }
+    }
     // Save before printing.
     if let Some(path) = &cli.out {
         if let Err(e) = report.model.write(path) {
