@@ -222,6 +222,14 @@ fn steps(c: &mut Criterion) {
     // The project's default cutoff (also 54.24 Å; see docs/performance.md).
     let default = ModelParams::paper_defaults();
     step_group(c, "bundle_step_default", RunConfig::paper(), &default, 200);
+    // The same bundle on cnt-calib's fitted vdW set (real exponents: the
+    // lane ln and exp), at its own spacing.
+    let calib = cnt_calib::run(&cnt_calib::CalibInputs::default()).expect("calibration").model;
+    let fitted = ModelParams { vdw_fitted: calib.vdw_fitted, tube_spacing: calib.tube_spacing, ..default.clone() };
+    let mut cfg = RunConfig::paper();
+    cfg.model.vdw = bundle_test::config::VdwChoice::Fitted;
+    cfg.adopt_from_params(&fitted, "", true);
+    step_group(c, "bundle_step_fitted", cfg, &fitted, 200);
     // 100 times the paper bundle (400 tubes per row instead of 4): the cost
     // per element should stay flat.
     let mut big = RunConfig::paper();

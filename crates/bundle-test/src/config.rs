@@ -637,6 +637,15 @@ impl RunConfig {
         self.protocol.total_steps((b.segments_per_tube * b.tubes_per_row) as f64 * SEGMENT_LENGTH_NOMINAL_A)
     }
 
+    /// Trajectory frames a run writes at most: one every `vtk_every_ps`
+    /// over the estimated steps from the first, and the final state.
+    pub fn frames_estimate(&self) -> u64 {
+        match self.protocol.steps().vtk_every {
+            0 => 1,
+            every => self.estimated_steps() / every + 2,
+        }
+    }
+
     /// Elements of the bundle.
     pub fn elements(&self) -> u64 {
         let b = &self.bundle;

@@ -238,8 +238,8 @@ fn pullout(a: &PulloutArgs) -> Result<(), String> {
     let speed = cfg.protocol.grip_speed_a_per_fs;
     // The folder before the pull, so that a bad --out costs nothing.
     dem_core::io::create_dir_no_link(&out).map_err(|e| format!("--out {}: {e}", out.display()))?;
-    let p =
-        bundle_test::pullout::pullout(&cfg, &params, law, a.segments, speed, distance).map_err(|e| e.to_string())?;
+    let p = bundle_test::pullout::pullout(&cfg, &params, law, a.segments, speed, distance, true)
+        .map_err(|e| e.to_string())?;
     let curve: Vec<(f64, f64)> = p.samples.iter().map(|s| (s.displacement_a, s.force_nn)).collect();
     let csv: String = std::iter::once("displacement_A,force_nN\n".to_string())
         .chain(curve.iter().map(|(u, f)| format!("{u:.4},{f:.6}\n")))

@@ -38,8 +38,13 @@ pub struct PullSample {
     pub force_nn: f64,
 }
 
+/// Steps the bundle settles for before the pull.
+const SETTLE_STEPS: u64 = 1000;
+
 /// Pulls the central tube of `segments` segments by `distance_a` (Å) at
 /// `speed_a_per_fs`, with the damping of `base` and the vdW law `law`.
+/// Refuses, before any step, a pull longer than `base.protocol.max_steps`;
+/// with `progress`, prints a line on stderr every 10 %.
 pub fn pullout(
     base: &RunConfig,
     params: &ModelParams,
@@ -47,6 +52,7 @@ pub fn pullout(
     segments: u32,
     speed_a_per_fs: f64,
     distance_a: f64,
+    progress: bool,
 ) -> Result<Pullout, RunError> {
     let mut cfg = base.clone();
     cfg.bundle.tubes_per_side = 2;
@@ -64,17 +70,25 @@ pub fn pullout(
         })
         .expect("rows");
     let moving: Vec<usize> = (0..b.sim.elements.len()).filter(|&i| b.layout.row_of(i) == centre).collect();
+    let ramp = cfg.protocol.steps().ramp.max(1);
+    let steps = (distance_a / (speed_a_per_fs * cfg.protocol.dt_fs)).ceil().min(1e18) as u64 + ramp / 2;
+    if SETTLE_STEPS + steps > cfg.protocol.max_steps {
+        return Err(RunError::Input(format!(
+            "protocol.max_steps: the pull-out needs {} steps ({SETTLE_STEPS} to settle, then {distance_a} Å at {speed_a_per_fs} Å/fs), more than {}",
+            SETTLE_STEPS + steps,
+            cfg.protocol.max_steps
+        )));
+    }
     let sim = &mut b.sim;
     // Let the cross-section settle first.
-    sim.run(1000).map_err(|e| RunError::Diverged(format!("pull-out, settling: {e}")))?;
+    sim.run(SETTLE_STEPS).map_err(|e| RunError::Diverged(format!("pull-out, settling: {e}")))?;
     let n = sim.elements.len();
     for i in 0..n {
         sim.elements.trans_dof[i][0] = Dof::Fixed;
         sim.elements.vel[i].x = 0.0;
     }
     // Ramp the speed over `ramp` steps like the tensile protocol, so no start-up jerk.
-    let ramp = cfg.protocol.steps().ramp.max(1);
-    let steps = (distance_a / (speed_a_per_fs * cfg.protocol.dt_fs)).ceil() as u64 + ramp / 2;
+    let t0 = std::time::Instant::now();
     let x0: f64 = moving.iter().map(|&i| sim.elements.pos[i].x).sum::<f64>() / moving.len() as f64;
     let mut samples = Vec::new();
     for k in 0..steps {
@@ -87,6 +101,17 @@ pub fn pullout(
             let x: f64 = moving.iter().map(|&i| sim.elements.pos[i].x).sum::<f64>() / moving.len() as f64;
             let f: f64 = moving.iter().map(|&i| sim.elements.reaction_force[i].x).sum();
             samples.push(PullSample { displacement_a: x - x0, force_nn: nn(f) });
+        }
+        if progress && (k + 1) % (steps / 10).max(1) == 0 {
+            let last = samples.last().map_or((0.0, 0.0), |s| (s.displacement_a, s.force_nn));
+            eprintln!(
+                "pullout: {:>3}% step {}/{steps}, displacement {:.2} Å, drag {:.3} nN, {:.2} ms/step",
+                100 * (k + 1) / steps,
+                k + 1,
+                last.0,
+                last.1,
+                1e3 * t0.elapsed().as_secs_f64() / (k + 1) as f64
+            );
         }
     }
     let half: Vec<f64> = samples[samples.len() / 2..].iter().map(|s| s.force_nn).collect();

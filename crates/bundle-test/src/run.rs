@@ -457,10 +457,20 @@ impl TensileTest {
     /// Writes checkpoints and results to `dir` (created, and locked against
     /// any other run for as long as this test lives; config and params saved
     /// there; temporary files an interrupted write left are removed).
-    pub fn with_output(mut self, dir: &Path) -> Result<Self, RunError> {
+    pub fn with_output(self, dir: &Path) -> Result<Self, RunError> {
+        // Nothing has run yet: a folder that cannot take the run is bad
+        // input (exit 2), named with its reason.
+        self.prepare_output(dir).map_err(|e| match e {
+            RunError::Io { path, source } => RunError::Input(format!("--out: {path}: {source}")),
+            other => other,
+        })
+    }
+
+    fn prepare_output(mut self, dir: &Path) -> Result<Self, RunError> {
         if dir.as_os_str().is_empty() {
             return Err(RunError::Input("the output folder is empty; give a folder".into()));
         }
+        crate::trajectory::check_frame_disk_use(&self.cfg, self.bundle.sim.elements.len(), dir)?;
         dem_core::io::create_dir_no_link(dir)
             .map_err(|source| RunError::Io { path: dir.display().to_string(), source })?;
         self.lock = Some(lock(dir)?);

@@ -10,6 +10,7 @@ use std::path::Path;
 use dem_contacts::crosslink;
 use dem_core::{BondSet, Vec3};
 
+use crate::config::RunConfig;
 use crate::output::{append, bond_axial_forces, write};
 use crate::run::{nn, Observer, RunError, TensileTest};
 
@@ -91,6 +92,39 @@ fn strain_percent(t: &TensileTest) -> f64 {
 /// Removes what an earlier run left in `dir` that a new run would not
 /// overwrite: its trajectory frames (a `.pvd` lists every frame in `vtk/`),
 /// its dump, its checkpoint and its summary.
+/// Bytes one frame takes per element, measured on the small bundle: the
+/// two VTK files (330) and the LAMMPS dump's frame (130), rounded up.
+const FRAME_BYTES_PER_ELEMENT: u64 = 460;
+
+/// Most frames a run may write: each frame rewrites the two `.pvd` lists,
+/// so their cost grows with the square of the frame count.
+pub const MAX_FRAMES: u64 = 2_000;
+
+/// Refuses, before the run, frames that would fill the disk holding `dir`
+/// or be more than [`MAX_FRAMES`]: `frames` of `elements` each, naming the
+/// estimate and the smallest `protocol.vtk_every_ps` that fits.
+pub fn check_frame_disk_use(cfg: &RunConfig, elements: usize, dir: &Path) -> Result<(), RunError> {
+    let frames = cfg.frames_estimate();
+    let bytes = frames.saturating_mul(elements as u64).saturating_mul(FRAME_BYTES_PER_ELEMENT);
+    // The folder may not exist yet: its nearest existing parent's disk.
+    let free = dir.ancestors().find(|a| a.is_dir()).and_then(dem_core::io::free_bytes);
+    let fits_disk = free.is_none_or(|f| bytes < f);
+    if frames <= MAX_FRAMES && fits_disk {
+        return Ok(());
+    }
+    let most = free.map_or(MAX_FRAMES, |f| (f / (elements as u64 * FRAME_BYTES_PER_ELEMENT).max(1)).min(MAX_FRAMES));
+    // Whole steps, printed without the binary's rounding noise.
+    let every_ps = 1e-3 * cfg.protocol.dt_fs * (cfg.estimated_steps() as f64 / most.max(1) as f64).ceil();
+    let every_ps = (every_ps * 1e6).round() / 1e6;
+    Err(RunError::Input(format!(
+        "protocol.vtk_every_ps = {} ps writes about {frames} frames, {:.2} GB{}; allowed at most {MAX_FRAMES} frames that fit on the disk: vtk_every_ps ≥ {} ps, or 0 for the final frame only",
+        dem_core::limits::number(cfg.protocol.vtk_every_ps),
+        bytes as f64 / 1e9,
+        free.map_or(String::new(), |f| format!(" ({:.2} GB free in {})", f as f64 / 1e9, dir.display())),
+        dem_core::limits::number(every_ps)
+    )))
+}
+
 /// Refuses a `vtk` entry of `dir` that is a link or not a folder, before the
 /// run starts: frames would go, and earlier frames be deleted, elsewhere.
 pub fn remove_previous_run(dir: &Path) -> Result<(), RunError> {

@@ -113,6 +113,30 @@ pub fn lock_folder(dir: &Path) -> std::io::Result<FolderLock> {
     }
 }
 
+/// Bytes free for an unprivileged writer on the file system holding `dir`
+/// (statvfs); None where that cannot be read.
+#[allow(unsafe_code)]
+pub fn free_bytes(dir: &Path) -> Option<u64> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::ffi::OsStrExt;
+        let path = std::ffi::CString::new(dir.as_os_str().as_bytes()).ok()?;
+        let mut st = std::mem::MaybeUninit::<libc::statvfs>::uninit();
+        // SAFETY: a NUL-terminated path and a buffer statvfs fills on success.
+        let ok = unsafe { libc::statvfs(path.as_ptr(), st.as_mut_ptr()) } == 0;
+        // SAFETY: initialised by the successful call.
+        // The field types differ between platforms (u64 on Linux x86-64).
+        #[allow(clippy::unnecessary_cast)]
+        let bytes = |st: libc::statvfs| st.f_bavail as u64 * st.f_frsize as u64;
+        ok.then(|| unsafe { st.assume_init() }).map(bytes)
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = dir;
+        None
+    }
+}
+
 /// True for the name of a temporary file of [`atomic_write`]:
 /// `.NAME.tmpPID-K-NANOS` (or `.NAME.tmpPID`, the older form).
 fn is_temporary(name: &str) -> bool {
@@ -178,6 +202,8 @@ mod tests {
         assert!(e.to_string().contains("another run"), "{e}");
         drop(held);
         lock_folder(&dir).unwrap();
+        #[cfg(unix)]
+        assert!(free_bytes(&dir).is_some_and(|b| b > 0));
         let _ = fs::remove_dir_all(&dir);
     }
 }
