@@ -23,7 +23,7 @@ mod schedule;
 pub mod study;
 pub use study::{study, StudyError, StudyOptions};
 
-use cases::{cases, Case, Kind};
+use cases::{cases, Case};
 use report::{paper_table, report, Exec, Outcome, RunInfo};
 use schedule::{fork_bases, load_done, run_cases, CaseResult, Done};
 
@@ -175,7 +175,8 @@ fn sort_out(list: &[Case], slots: Vec<Option<CaseResult>>) -> (Vec<Done>, Vec<(S
 
 /// The one parameter set of every case: the paper's values for
 /// everything, plus cnt-calib's fitted vdW set and its equilibrium
-/// spacing; with the calibration report.
+/// spacing (no spacing for the published set: its cases keep the paper's
+/// 17.1 Å); with the calibration report.
 fn suite_params() -> Result<(cnt_calib::CalibReport, ModelParams), String> {
     eprintln!("calibrating (cnt-calib) ...");
     let calib = cnt_calib::run(&CalibInputs::default()).map_err(|e| e.to_string())?;
@@ -185,15 +186,13 @@ fn suite_params() -> Result<(cnt_calib::CalibReport, ModelParams), String> {
     Ok((calib, params))
 }
 
-/// The cases with the fitted vdW set start at its equilibrium spacing; the
-/// others keep the paper's 17.1 Å.
+/// Every case starts at the spacing `params` gives for its vdW set: the
+/// fitted set's equilibrium for the fitted cases; the others keep the
+/// paper's 17.1 Å, since the suite's parameters give none for them.
 fn at_set_spacing(list: Vec<Case>, params: &ModelParams) -> Vec<Case> {
-    let fitted = bundle_test::config::set_spacing(params, VdwChoice::Fitted);
     list.into_iter()
         .map(|mut c| {
-            if let (Kind::FittedVdw { .. }, Some((d, _))) = (c.kind, fitted) {
-                c.cfg.bundle.spacing_a = d;
-            }
+            c.cfg.adopt_from_params(params, "", true);
             c
         })
         .collect()

@@ -215,7 +215,7 @@ fn law_name(p: &Pullout) -> &'static str {
 /// The table of every run, the lower bounds among them, and the cases missing.
 fn every_run_section(r: &mut String, done: &[Done], failed: &[(String, String)]) {
     let line = |d: &Done| {
-        let bound = if peak_at_end(d) { "≥ " } else { "" };
+        let bound = if before_peak(d) { "≥ " } else { "" };
         format!(
             "| {} | {} | {bound}{:.3} | {bound}{:.2} | {}/{} | {:.1} | {:.1e} | {:.0} | {:.2} | {} |",
             d.case.id,
@@ -237,15 +237,11 @@ fn every_run_section(r: &mut String, done: &[Done], failed: &[(String, String)])
     }
     let at_end: Vec<String> = done
         .iter()
-        .filter(|d| peak_at_end(d))
+        .filter(|d| before_peak(d))
         .map(|d| format!("{} ({:.2} % of {:.0} %)", d.case.id, d.summary.eps_c_percent, d.summary.final_strain_percent))
         .collect();
     if !at_end.is_empty() {
-        let _ = writeln!(
-            r,
-            "\n≥: the loading ended before its peak (the stress never fell 5 % below its maximum), so σ_c and ε_c are lower bounds: {}.",
-            at_end.join(", ")
-        );
+        let _ = writeln!(r, "{}", before_peak_note(&at_end.join(", ")));
     }
     if !failed.is_empty() {
         let _ = writeln!(r, "\n## Cases missing from this report\n\n| case | why |\n|---|---|");
@@ -535,11 +531,18 @@ pub(crate) fn table1_score(score: &Table1Score) -> String {
     )
 }
 
-/// True when the peak is at the end of the test (within 2 % of the final strain).
 /// Whether a run ended before its peak (from its summary, or from its curve
 /// for summaries older than the key).
-pub(crate) fn peak_at_end(d: &Done) -> bool {
+pub(crate) fn before_peak(d: &Done) -> bool {
     !d.summary.peak_reached.unwrap_or_else(|| bundle_test::observables::peak_reached(&d.curve))
+}
+
+/// The note under a table whose ≥ marks the runs `which` that ended before their peak.
+pub(crate) fn before_peak_note(which: &str) -> String {
+    format!(
+        "\n≥: the loading ended before its peak (the stress never fell {} % below its maximum), so σ_c and ε_c are lower bounds and E's window follows them; raise protocol.final_strain_percent: {which}.",
+        100.0 * bundle_test::observables::PEAK_DROP
+    )
 }
 
 pub(crate) fn toml_of(cfg: &RunConfig) -> String {

@@ -25,7 +25,7 @@ use bundle_test::RunConfig;
 use serde::Deserialize;
 
 use crate::cases::{Case, Kind};
-use crate::report::{paper_table, Table1Score};
+use crate::report::{before_peak, before_peak_note, paper_table, Table1Score};
 use crate::schedule::{fork_bases, load_done, run_cases, Done};
 use crate::{suite_params, workspace_root, write};
 
@@ -152,16 +152,15 @@ pub fn study(opts: &StudyOptions) -> Result<PathBuf, StudyError> {
 
 /// Runs the cases of `s` into `out` and writes study.csv and study.md.
 fn run_study(opts: &StudyOptions, s: &Study, out: &Path) -> Result<(), String> {
-    let out = out.to_path_buf();
     let (_, params) = suite_params()?;
     let list: Vec<Case> = s.cases.iter().map(|(c, _)| c.clone()).collect();
     let mut slots: Vec<Option<Result<Done, String>>> =
-        list.iter().map(|c| opts.resume.then(|| load_done(&out, c).ok()).flatten().map(Ok)).collect();
+        list.iter().map(|c| opts.resume.then(|| load_done(out, c).ok()).flatten().map(Ok)).collect();
     let pending: Vec<usize> = (0..list.len()).filter(|&k| slots[k].is_none()).collect();
     let threads = rayon::current_num_threads();
     let jobs = if opts.jobs == 0 { threads } else { opts.jobs }.clamp(1, pending.len().max(1));
     eprintln!("study '{}': {} cases, {} to run, {jobs} at a time", s.title, list.len(), pending.len());
-    let ran = run_cases(&list, &fork_bases(&list), &pending, &out, &params, (jobs, (threads / jobs).max(1)))?;
+    let ran = run_cases(&list, &fork_bases(&list), &pending, out, &params, (jobs, (threads / jobs).max(1)))?;
     for (k, r) in ran {
         slots[k] = Some(r);
     }
@@ -179,8 +178,8 @@ fn run_study(opts: &StudyOptions, s: &Study, out: &Path) -> Result<(), String> {
             (c, r)
         })
         .collect();
-    write(&out, "study.csv", &csv(&rows))?;
-    write(&out, "study.md", &markdown(&s.title, &rows, &paper))?;
+    write(out, "study.csv", &csv(&rows))?;
+    write(out, "study.md", &markdown(&s.title, &rows, &paper))?;
     Ok(())
 }
 
@@ -207,7 +206,7 @@ fn csv(rows: &[Row]) -> String {
                     m.E_secant_GPa.map_or(String::new(), |e| format!("{e:.2}")),
                     m.sigma_c_GPa,
                     m.eps_c_percent,
-                    !crate::report::peak_at_end(d),
+                    !before_peak(d),
                     m.crosslinks,
                     m.crosslinks_broken,
                     m.energy_balance_max_rel_error,
@@ -235,7 +234,7 @@ fn markdown(title: &str, rows: &[Row], paper: &[[f64; 4]]) -> String {
         match r {
             Ok(d) => {
                 let m = &d.summary;
-                let bound = if crate::report::peak_at_end(d) { "≥ " } else { "" };
+                let bound = if before_peak(d) { "≥ " } else { "" };
                 let _ = writeln!(
                     s,
                     "{head} {} | {bound}{:.3} | {bound}{:.3} | {}/{} | {:.1e} | {} | {:.2} | {:.0} |",
@@ -255,16 +254,12 @@ fn markdown(title: &str, rows: &[Row], paper: &[[f64; 4]]) -> String {
             }
         }
     }
-    let before_peak: Vec<&str> = rows
+    let ended_early: Vec<&str> = rows
         .iter()
-        .filter_map(|((c, _), r)| r.as_ref().ok().filter(|d| crate::report::peak_at_end(d)).map(|_| c.id.as_str()))
+        .filter_map(|((c, _), r)| r.as_ref().ok().filter(|d| before_peak(d)).map(|_| c.id.as_str()))
         .collect();
-    if !before_peak.is_empty() {
-        let _ = writeln!(
-            s,
-            "\n≥: the loading ended before its peak (the stress never fell 5 % below its maximum), so σ_c and ε_c are lower bounds and E's window follows them; raise protocol.final_strain_percent: {}.",
-            before_peak.join(", ")
-        );
+    if !ended_early.is_empty() {
+        let _ = writeln!(s, "{}", before_peak_note(&ended_early.join(", ")));
     }
     let scores = scores(rows, paper);
     if !scores.is_empty() {

@@ -296,15 +296,26 @@ impl ProtocolConfig {
     /// Steps of the whole protocol for a bundle `length_a` (Å) long:
     /// relaxation, equilibration, the ramp and the pull to the final strain.
     pub fn total_steps(&self, length_a: f64) -> u64 {
-        let u_final = self.final_strain_percent / 100.0 * length_a / 2.0;
         let n = self.steps();
+        // The ramp runs whole; the run checks the final strain when it
+        // samples, every `sample_every` steps from the start of the ramp.
+        let loading = self.loading_steps_to(self.final_strain_percent, length_a).max(n.ramp);
+        n.relax + n.equilibrate + loading.div_ceil(n.sample_every).saturating_mul(n.sample_every)
+    }
+
+    /// Loading steps (ramp, then pull) until a bundle `length_a` (Å) long
+    /// reaches `strain_percent`: each grip moves v t²/(2 t_ramp) during the
+    /// ramp, then v per unit time.
+    pub fn loading_steps_to(&self, strain_percent: f64, length_a: f64) -> u64 {
+        let n = self.steps();
+        let u = strain_percent / 100.0 * length_a / 2.0;
         let per_step = self.grip_speed_a_per_fs * self.dt_fs;
         let u_ramp = per_step * n.ramp as f64 / 2.0;
-        let pull = ((u_final - u_ramp).max(0.0) / per_step).ceil().min(1e18) as u64;
-        // The run checks the final strain when it samples, every
-        // `sample_every` steps from the start of the ramp.
-        let loading = (n.ramp + pull).div_ceil(n.sample_every).saturating_mul(n.sample_every);
-        n.relax + n.equilibrate + loading
+        if u <= u_ramp {
+            (2.0 * n.ramp as f64 * u / per_step).sqrt().ceil() as u64
+        } else {
+            n.ramp + ((u - u_ramp) / per_step).ceil().min(1e18) as u64
+        }
     }
 
     /// The step counts at this Δt (durations rounded to whole steps).
@@ -558,23 +569,8 @@ impl RunConfig {
         if p.unload_at_strain_percent == 0.0 {
             return Ok(());
         }
-        let b = &self.bundle;
-        let length = (b.segments_per_tube * b.tubes_per_row) as f64 * SEGMENT_LENGTH_NOMINAL_A;
-        let n = p.steps();
-        // Loading steps until the strain reaches `strain` (%): each grip
-        // moves v t²/(2 t_ramp) during the ramp, then v per unit time.
-        let per_step = p.grip_speed_a_per_fs * p.dt_fs;
-        let u_ramp = per_step * n.ramp as f64 / 2.0;
-        let loading_to = |strain: f64| {
-            let u = strain / 100.0 * length / 2.0;
-            let steps = if u <= u_ramp {
-                (2.0 * n.ramp as f64 * u / per_step).sqrt()
-            } else {
-                n.ramp as f64 + (u - u_ramp) / per_step
-            };
-            steps.ceil().min(1e18) as u64
-        };
-        let need = n.sample_every.saturating_mul(10);
+        let loading_to = |strain: f64| p.loading_steps_to(strain, self.nominal_length_a());
+        let need = p.steps().sample_every.saturating_mul(10);
         if loading_to(p.unload_at_strain_percent) >= need {
             return Ok(());
         }
@@ -633,8 +629,13 @@ impl RunConfig {
     /// the pull to the final strain (the test may stop earlier, past its peak).
     /// Before the parameters are known: with the (10,10) segment length.
     pub fn estimated_steps(&self) -> u64 {
+        self.protocol.total_steps(self.nominal_length_a())
+    }
+
+    /// Length of a row before relaxation, Å (segments of the nominal length).
+    fn nominal_length_a(&self) -> f64 {
         let b = &self.bundle;
-        self.protocol.total_steps((b.segments_per_tube * b.tubes_per_row) as f64 * SEGMENT_LENGTH_NOMINAL_A)
+        (b.segments_per_tube * b.tubes_per_row) as f64 * SEGMENT_LENGTH_NOMINAL_A
     }
 
     /// Trajectory frames a run writes at most: one every `vtk_every_ps`

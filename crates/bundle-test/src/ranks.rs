@@ -40,32 +40,25 @@ mod tests {
     use super::*;
     use dem_core::domain::ThreadComm;
 
+    /// `agree` on `n` thread ranks, rank r's setup given by `setup(r)`.
+    fn on_ranks(n: usize, setup: fn(usize) -> Result<(), (String, u8)>) -> Vec<Result<(), Refusal>> {
+        std::thread::scope(|s| {
+            let hs: Vec<_> = ThreadComm::group(n)
+                .into_iter()
+                .map(|c| s.spawn(move || agree(Some(&c as &dyn Comm), setup(c.rank()))))
+                .collect();
+            hs.into_iter().map(|h| h.join().unwrap()).collect()
+        })
+    }
+
     #[test]
     fn a_refusal_on_one_rank_ends_every_rank_with_one_message() {
         // Rank 0 refuses its output folder; ranks 1 and 2 are ready.
-        let out: Vec<Result<(), Refusal>> = std::thread::scope(|s| {
-            let hs: Vec<_> = ThreadComm::group(3)
-                .into_iter()
-                .map(|c| {
-                    s.spawn(move || {
-                        let setup = if c.rank() == 0 { Err(("folder holds a run".to_string(), 2)) } else { Ok(()) };
-                        agree(Some(&c as &dyn Comm), setup)
-                    })
-                })
-                .collect();
-            hs.into_iter().map(|h| h.join().unwrap()).collect()
-        });
+        let out = on_ranks(3, |r| if r == 0 { Err(("folder holds a run".to_string(), 2)) } else { Ok(()) });
         assert_eq!(out[0], Err(Refusal { message: Some("folder holds a run".into()), code: 2 }));
         assert_eq!(out[1], Err(Refusal { message: None, code: 2 }));
         assert_eq!(out[2], Err(Refusal { message: None, code: 2 }));
         // All ready: all go on.
-        let ok: Vec<bool> = std::thread::scope(|s| {
-            let hs: Vec<_> = ThreadComm::group(2)
-                .into_iter()
-                .map(|c| s.spawn(move || agree(Some(&c as &dyn Comm), Ok::<(), (String, u8)>(())).is_ok()))
-                .collect();
-            hs.into_iter().map(|h| h.join().unwrap()).collect()
-        });
-        assert_eq!(ok, [true, true]);
+        assert!(on_ranks(2, |_| Ok(())).iter().all(Result::is_ok));
     }
 }

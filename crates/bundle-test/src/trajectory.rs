@@ -89,9 +89,6 @@ fn strain_percent(t: &TensileTest) -> f64 {
     }
 }
 
-/// Removes what an earlier run left in `dir` that a new run would not
-/// overwrite: its trajectory frames (a `.pvd` lists every frame in `vtk/`),
-/// its dump, its checkpoint and its summary.
 /// Bytes one frame takes per element, measured on the small bundle: the
 /// two VTK files (330) and the LAMMPS dump's frame (130), rounded up.
 const FRAME_BYTES_PER_ELEMENT: u64 = 460;
@@ -100,9 +97,10 @@ const FRAME_BYTES_PER_ELEMENT: u64 = 460;
 /// so their cost grows with the square of the frame count.
 pub const MAX_FRAMES: u64 = 2_000;
 
-/// Refuses, before the run, frames that would fill the disk holding `dir`
-/// or be more than [`MAX_FRAMES`]: `frames` of `elements` each, naming the
-/// estimate and the smallest `protocol.vtk_every_ps` that fits.
+/// Refuses, before the run, frames (`cfg.frames_estimate()` of `elements`
+/// each) that would fill the disk holding `dir` or be more than
+/// [`MAX_FRAMES`], naming the estimate and the least `protocol.vtk_every_ps`
+/// that fits.
 pub fn check_frame_disk_use(cfg: &RunConfig, elements: usize, dir: &Path) -> Result<(), RunError> {
     let frames = cfg.frames_estimate();
     let bytes = frames.saturating_mul(elements as u64).saturating_mul(FRAME_BYTES_PER_ELEMENT);
@@ -125,16 +123,19 @@ pub fn check_frame_disk_use(cfg: &RunConfig, elements: usize, dir: &Path) -> Res
     )))
 }
 
-/// Refuses a `vtk` entry of `dir` that is a link or not a folder, before the
-/// run starts: frames would go, and earlier frames be deleted, elsewhere.
+/// Removes what an earlier run left in `dir` that a new run would not
+/// overwrite: its trajectory frames (a `.pvd` lists every frame in `vtk/`),
+/// its dump, its checkpoint and its summary. Refuses first a `vtk` entry
+/// that is a link or not a folder: frames would go, and earlier frames be
+/// deleted, elsewhere.
 pub fn remove_previous_run(dir: &Path) -> Result<(), RunError> {
     let vtk = dir.join("vtk");
-    if std::fs::symlink_metadata(&vtk).is_ok_and(|m| !m.file_type().is_dir()) {
-        return Err(RunError::Input(format!(
-            "{}: is a link or not a folder; refusing to write frames through it (remove it, or choose another --out)",
+    dem_core::io::check_folder_or_absent(&vtk).map_err(|e| {
+        RunError::Input(format!(
+            "{}: {e} (a link refused for the frames; remove it, or choose another --out)",
             vtk.display()
-        )));
-    }
+        ))
+    })?;
     let gone = |p: &Path| match std::fs::remove_file(p) {
         Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
             Err(RunError::Io { path: p.display().to_string(), source: e })

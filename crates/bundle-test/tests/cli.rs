@@ -150,29 +150,25 @@ fn bad_input_names_the_problem_and_writes_nothing() {
 
 #[test]
 fn the_step_count_the_validator_gives_is_the_count_the_run_takes() {
-    // Refused with one step too few, the message names the count needed;
-    // with exactly that count the run goes to its final strain.
+    // Refused with too few steps, the message names the count needed; with
+    // exactly that count the run goes to its final strain.
     let out = tmp("steps");
     let cfg = out.with_extension("toml");
-    let mut need = 0;
-    for (max, ok) in [(100, false), (0, true)] {
-        let max = if ok { need } else { max };
-        let strain = "final_strain_percent = 4.0";
-        std::fs::write(&cfg, format!("[protocol]\n{strain}\nmax_steps = {max}\n")).unwrap();
+    let run = |max: u64| {
+        std::fs::write(&cfg, format!("[protocol]\nfinal_strain_percent = 4.0\nmax_steps = {max}\n")).unwrap();
         let args = ["tension", "--preset", "small", "--config", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()];
-        let o = bt(&[&args[..], &["--quiet", "--force"]].concat());
-        let stderr = String::from_utf8_lossy(&o.stderr);
-        if !ok {
-            assert_eq!(o.status.code(), Some(2), "{stderr}");
-            need =
-                stderr.split("the protocol needs ").nth(1).and_then(|t| t.split(' ').next()).unwrap().parse().unwrap();
-            continue;
-        }
-        assert!(o.status.success(), "max_steps = {need}: {stderr}");
-        let v: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-        assert_eq!(v["steps"].as_u64(), Some(need));
-    }
+        bt(&[&args[..], &["--quiet", "--force"]].concat())
+    };
+    let refused = run(100);
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(2), "{stderr}");
+    let need: u64 =
+        stderr.split("the protocol needs ").nth(1).and_then(|t| t.split(' ').next()).unwrap().parse().unwrap();
+    let o = run(need);
+    assert!(o.status.success(), "max_steps = {need}: {}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(v["steps"].as_u64(), Some(need));
     std::fs::remove_dir_all(&out).ok();
     std::fs::remove_file(&cfg).ok();
 }

@@ -4,7 +4,7 @@
 //! accepts only its own run.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 const EXE: &str = env!("CARGO_BIN_EXE_bundle-test");
@@ -51,28 +51,9 @@ fn assert_valid_curve(p: &Path) {
 /// When to kill a run, from its output folder.
 type Ready = dyn Fn(&Path) -> bool;
 
-/// Starts a run and kills it once `ready(out)` holds; false if it ended first.
-fn kill_when(cfg: &Path, out: &Path, ready: &Ready) -> bool {
-    let mut child = tension(cfg, out, &[]).spawn().unwrap();
-    let t0 = Instant::now();
-    loop {
-        if ready(out) {
-            child.kill().unwrap(); // SIGKILL on Unix
-            child.wait().unwrap();
-            return true;
-        }
-        if child.try_wait().unwrap().is_some() || t0.elapsed() > Duration::from_secs(120) {
-            return false;
-        }
-        std::thread::sleep(Duration::from_millis(1));
-    }
-}
-
-/// Sends SIGTERM (or SIGINT) to a run once `ready(out)` holds; the exit
-/// status, or None if it ended first.
-#[cfg(unix)]
-#[allow(unsafe_code)]
-fn signal_when(cfg: &Path, out: &Path, signal: i32, ready: &Ready) -> Option<(Option<i32>, String)> {
+/// Starts a run and, once `ready(out)` holds, stops it with `stop`; its
+/// exit code and stderr, or None if it ended first.
+fn stop_when(cfg: &Path, out: &Path, ready: &Ready, stop: impl FnOnce(&mut Child)) -> Option<(Option<i32>, String)> {
     let mut child = tension(cfg, out, &[]).spawn().unwrap();
     let t0 = Instant::now();
     while !ready(out) {
@@ -81,10 +62,26 @@ fn signal_when(cfg: &Path, out: &Path, signal: i32, ready: &Ready) -> Option<(Op
         }
         std::thread::sleep(Duration::from_millis(1));
     }
-    // SAFETY: kill(2) on our own child's pid.
-    unsafe { libc::kill(child.id() as i32, signal) };
+    stop(&mut child);
     let o = child.wait_with_output().unwrap();
     Some((o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned()))
+}
+
+/// Starts a run and kills it (SIGKILL on Unix) once `ready(out)` holds;
+/// false if it ended first.
+fn kill_when(cfg: &Path, out: &Path, ready: &Ready) -> bool {
+    stop_when(cfg, out, ready, |c| c.kill().unwrap()).is_some()
+}
+
+/// Sends SIGTERM (or SIGINT) to a run once `ready(out)` holds; the exit
+/// code and stderr, or None if it ended first.
+#[cfg(unix)]
+#[allow(unsafe_code)]
+fn signal_when(cfg: &Path, out: &Path, signal: i32, ready: &Ready) -> Option<(Option<i32>, String)> {
+    // SAFETY: kill(2) on our own child's pid.
+    stop_when(cfg, out, ready, |c| unsafe {
+        libc::kill(c.id() as i32, signal);
+    })
 }
 
 #[cfg(unix)]

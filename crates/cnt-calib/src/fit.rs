@@ -173,7 +173,7 @@ pub fn theta_min(c: &[f64; 5]) -> f64 {
 }
 
 fn weighted_residuals(p: &AnisoVdwParams, d: &FitData) -> Vec<f64> {
-    let mut r = Vec::with_capacity(d.len() + 1);
+    let mut r = Vec::with_capacity(d.len());
     // A smooth wall keeps Θ above THETA_MIN (a hard one would break the
     // finite-difference Jacobian at the boundary).
     r.push(1e3 * (THETA_MIN - theta_min(&p.c)).max(0.0));

@@ -348,7 +348,7 @@ pub fn run(inputs: &CalibInputs) -> Result<CalibReport, CalibError> {
         (None, None, None)
     };
 
-    let model = ModelParams {
+    let mut model = ModelParams {
         source: format!(
             "cnt-calib: ({},{}), a_cc {} Å, wall {} Å, E {} GPa, G {} GPa, l0 {} Å, eps_c {}, E_b {} eV, LJ eps {} meV sigma {} Å",
             inputs.chirality.n,
@@ -384,16 +384,14 @@ pub fn run(inputs: &CalibInputs) -> Result<CalibReport, CalibError> {
             }
         })
         .collect();
-    let registry_paper = model.paper_vdw_fits_tube().then(|| registry_profile(&paper, t, r));
+    let paper_fits = model.paper_vdw_fits_tube();
+    let registry_paper = paper_fits.then(|| registry_profile(&paper, t, r));
     let registry_fitted = fit_report.as_ref().map(|f| registry_profile(&f.report.params, t, r));
-    let model = ModelParams {
-        tube_spacing: Some(TubeSpacing {
-            atomistic_a: d_at,
-            paper_a: model.paper_vdw_fits_tube().then_some(tt_paper.d_eq_a),
-            fitted_a: tt_fitted.map(|e| e.d_eq_a),
-        }),
-        ..model
-    };
+    model.tube_spacing = Some(TubeSpacing {
+        atomistic_a: d_at,
+        paper_a: paper_fits.then_some(tt_paper.d_eq_a),
+        fitted_a: tt_fitted.map(|e| e.d_eq_a),
+    });
     Ok(CalibReport {
         inputs: inputs.clone(),
         tube,
@@ -552,9 +550,7 @@ impl CalibReport {
         row(s, "alpha / beta", format!("{:.4} / {:.4}", p.alpha, p.beta), "");
         row(s, "C_g (held)", format!("{:.3}", p.c_g), "");
     }
-}
 
-impl CalibReport {
     fn registry_rows(&self, s: &mut String) {
         let _ = writeln!(s, "a segment sliding beside a tube (registry 0, 1/8, 1/4, 3/8, 1/2 of T)");
         let line = |s: &mut String, name: &str, p: &[RegistryPoint], with_d: bool| {

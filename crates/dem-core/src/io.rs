@@ -77,10 +77,19 @@ pub fn append(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 /// a `path` that is a link or not a folder, so that output cannot be
 /// sent elsewhere through a link planted in the output folder.
 pub fn create_dir_no_link(path: &Path) -> std::io::Result<()> {
+    if check_folder_or_absent(path)? {
+        return Ok(());
+    }
+    fs::create_dir_all(path)
+}
+
+/// Whether `path` is a folder (Ok(true)) or absent (Ok(false)); an error for
+/// anything else there, a link included (not followed).
+pub fn check_folder_or_absent(path: &Path) -> std::io::Result<bool> {
     match fs::symlink_metadata(path) {
-        Ok(m) if m.file_type().is_dir() => Ok(()),
+        Ok(m) if m.file_type().is_dir() => Ok(true),
         Ok(_) => Err(std::io::Error::other("exists and is not a folder (a link or a file); refusing to write into it")),
-        Err(_) => fs::create_dir_all(path),
+        Err(_) => Ok(false),
     }
 }
 
@@ -122,12 +131,12 @@ pub fn free_bytes(dir: &Path) -> Option<u64> {
         use std::os::unix::ffi::OsStrExt;
         let path = std::ffi::CString::new(dir.as_os_str().as_bytes()).ok()?;
         let mut st = std::mem::MaybeUninit::<libc::statvfs>::uninit();
-        // SAFETY: a NUL-terminated path and a buffer statvfs fills on success.
-        let ok = unsafe { libc::statvfs(path.as_ptr(), st.as_mut_ptr()) } == 0;
-        // SAFETY: initialised by the successful call.
         // The field types differ between platforms (u64 on Linux x86-64).
         #[allow(clippy::unnecessary_cast)]
         let bytes = |st: libc::statvfs| st.f_bavail as u64 * st.f_frsize as u64;
+        // SAFETY: a NUL-terminated path and a buffer statvfs fills on success.
+        let ok = unsafe { libc::statvfs(path.as_ptr(), st.as_mut_ptr()) } == 0;
+        // SAFETY: initialised by the successful call.
         ok.then(|| unsafe { st.assume_init() }).map(bytes)
     }
     #[cfg(not(unix))]
