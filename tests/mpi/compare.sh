@@ -40,7 +40,7 @@ cfg=tests/mpi/resume.toml
 rm -rf "$out/killed"
 $mpi -np 2 "$bin" tension --preset small --config "$cfg" --out "$out/killed" --force --quiet > /dev/null &
 for _ in $(seq 600); do
-    [ -f "$out/killed/checkpoint.bin" ] && [ "$(wc -l < "$out/killed/stress_strain.csv" 2>/dev/null || echo 0)" -gt 10 ] && break
+    [ -f "$out/killed/checkpoint.bin" ] && [ "$(wc -l < "$out/killed/stress_strain.csv")" -gt 10 ] && break
     sleep 0.05
 done
 pkill -9 -f "$bin tension --preset small --config $cfg" || true
@@ -49,6 +49,26 @@ wait || true
 $mpi -np 3 "$bin" resume "$out/killed" --quiet > /dev/null
 same "$out/whole" "$out/killed"
 echo "killed on 2 ranks, resumed on 3: every result file equals the uninterrupted run's"
+
+# SIGTERM to every rank (what a scheduler sends before its time limit):
+# all stop at one step with a checkpoint, exit 143 and say so once;
+# resumed on 3 ranks, the same bytes again.
+rm -rf "$out/stopped"
+$mpi -np 2 "$bin" tension --preset small --config "$cfg" --out "$out/stopped" --quiet > /dev/null 2> "$out/stop.err" &
+launcher=$!
+for _ in $(seq 600); do
+    [ -f "$out/stopped/stress_strain.csv" ] && [ "$(wc -l < "$out/stopped/stress_strain.csv")" -gt 10 ] && break
+    sleep 0.05
+done
+pkill -TERM -x "$(basename "$bin")"
+code=0
+wait "$launcher" || code=$?
+[ "$code" -eq 143 ] || { echo "SIGTERM on 2 ranks: exit $code, want 143"; cat "$out/stop.err"; exit 1; }
+[ "$(grep -c "stopped by SIGTERM" "$out/stop.err")" -eq 1 ] || { echo "SIGTERM: not one message"; cat "$out/stop.err"; exit 1; }
+[ ! -f "$out/stopped/summary.json" ] || { echo "the run ended before SIGTERM"; exit 1; }
+$mpi -np 3 "$bin" resume "$out/stopped" --quiet > /dev/null
+same "$out/whole" "$out/stopped"
+echo "SIGTERM to 2 ranks: all stopped at one step with a checkpoint, exit 143; resumed on 3: every result file equals the uninterrupted run's"
 
 # A refusal only rank 0 sees (its output folder holds a finished run, or
 # another run holds the folder's lock) ends every rank within seconds, with
@@ -69,3 +89,26 @@ sleep 0.5
 refused "$out/busy" "a folder another run holds" "another run"
 kill "$holder" 2> /dev/null || true
 wait "$holder" 2> /dev/null || true
+
+# A failure during the run that only rank 0 meets (its output folder is
+# removed under it): every rank ends within seconds (MPI_Abort), not waiting
+# in its next collective.
+rm -rf "$out/removed"
+start=$SECONDS
+timeout 120 $mpi -np 2 "$bin" tension --preset small --config "$cfg" --out "$out/removed" --quiet > /dev/null 2> "$out/removed.err" &
+launcher=$!
+for _ in $(seq 600); do
+    [ -f "$out/removed/stress_strain.csv" ] && [ "$(wc -l < "$out/removed/stress_strain.csv")" -gt 10 ] && break
+    sleep 0.05
+done
+rm -rf "$out/removed"
+code=0
+wait "$launcher" || code=$?
+[ "$code" -ne 0 ] && [ "$code" -ne 124 ] || { echo "output removed on 2 ranks: exit $code"; cat "$out/removed.err"; exit 1; }
+grep -q "bundle-test: .*/removed/.*: No such file" "$out/removed.err" || { echo "output removed: no message naming the file"; cat "$out/removed.err"; exit 1; }
+for _ in $(seq 100); do
+    pgrep -x "$(basename "$bin")" > /dev/null || break
+    sleep 0.1
+done
+pgrep -x "$(basename "$bin")" > /dev/null && { echo "output removed: a rank still runs 10 s after mpirun ended"; exit 1; }
+echo "mpirun -np 2, output folder removed during the run: every rank ended in $((SECONDS - start)) s (exit $code)"

@@ -299,8 +299,37 @@ impl ProtocolConfig {
         let n = self.steps();
         // The ramp runs whole; the run checks the final strain when it
         // samples, every `sample_every` steps from the start of the ramp.
+        let on_grid = |steps: u64| steps.div_ceil(n.sample_every).saturating_mul(n.sample_every);
+        if self.unload_at_strain_percent > 0.0 {
+            // To the turn, then back until the grips are home (the turn
+            // itself moves them nowhere on balance), plus one sample.
+            let begin = self.unload_begin_percent(length_a).max(0.0);
+            let loading = on_grid(self.loading_steps_to(begin, length_a).max(n.ramp));
+            let back =
+                (begin / 100.0 * length_a / 2.0 / (self.grip_speed_a_per_fs * self.dt_fs)).ceil().min(1e18) as u64;
+            return n.relax + n.equilibrate + loading + n.ramp + back + n.sample_every;
+        }
         let loading = self.loading_steps_to(self.final_strain_percent, length_a).max(n.ramp);
-        n.relax + n.equilibrate + loading.div_ceil(n.sample_every).saturating_mul(n.sample_every)
+        n.relax + n.equilibrate + on_grid(loading)
+    }
+
+    /// Strain the grips add while they turn from +v to −v over the ramp
+    /// time (each moves v·t_ramp/4 further), % of a bundle `length_a` (Å) long.
+    pub fn reversal_strain_percent(&self, length_a: f64) -> f64 {
+        let ramp_fs = self.steps().ramp as f64 * self.dt_fs;
+        100.0 * self.grip_speed_a_per_fs * ramp_fs / 2.0 / length_a
+    }
+
+    /// Strain at the end of the ramp (each grip has moved v·t_ramp/2), % of
+    /// a bundle `length_a` (Å) long.
+    pub fn ramp_end_strain_percent(&self, length_a: f64) -> f64 {
+        2.0 * self.reversal_strain_percent(length_a)
+    }
+
+    /// Strain at which the grips begin to turn back, so that the strain
+    /// turns at `unload_at_strain_percent`, % of a bundle `length_a` (Å) long.
+    pub fn unload_begin_percent(&self, length_a: f64) -> f64 {
+        self.unload_at_strain_percent - self.reversal_strain_percent(length_a)
     }
 
     /// Loading steps (ramp, then pull) until a bundle `length_a` (Å) long
@@ -562,16 +591,21 @@ impl RunConfig {
         self.validate_memory()
     }
 
-    /// Unloading must come after at least 10 samples of loading: before
-    /// that the loading branch has no modulus or peak to report.
+    /// Unloading must begin after at least 10 samples of loading: before
+    /// that the loading branch has no modulus or peak to report. The grips
+    /// begin to turn `reversal_strain_percent` before the requested strain.
     fn validate_unloading(&self) -> Result<(), ConfigError> {
         let p = &self.protocol;
         if p.unload_at_strain_percent == 0.0 {
             return Ok(());
         }
-        let loading_to = |strain: f64| p.loading_steps_to(strain, self.nominal_length_a());
+        let length = self.nominal_length_a();
+        let loading_to = |strain: f64| p.loading_steps_to(strain, length);
         let need = p.steps().sample_every.saturating_mul(10);
-        if loading_to(p.unload_at_strain_percent) >= need {
+        // The turn begins in the pull, at speed, after 10 samples.
+        let ramp_end = p.ramp_end_strain_percent(length);
+        let begin = p.unload_begin_percent(length);
+        if begin >= ramp_end && loading_to(begin) >= need {
             return Ok(());
         }
         // The least strain that gives 10 samples, by bisection.
@@ -584,12 +618,14 @@ impl RunConfig {
                 lo = mid;
             }
         }
+        let turn = p.reversal_strain_percent(length);
         Err(err(
             "protocol.unload_at_strain_percent",
             format!(
-                "{} % comes before 10 samples of loading (protocol.sample_every_ps = {} ps); allowed 0 (no unloading) or at least {hi:.4} %",
+                "{} %: the grips must begin to turn ({turn:.4} % of strain before it, over protocol.ramp_ps) at speed, after the ramp ({ramp_end:.4} %) and after 10 samples of loading (protocol.sample_every_ps = {} ps); allowed 0 (no unloading) or at least {:.4} %",
                 dem_core::limits::number(p.unload_at_strain_percent),
-                dem_core::limits::number(p.sample_every_ps)
+                dem_core::limits::number(p.sample_every_ps),
+                hi.max(ramp_end) + turn
             ),
         ))
     }

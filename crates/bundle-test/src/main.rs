@@ -273,9 +273,7 @@ fn set_threads(n: Option<usize>) {
 /// others only compute.
 fn share_and_run(mut test: TensileTest, comm: Option<Box<dyn Comm>>, quiet: bool) -> Result<(), RunError> {
     let lead = comm.as_ref().is_none_or(|c| c.rank() == 0);
-    // One process stops cleanly on SIGINT/SIGTERM; ranks keep the default
-    // (the signal ends them), since they would have to agree on the step.
-    test.stop_on_signal = comm.is_none();
+    test.stop_on_signal = true;
     if let Some(c) = comm {
         test.decompose(c);
     }
@@ -388,6 +386,13 @@ fn main() -> ExitCode {
     };
     match share_and_run(test, comm, quiet || !lead) {
         Ok(()) => ExitCode::SUCCESS,
+        // Every rank stops at the same step for a signal: a plain exit.
+        Err(e @ RunError::Interrupted { .. }) => {
+            if lead {
+                eprintln!("bundle-test: {e}");
+            }
+            ExitCode::from(e.exit_code())
+        }
         Err(e) => {
             eprintln!("bundle-test: {e}");
             fail(e.exit_code(), ranks)

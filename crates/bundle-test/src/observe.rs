@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use crate::output::{append, summary_table, LiveCurves};
 use crate::provenance;
-use crate::run::{Observer, RunError, Stage, Summary, TensileTest};
+use crate::run::{Observer, RunError, Summary, TensileTest};
 use crate::trajectory::Trajectory;
 
 /// Saves a checkpoint every `protocol.checkpoint_every_ps` and after the
@@ -33,12 +33,11 @@ impl Observer for Checkpoints {
 }
 
 /// Progress on stderr: a bar redrawn at most four times a second on a
-/// terminal, else a line every 5 % of the estimated steps; or those lines
-/// appended to a log file.
+/// terminal, else a line every 5 % of the expected steps; or those lines
+/// appended to a log file. The rate is timed from the first step this
+/// process makes, so setting up or resuming does not count in it.
 pub struct Progress {
-    started: Instant,
-    first_step: u64,
-    total_steps: u64,
+    clock: Option<(Instant, u64)>,
     tty: bool,
     last_draw: Instant,
     last_percent: i64,
@@ -47,11 +46,9 @@ pub struct Progress {
 
 impl Progress {
     /// Progress of `t` from its present step, on stderr.
-    pub fn new(t: &TensileTest) -> Self {
+    pub fn new(_t: &TensileTest) -> Self {
         Self {
-            started: Instant::now(),
-            first_step: t.bundle.sim.step,
-            total_steps: t.estimated_steps().max(1),
+            clock: None,
             tty: std::io::stderr().is_terminal(),
             last_draw: Instant::now(),
             last_percent: -1,
@@ -82,42 +79,47 @@ impl Progress {
         Ok(Some(Self { tty: false, log: Some(path), ..Self::new(t) }))
     }
 
-    fn line(&self, t: &TensileTest, frac: f64) -> String {
+    /// The fraction done, and the line that says so. Before the peak the
+    /// total is the bound to the final strain, and the ETA says "≤"; past
+    /// it, the stop rule's expected end, and the ETA says "~".
+    fn line(&self, t: &TensileTest, last: bool) -> (f64, String) {
         let step = t.bundle.sim.step;
-        let rate = self.started.elapsed().as_secs_f64() / (step - self.first_step).max(1) as f64;
-        // The estimate is made before relaxation shortens the bundle; a
-        // run may need a few more steps to reach its final strain, and the
-        // stop rule may end it sooner: the last line gives the steps made.
-        let done = t.state.stage == Stage::Done;
-        let total = if done { step } else { self.total_steps.max(step) };
-        let eta = rate * total.saturating_sub(step) as f64;
+        let (total, estimated) = if last { (step, true) } else { t.expected_end_step() };
+        let total = total.max(step).max(1);
+        let rate = self.clock.filter(|c| step > c.1).map(|(t0, s0)| t0.elapsed().as_secs_f64() / (step - s0) as f64);
+        let eta = rate.map_or(f64::NAN, |r| r * (total - step) as f64);
         let (e, s) = t.state.samples.last().map_or((0.0, 0.0), |s| (s.strain_percent, s.stress_gpa));
-        format!(
-            "{:>3}% step {step}/{} {:?} strain {e:.3} % stress {s:.3} GPa, {:.2} ms/step, ETA {}",
+        let frac = step as f64 / total as f64;
+        let line = format!(
+            "{:>3}% step {step}/{total} {:?} strain {e:.3} % stress {s:.3} GPa, {} ms/step, ETA {}{}",
             (frac * 100.0) as i64,
-            total,
             t.state.stage,
-            rate * 1e3,
+            rate.map_or("?".into(), |r| format!("{:.2}", r * 1e3)),
+            if estimated { "~" } else { "≤" },
             fmt_eta(eta)
-        )
+        );
+        (frac, line)
     }
 }
 
 impl Observer for Progress {
     fn after_step(&mut self, t: &TensileTest, last: bool) -> Result<(), RunError> {
-        let frac = if last { 1.0 } else { (t.bundle.sim.step as f64 / self.total_steps as f64).min(1.0) };
+        if self.clock.is_none() {
+            self.clock = Some((Instant::now(), t.bundle.sim.step));
+        }
+        let (frac, line) = self.line(t, last);
         let pct = (frac * 100.0) as i64;
         if let Some(path) = &self.log {
             if pct / 5 > self.last_percent / 5 || last {
-                append(path, &format!("{}\n", self.line(t, frac)))?;
+                append(path, &format!("{line}\n"))?;
                 self.last_percent = pct;
             }
         } else if self.tty && self.last_draw.elapsed().as_millis() > 250 {
             let bar = "#".repeat((frac * 30.0) as usize);
-            eprint!("\r[{bar:<30}] {}   ", self.line(t, frac));
+            eprint!("\r[{bar:<30}] {line}   ");
             self.last_draw = Instant::now();
         } else if !self.tty && (pct / 5 > self.last_percent / 5 || last) {
-            eprintln!("bundle-test: {}", self.line(t, frac));
+            eprintln!("bundle-test: {line}");
             self.last_percent = pct;
         }
         Ok(())

@@ -29,14 +29,14 @@ pub(crate) fn append(path: &Path, text: &str) -> Result<(), RunError> {
 }
 
 const STRESS_STRAIN_HEADER: &str =
-    "step,time_ps,strain_percent,stress_GPa,force_left_nN,force_right_nN,crosslinks_intact,crosslinks_broken\n";
+    "step,time_ps,strain_percent,stress_GPa,force_left_nN,force_right_nN,crosslinks_intact,crosslinks_broken,stage\n";
 const ENERGY_HEADER: &str = "step,time_ps,strain_percent,tube_strain_eV,crosslinks_eV,vdw_eV,end_contacts_eV,kinetic_eV,dissipated_local_eV,dissipated_viscous_eV,released_eV,external_work_eV,balance_error_eV\n";
 
 /// One line of `stress_strain.csv`: sample `s` of a test whose loading
-/// began at step `load0`, with time step `dt_fs`.
-fn stress_strain_line(s: &Sample, load0: u64, dt_fs: f64) -> String {
+/// began at step `load0`, with time step `dt_fs`, taken in `stage`.
+fn stress_strain_line(s: &Sample, load0: u64, dt_fs: f64, stage: &str) -> String {
     format!(
-        "{},{:.3},{:.6},{:.6},{:.6},{:.6},{},{}\n",
+        "{},{:.3},{:.6},{:.6},{:.6},{:.6},{},{},{stage}\n",
         s.step,
         (s.step - load0) as f64 * dt_fs * 1e-3,
         s.strain_percent,
@@ -93,12 +93,26 @@ fn curve_lines(t: &TensileTest, file: usize, from: usize) -> String {
     let load0 = t.state.samples.first().map_or(0, |s| s.step);
     let samples = &t.state.samples;
     match file {
-        0 => samples[from.min(samples.len())..].iter().map(|s| stress_strain_line(s, load0, dt)).collect(),
+        0 => (from.min(samples.len())..samples.len())
+            .map(|i| stress_strain_line(&samples[i], load0, dt, sample_stage(t, i, load0)))
+            .collect(),
         1 => samples[from.min(samples.len())..].iter().map(|s| energy_line(s, load0, dt)).collect(),
         _ => {
             let r = &t.state.relax_samples;
             r[from.min(r.len())..].iter().map(|s| relax_line(s, dt)).collect()
         }
+    }
+}
+
+/// The loading stage sample `i` was taken in: "ramp" (the grips
+/// accelerating), "pull" (at speed) or "unload" (turning and going back).
+fn sample_stage(t: &TensileTest, i: usize, load0: u64) -> &'static str {
+    if t.state.unload_from.is_some_and(|k| i >= k) {
+        "unload"
+    } else if t.state.samples[i].step - load0 <= t.cfg.protocol.steps().ramp {
+        "ramp"
+    } else {
+        "pull"
     }
 }
 
@@ -174,9 +188,9 @@ pub fn summary_table(s: &Summary, dir: &Path) -> String {
     t += &format!("  peak stress sigma_c        {:>10.3} GPa\n", s.sigma_c_GPa);
     t += &format!("  strain at peak eps_c       {:>10.3} %\n", s.eps_c_percent);
     if s.peak_reached == Some(false) {
-        let end = s.unloaded_at_strain_percent.map_or_else(
+        let end = s.unload_began_at_strain_percent.map_or_else(
             || format!("the test ended at {:.3} % strain (protocol.final_strain_percent)", s.final_strain_percent),
-            |u| format!("unloading began at {u:.3} % strain"),
+            |u| format!("the grips began to turn at {u:.3} % strain"),
         );
         t += &format!(
             "  PEAK NOT REACHED: the stress was still rising (or level) when {end}; sigma_c and eps_c are lower bounds and E's window follows them; raise the strain to see the peak\n"
@@ -184,6 +198,9 @@ pub fn summary_table(s: &Summary, dir: &Path) -> String {
     }
     t += &format!("  cross-links (broken)       {:>10} ({})\n", s.crosslinks, s.crosslinks_broken);
     t += &format!("  energy balance max error   {:>10.2e} of external work\n", s.energy_balance_max_rel_error);
+    if let Some(u) = s.unloaded_at_strain_percent {
+        t += &format!("  unloaded at (strain turned) {u:>9.3} %\n");
+    }
     if let (Some(r), Some(h)) = (s.residual_strain_percent, s.hysteresis_mj_per_m3) {
         t += &format!("  residual strain            {r:>10.3} %  (after unloading)\n");
         t += &format!("  hysteresis (loop work)     {h:>10.2} MJ/m³\n");

@@ -204,11 +204,16 @@ pub struct Summary {
     /// point) and E's window follows that strain. None in files older than the key.
     #[serde(default)]
     pub peak_reached: Option<bool>,
-    /// With unloading: the strain of the last loading sample, where the
-    /// grips began to turn back (they decelerate over the ramp time, so the
-    /// strain still rises a little after it), %.
+    /// With unloading: the largest strain, where the strain turned, %. The
+    /// grips begin to turn earlier (they decelerate over the ramp time) so
+    /// that it falls at `protocol.unload_at_strain_percent`, within one
+    /// sample's strain.
     #[serde(default)]
     pub unloaded_at_strain_percent: Option<f64>,
+    /// With unloading: the strain of the last loading sample before the
+    /// grips began to turn, %; the loading branch (E, σ_c, ε_c) ends there.
+    #[serde(default)]
+    pub unload_began_at_strain_percent: Option<f64>,
     /// Cross-links placed.
     pub crosslinks: usize,
     /// Cross-links broken by the end.
@@ -361,6 +366,10 @@ fn lock(dir: &Path) -> Result<dem_core::io::FolderLock, RunError> {
     })
 }
 
+/// Steps between the ranks' checks for a stop signal (one small
+/// all-gather each; every rank reaches the same step numbers).
+pub const SIGNAL_CHECK_STEPS: u64 = 10;
+
 /// A tensile test in progress.
 pub struct TensileTest {
     /// Configuration.
@@ -377,8 +386,8 @@ pub struct TensileTest {
     /// Print progress to stderr (read by [`TensileTest::run`]).
     pub progress: bool,
     /// Stop after the step in which SIGINT or SIGTERM came
-    /// ([`crate::interrupt`]), with a checkpoint (one process only: ranks
-    /// would have to agree on the step).
+    /// ([`crate::interrupt`]), with a checkpoint. Ranks of a shared run
+    /// agree every [`SIGNAL_CHECK_STEPS`] steps, so all stop at one step.
     pub stop_on_signal: bool,
 }
 
@@ -626,6 +635,32 @@ impl TensileTest {
         self.cfg.protocol.total_steps(self.bundle.layout.nominal_length_a)
     }
 
+    /// The step the test is expected to end at, from what it has shown so
+    /// far, and whether that is an estimate of the stop rule's end (true)
+    /// or the bound of [`TensileTest::estimated_steps`] (false). Past its
+    /// peak, the stress is taken to keep falling along its secant from the
+    /// peak until the stop rule's threshold, but not before 1.5 ε_c.
+    pub fn expected_end_step(&self) -> (u64, bool) {
+        let bound = self.estimated_steps();
+        let s = &self.state.samples;
+        if self.state.stage != Stage::Pull || s.len() < 2 {
+            return (bound, false);
+        }
+        let curve = self.loading_curve();
+        let Some((eps_c, sig_c)) = peak(&curve).filter(|_| peak_reached(&curve)) else { return (bound, false) };
+        let (last, prev) = (&s[s.len() - 1], &s[s.len() - 2]);
+        let per_step = (last.strain_percent - prev.strain_percent) / (last.step - prev.step).max(1) as f64;
+        let slope = (last.stress_gpa - sig_c) / (last.strain_percent - eps_c);
+        if per_step <= 0.0 || slope.is_nan() || slope >= 0.0 {
+            return (bound, false);
+        }
+        let p = &self.cfg.protocol;
+        let stop = last.strain_percent + (p.stop_fraction * sig_c - last.stress_gpa).min(0.0) / slope;
+        let end = stop.max(1.5 * eps_c).min(p.final_strain_percent).max(last.strain_percent);
+        let steps = ((end - last.strain_percent) / per_step).ceil().min(1e18) as u64;
+        ((last.step + steps).min(bound.max(last.step)), true)
+    }
+
     /// Advances one step of the protocol. Returns false when done.
     pub fn advance(&mut self) -> Result<bool, RunError> {
         while self.next_stage_if_due() {}
@@ -775,6 +810,8 @@ impl TensileTest {
         // The final strain ends the test in any stage (a fast ramp may pass it).
         let past_final = s.strain_percent >= self.cfg.protocol.final_strain_percent;
         let unload_at = self.cfg.protocol.unload_at_strain_percent;
+        let length = self.state.load.as_ref().map_or(1.0, |l| l.length_a);
+        let unload_begin = self.cfg.protocol.unload_begin_percent(length);
         let (strain, stress) = (s.strain_percent, s.stress_gpa);
         self.state.samples.push(s);
         if self.state.stage == Stage::Unload {
@@ -782,7 +819,7 @@ impl TensileTest {
             if stress <= 0.0 || strain <= 0.0 {
                 self.state.stage = Stage::Done;
             }
-        } else if unload_at > 0.0 && strain >= unload_at {
+        } else if self.state.stage == Stage::Pull && unload_at > 0.0 && strain >= unload_begin {
             self.state.unload_from = Some(self.state.samples.len());
             self.enter(Stage::Unload);
         } else if past_final || (self.state.stage == Stage::Pull && self.should_stop()) {
@@ -791,9 +828,21 @@ impl TensileTest {
         Ok(())
     }
 
-    /// Strain at the first unloading sample with zero or negative stress, %.
+    /// Index of the sample where the strain turned (its largest value from
+    /// the start of the unloading on), if the unloading began.
+    pub fn turn(&self) -> Option<usize> {
+        let k = self.state.unload_from?.checked_sub(1)?;
+        let after = self.state.samples.get(k..)?;
+        let top = after
+            .iter()
+            .enumerate()
+            .fold(0, |b, (i, s)| if s.strain_percent > after[b].strain_percent { i } else { b });
+        Some(k + top)
+    }
+
+    /// Strain at the first sample after the turn with zero or negative stress, %.
     fn residual_strain(&self) -> Option<f64> {
-        let k = self.state.unload_from?;
+        let k = self.turn()?;
         self.state.samples[k..].iter().find(|s| s.stress_gpa <= 0.0).map(|s| s.strain_percent)
     }
 
@@ -809,7 +858,9 @@ impl TensileTest {
         Some(1000.0 * w)
     }
 
-    /// The stress–strain curve of the loading (without any unloading), (%, GPa).
+    /// The stress–strain curve of the loading, (%, GPa): every sample, or
+    /// with unloading those before the grips began to turn (at constant
+    /// speed, as in the same run without unloading).
     pub fn loading_curve(&self) -> Vec<(f64, f64)> {
         let n = self.state.unload_from.unwrap_or(self.state.samples.len());
         self.state.samples[..n].iter().map(|s| (s.strain_percent, s.stress_gpa)).collect()
@@ -843,7 +894,7 @@ impl TensileTest {
             if !more {
                 break;
             }
-            if let (true, Some(signal)) = (self.stop_on_signal, crate::interrupt::requested()) {
+            if let Some(signal) = self.signal_to_stop() {
                 return Err(self.stop_for(signal));
             }
         }
@@ -851,6 +902,22 @@ impl TensileTest {
             o.at_end(self)?;
         }
         Ok(self.summary())
+    }
+
+    /// The signal to stop for now, if one came (to any rank of a shared run).
+    fn signal_to_stop(&self) -> Option<i32> {
+        if !self.stop_on_signal {
+            return None;
+        }
+        let mine = crate::interrupt::requested();
+        if self.bundle.sim.rank().1 == 1 {
+            return mine;
+        }
+        if !self.bundle.sim.step.is_multiple_of(SIGNAL_CHECK_STEPS) {
+            return None;
+        }
+        let any = self.bundle.sim.max_across_ranks(mine.map_or(0, |s| s.unsigned_abs()));
+        (any != 0).then_some(any as i32)
     }
 
     /// Writes a checkpoint at this step and the error that says how to resume.
@@ -886,7 +953,12 @@ impl TensileTest {
             sigma_c_GPa: sig_c,
             eps_c_percent: eps_c,
             peak_reached: Some(peak_reached(&curve)),
-            unloaded_at_strain_percent: self.state.unload_from.and_then(|k| curve.get(k.checked_sub(1)?)).map(|c| c.0),
+            unloaded_at_strain_percent: self.turn().map(|k| self.state.samples[k].strain_percent),
+            unload_began_at_strain_percent: self
+                .state
+                .unload_from
+                .and_then(|k| curve.get(k.checked_sub(1)?))
+                .map(|c| c.0),
             crosslinks: self.bundle.layout.crosslinks,
             crosslinks_broken: self.bundle.sim.bond_set(self.bundle.sets.links).broken().len(),
             energy_balance_max_rel_error: balance,

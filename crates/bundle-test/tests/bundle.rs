@@ -458,15 +458,16 @@ fn grip_force_at_the_start_of_loading_decays_with_equilibration() {
 }
 
 /// Unloading leaves the loading branch bit for bit as a plain run has it,
-/// returns to zero stress at a positive residual strain below the largest
-/// strain reached, and the loop takes in work (the dampers dissipate).
+/// turns the strain at the requested value (within one sample's strain),
+/// returns to zero stress at a positive residual strain below it, and the
+/// loop takes in work (the dampers dissipate).
 #[test]
 fn unloading_follows_the_plain_run_then_returns_to_a_residual_strain() {
     let p = ModelParams::paper_defaults();
     let mut plain = small(0.5);
     plain.protocol.final_strain_percent = 4.0;
     let mut unload = plain.clone();
-    unload.protocol.unload_at_strain_percent = 2.0;
+    unload.protocol.unload_at_strain_percent = 3.0;
     let mut a = TensileTest::new(plain, p.clone()).unwrap();
     a.run().unwrap();
     let mut b = TensileTest::new(unload, p).unwrap();
@@ -474,12 +475,18 @@ fn unloading_follows_the_plain_run_then_returns_to_a_residual_strain() {
     let k = b.state.unload_from.expect("unloading began");
     assert_eq!(format!("{:?}", &b.state.samples[..k]), format!("{:?}", &a.state.samples[..k]));
     let max = b.state.samples.iter().map(|x| x.strain_percent).fold(0.0, f64::max);
+    let per_sample = b.state.samples[k - 1].strain_percent - b.state.samples[k - 2].strain_percent;
+    let u = s.unloaded_at_strain_percent.expect("the turning point");
+    assert_eq!(u, max);
+    assert!((u - 3.0).abs() <= per_sample, "turned at {u} %, asked 3 %, {per_sample} % per sample");
     let r = s.residual_strain_percent.expect("stress reached zero on the way back");
     assert!(r > 0.0 && r < max, "residual {r} % of {max} %");
     assert!(s.hysteresis_mj_per_m3.unwrap() > 0.0);
     println!("unloaded from {max:.2} %: residual {r:.3} %, loop {:.2} MJ/m³", s.hysteresis_mj_per_m3.unwrap());
-    // Unloaded before its peak: the summary says so and names the turning point.
-    let u = s.unloaded_at_strain_percent.expect("the unloading point");
+    // Unloaded before its peak: the summary says so, and the loading
+    // branch ends where the grips began to turn.
+    let began = s.unload_began_at_strain_percent.expect("where the turn began");
     assert_eq!(s.peak_reached, Some(false));
-    assert!((u - 2.0).abs() < 0.1 && (s.eps_c_percent - u).abs() < 0.1, "peak {} at unloading {u}", s.eps_c_percent);
+    assert_eq!(began, b.state.samples[k - 1].strain_percent);
+    assert!(s.eps_c_percent <= began && began < u, "peak {} began {began} turn {u}", s.eps_c_percent);
 }

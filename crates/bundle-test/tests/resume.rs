@@ -35,7 +35,8 @@ fn lines(p: &Path) -> usize {
     std::fs::read_to_string(p).map_or(0, |t| t.lines().count())
 }
 
-/// Every line of a curve file is whole: the header's number of fields, all numbers.
+/// Every line of a curve file is whole: the header's number of fields, all
+/// numbers but a last `stage` field.
 fn assert_valid_curve(p: &Path) {
     let text = std::fs::read_to_string(p).unwrap_or_default();
     let mut it = text.lines();
@@ -43,7 +44,8 @@ fn assert_valid_curve(p: &Path) {
     let n = head.split(',').count();
     for l in it {
         assert_eq!(l.split(',').count(), n, "{}: a partial line {l:?}", p.display());
-        assert!(l.split(',').all(|x| x.parse::<f64>().is_ok()), "{}: {l:?}", p.display());
+        let numbers = l.split(',').take(n - usize::from(head.ends_with(",stage")));
+        assert!(numbers.clone().all(|x| x.parse::<f64>().is_ok()), "{}: {l:?}", p.display());
     }
     assert!(text.ends_with('\n'), "{}: no final newline", p.display());
 }

@@ -295,6 +295,15 @@ impl Simulation {
         self.domain.as_ref().map_or(0, |d| d.recv.iter().map(Vec::len).sum())
     }
 
+    /// The largest of every rank's `value` (a collective call: all ranks
+    /// must make it at the same step); `value` itself when not decomposed.
+    /// Lets ranks take one decision, such as stopping, at the same step.
+    pub fn max_across_ranks(&self, value: u32) -> u32 {
+        let Some(d) = &self.domain else { return value };
+        let all = d.comm.all_gather(&value.to_le_bytes());
+        all.iter().filter_map(|b| Some(u32::from_le_bytes(b.get(..4)?.try_into().ok()?))).fold(value, u32::max)
+    }
+
     /// Rank and number of ranks (0 and 1 when not decomposed).
     pub fn rank(&self) -> (usize, usize) {
         self.domain.as_ref().map_or((0, 1), |d| (d.rank(), d.comm.size()))
