@@ -6,8 +6,10 @@
 
 use std::fmt::Write as _;
 use std::path::Path;
+use std::time::Instant;
 
 use dem_contacts::crosslink;
+use dem_core::vtk::PolyData;
 use dem_core::{BondSet, Vec3};
 
 use crate::config::RunConfig;
@@ -19,7 +21,15 @@ pub struct Trajectory {
     every_steps: u64,
     dump: bool,
     last_written: Option<u64>,
+    /// When the `.pvd` lists were last rewritten (None: not yet).
+    lists_written: Option<Instant>,
 }
+
+/// Least wall time between rewrites of the `.pvd` lists, s: each rewrite
+/// lists every frame, so rewriting at every frame would cost the square of
+/// the frame count. A killed run's lists may miss the last second's
+/// frames; its resume lists them again from the folder.
+const LIST_EVERY_S: f64 = 1.0;
 
 impl Trajectory {
     /// The frames of `t`'s protocol. A resumed run first drops the dump
@@ -28,36 +38,41 @@ impl Trajectory {
     /// have died between saving the checkpoint and writing that frame).
     pub fn new(t: &TensileTest) -> Result<Self, RunError> {
         let p = &t.cfg.protocol;
-        let mut me = Self { every_steps: p.steps().vtk_every, dump: p.lammps_dump, last_written: None };
+        let mut me =
+            Self { every_steps: p.steps().vtk_every, dump: p.lammps_dump, last_written: None, lists_written: None };
         let step = t.bundle.sim.step;
         let frame_due = step > 0 && me.every_steps > 0 && step.is_multiple_of(me.every_steps);
         if let (true, Some(dir)) = (p.lammps_dump, t.out_dir()) {
             trim_dump(&dir.join("dump.lammpstrj"), if frame_due { step - 1 } else { step })?;
         }
         if frame_due {
-            me.frame(t)?;
+            me.frame(t, false)?;
         }
         Ok(me)
     }
 
-    fn frame(&mut self, t: &TensileTest) -> Result<(), RunError> {
+    /// Writes the frame of the present step (once), and the `.pvd` lists
+    /// if `LIST_EVERY_S` has passed since they were last written or `last`.
+    fn frame(&mut self, t: &TensileTest, last: bool) -> Result<(), RunError> {
         let Some(dir) = t.out_dir() else { return Ok(()) };
         let step = t.bundle.sim.step;
-        if self.last_written == Some(step) {
-            return Ok(());
-        }
         let vtk = dir.join("vtk");
-        dem_core::io::create_dir_no_link(&vtk)
-            .map_err(|source| RunError::Io { path: vtk.display().to_string(), source })?;
-        write(&vtk.join(format!("elements_{step:09}.vtp")), &elements_vtp(t))?;
-        write(&vtk.join(format!("chains_{step:09}.vtp")), &chains_vtp(t))?;
-        for kind in ["elements", "chains"] {
-            write(&vtk.join(format!("{kind}.pvd")), &collection(&vtk, kind, t.cfg.protocol.dt_fs)?)?;
+        if self.last_written != Some(step) {
+            dem_core::io::create_dir_no_link(&vtk)
+                .map_err(|source| RunError::Io { path: vtk.display().to_string(), source })?;
+            write(&vtk.join(format!("elements_{step:09}.vtp")), &elements_vtp(t))?;
+            write(&vtk.join(format!("chains_{step:09}.vtp")), &chains_vtp(t))?;
+            if self.dump {
+                append(&dir.join("dump.lammpstrj"), &lammps_frame(t))?;
+            }
+            self.last_written = Some(step);
         }
-        if self.dump {
-            append(&dir.join("dump.lammpstrj"), &lammps_frame(t))?;
+        if last || self.lists_written.is_none_or(|w| w.elapsed().as_secs_f64() >= LIST_EVERY_S) {
+            for kind in ["elements", "chains"] {
+                write(&vtk.join(format!("{kind}.pvd")), &collection(&vtk, kind, t.cfg.protocol.dt_fs)?)?;
+            }
+            self.lists_written = Some(Instant::now());
         }
-        self.last_written = Some(step);
         Ok(())
     }
 }
@@ -65,13 +80,13 @@ impl Trajectory {
 impl Observer for Trajectory {
     fn after_step(&mut self, t: &TensileTest, _last: bool) -> Result<(), RunError> {
         if self.every_steps > 0 && t.bundle.sim.step.is_multiple_of(self.every_steps) {
-            self.frame(t)?;
+            self.frame(t, false)?;
         }
         Ok(())
     }
 
     fn at_end(&mut self, t: &TensileTest) -> Result<(), RunError> {
-        self.frame(t)
+        self.frame(t, true)
     }
 }
 
@@ -93,8 +108,8 @@ fn strain_percent(t: &TensileTest) -> f64 {
 /// two VTK files (330) and the LAMMPS dump's frame (130), rounded up.
 const FRAME_BYTES_PER_ELEMENT: u64 = 460;
 
-/// Most frames a run may write: each frame rewrites the two `.pvd` lists,
-/// so their cost grows with the square of the frame count.
+/// Most frames a run may write (4 files each): more than a viewer plays
+/// through usefully, and a bound on the files a typo can create.
 pub const MAX_FRAMES: u64 = 2_000;
 
 /// Refuses, before the run, frames (`cfg.frames_estimate()` of `elements`
@@ -169,60 +184,21 @@ fn collection(vtk: &Path, kind: &str, dt_fs: f64) -> Result<String, RunError> {
         })
         .collect();
     steps.sort_unstable();
-    let mut s = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"1.0\" byte_order=\"LittleEndian\">\n<Collection>\n");
-    for step in steps {
-        let time = step as f64 * dt_fs * 1e-3;
-        let _ = writeln!(s, "<DataSet timestep=\"{time}\" group=\"\" part=\"0\" file=\"{kind}_{step:09}.vtp\"/>");
-    }
-    s += "</Collection>\n</VTKFile>\n";
-    Ok(s)
+    let files: Vec<(f64, String)> =
+        steps.iter().map(|&step| (step as f64 * dt_fs * 1e-3, format!("{kind}_{step:09}.vtp"))).collect();
+    Ok(dem_core::vtk::collection(files.iter().map(|(time, f)| (*time, f.as_str()))))
 }
 
-/// One inline binary array: base64 of its byte count (UInt64) and its
-/// little-endian values.
-fn data_array(name: &str, vtk_type: &str, components: usize, bytes: &[u8]) -> String {
-    let mut raw = (bytes.len() as u64).to_le_bytes().to_vec();
-    raw.extend_from_slice(bytes);
-    format!(
-        "<DataArray type=\"{vtk_type}\" Name=\"{name}\" NumberOfComponents=\"{components}\" format=\"binary\">{}</DataArray>\n",
-        base64(&raw)
-    )
+/// The frame's common field data: time (ps) and step come with
+/// [`dem_core::vtk`]'s frames; the strain (%) is the test's.
+fn with_strain(mut f: PolyData, t: &TensileTest) -> PolyData {
+    f.field_f64("strain_percent", strain_percent(t));
+    f
 }
 
-fn f64s(name: &str, components: usize, v: impl Iterator<Item = f64>) -> String {
-    let bytes: Vec<u8> = v.flat_map(f64::to_le_bytes).collect();
-    data_array(name, "Float64", components, &bytes)
-}
-
-fn vec3s<'a>(name: &str, v: impl Iterator<Item = &'a Vec3>) -> String {
-    f64s(name, 3, v.flat_map(|p| [p.x, p.y, p.z]))
-}
-
-fn i32s(name: &str, v: impl Iterator<Item = i32>) -> String {
-    let bytes: Vec<u8> = v.flat_map(i32::to_le_bytes).collect();
-    data_array(name, "Int32", 1, &bytes)
-}
-
-fn i64s(name: &str, v: impl Iterator<Item = i64>) -> String {
-    let bytes: Vec<u8> = v.flat_map(i64::to_le_bytes).collect();
-    data_array(name, "Int64", 1, &bytes)
-}
-
-/// The frame's time (ps), strain (%) and step as field data (VTK wants
-/// the tuple count on field arrays).
-fn field_data(t: &TensileTest) -> String {
-    let tuple = |a: String| a.replacen(" NumberOfComponents=", " NumberOfTuples=\"1\" NumberOfComponents=", 1);
-    format!(
-        "<FieldData>\n{}{}{}</FieldData>\n",
-        tuple(f64s("TimeValue", 1, [time_ps(t)].into_iter())),
-        tuple(f64s("strain_percent", 1, [strain_percent(t)].into_iter())),
-        tuple(i64s("step", [t.bundle.sim.step as i64].into_iter()))
-    )
-}
-
-/// The elements as points (one vertex each) with the fields a cylinder
-/// glyph needs: axis (unit, world), length and radius; and velocity, slip,
-/// intact cross-links, tube, row and grip flag.
+/// The elements as [`dem_core::vtk::elements_frame`] gives them (points
+/// with axis, length and radius for a cylinder glyph, velocities, tags),
+/// with slip, intact cross-links, tube, row and grip flag.
 fn elements_vtp(t: &TensileTest) -> String {
     let b = &t.bundle;
     let el = &b.sim.elements;
@@ -233,25 +209,16 @@ fn elements_vtp(t: &TensileTest) -> String {
         links[i as usize] += 1;
         links[j as usize] += 1;
     }
-    let axes: Vec<Vec3> = el.orient.iter().map(dem_core::body_x_axis).collect();
     let grip = el.tag_id("grip");
-    let mut s = format!("<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<PolyData>\n{}", field_data(t));
-    let _ = writeln!(s, "<Piece NumberOfPoints=\"{n}\" NumberOfVerts=\"{n}\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">");
-    s += &format!("<Points>\n{}</Points>\n", vec3s("position_A", el.pos.iter()));
-    s += &format!("<Verts>\n{}{}</Verts>\n", i64s("connectivity", 0..n as i64), i64s("offsets", 1..=n as i64));
-    s += "<PointData Vectors=\"axis\">\n";
-    s += &vec3s("axis", axes.iter());
-    s += &f64s("length_A", 1, std::iter::repeat_n(b.layout.segment_length_a, n));
-    s += &f64s("radius_A", 1, std::iter::repeat_n(b.layout.radius_a, n));
-    s += &vec3s("velocity_A_per_fs", el.vel.iter());
-    s += &vec3s("slip_A", slip.iter());
-    s += &f64s("slip_magnitude_A", 1, slip.iter().map(|d| d.norm()));
-    s += &i32s("crosslinks", links.into_iter());
-    s += &i32s("tube", b.layout.tube_of.iter().map(|&k| k as i32));
-    s += &i32s("row", (0..n).map(|i| b.layout.row_of(i) as i32));
-    s += &i32s("grip", el.tag.iter().map(|&g| i32::from(Some(g) == grip)));
-    s += "</PointData>\n</Piece>\n</PolyData>\n</VTKFile>\n";
-    s
+    let frame = dem_core::vtk::elements_frame(&b.sim, b.layout.segment_length_a, b.layout.radius_a, time_ps(t));
+    let mut f = with_strain(frame, t);
+    f.point_vec3s("slip_A", slip.iter())
+        .point_f64s("slip_magnitude_A", 1, slip.iter().map(|d| d.norm()))
+        .point_i32s("crosslinks", links.into_iter())
+        .point_i32s("tube", b.layout.tube_of.iter().map(|&k| k as i32))
+        .point_i32s("row", (0..n).map(|i| b.layout.row_of(i) as i32))
+        .point_i32s("grip", el.tag.iter().map(|&g| i32::from(Some(g) == grip)));
+    f.to_vtp()
 }
 
 /// Force chains: every intra-tube bond (axial force, tension > 0; 0 for
@@ -269,20 +236,12 @@ fn chains_vtp(t: &TensileTest) -> String {
         lines.push((i as usize, j as usize, o.shear_force, 1));
     }
     lines.extend(links.broken().iter().map(|x| (x.i as usize, x.j as usize, 0.0, 2)));
-    let (n, m) = (el.len(), lines.len());
-    let mut s = format!("<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<PolyData>\n{}", field_data(t));
-    let _ = writeln!(s, "<Piece NumberOfPoints=\"{n}\" NumberOfVerts=\"0\" NumberOfLines=\"{m}\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">");
-    s += &format!("<Points>\n{}</Points>\n", vec3s("position_A", el.pos.iter()));
-    s += &format!(
-        "<Lines>\n{}{}</Lines>\n",
-        i64s("connectivity", lines.iter().flat_map(|&(i, j, _, _)| [i as i64, j as i64])),
-        i64s("offsets", (1..=m as i64).map(|k| 2 * k))
-    );
-    s += "<CellData Scalars=\"force_nN\">\n";
-    s += &f64s("force_nN", 1, lines.iter().map(|l| nn(l.2)));
-    s += &i32s("kind", lines.iter().map(|l| l.3));
-    s += "</CellData>\n</Piece>\n</PolyData>\n</VTKFile>\n";
-    s
+    let cells = lines.iter().map(|&(i, j, _, _)| (i as u32, j as u32)).collect();
+    let mut f = PolyData::lines(&el.pos, cells);
+    f.field_f64("TimeValue", time_ps(t)).field_i64("step", b.sim.step as i64);
+    let mut f = with_strain(f, t);
+    f.cell_f64s("force_nN", lines.iter().map(|l| nn(l.2))).cell_i32s("kind", lines.iter().map(|l| l.3));
+    f.to_vtp()
 }
 
 /// One frame of a LAMMPS `dump custom` file: id, type (1 free, 2 grip),
@@ -348,24 +307,6 @@ fn kept_dump(text: &str, step: u64) -> &str {
     text
 }
 
-/// Standard base64 with padding.
-fn base64(bytes: &[u8]) -> String {
-    const ABC: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
-    for c in bytes.chunks(3) {
-        let n =
-            (u32::from(c[0]) << 16) | (u32::from(*c.get(1).unwrap_or(&0)) << 8) | u32::from(*c.get(2).unwrap_or(&0));
-        for k in 0..4 {
-            if k <= c.len() {
-                out.push(ABC[((n >> (18 - 6 * k)) & 63) as usize] as char);
-            } else {
-                out.push('=');
-            }
-        }
-    }
-    out
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -378,15 +319,5 @@ mod tests {
         assert_eq!(kept_dump(&text, 799), frame(400));
         assert_eq!(kept_dump(&text, 1200), text);
         assert_eq!(kept_dump(&text, 0), "");
-    }
-
-    #[test]
-    fn base64_matches_the_standard_alphabet_and_padding() {
-        assert_eq!(base64(b""), "");
-        assert_eq!(base64(b"f"), "Zg==");
-        assert_eq!(base64(b"fo"), "Zm8=");
-        assert_eq!(base64(b"foo"), "Zm9v");
-        assert_eq!(base64(b"foobar"), "Zm9vYmFy");
-        assert_eq!(base64(&[0xff, 0xfe, 0x00]), "//4A");
     }
 }

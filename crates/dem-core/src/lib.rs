@@ -25,6 +25,7 @@ pub mod neighbour;
 pub mod sim;
 pub mod simd;
 pub mod units;
+pub mod vtk;
 
 pub use elements::{body_x_axis, BodyState, Dof, ElementInit, Elements};
 pub use interaction::{
