@@ -33,7 +33,7 @@ fn chain(model: Model) -> Simulation {
     }
     el.trans_dof[0] = [Dof::Fixed; 3];
     el.rot_dof[0] = [Dof::Fixed; 3];
-    let mut sim = Simulation::new(el, StepParams { dt_fs: 20.0, local_damping: 0.7, ..StepParams::default() });
+    let mut sim = Simulation::new(el, StepParams { local_damping: 0.7, ..StepParams::new(20.0, 10.0) });
     let slot = sim.add_energy_category("bond");
     let s = |sim: &Simulation, k: usize| sim.elements.state(k);
     match model {
@@ -61,17 +61,7 @@ fn chain(model: Model) -> Simulation {
 /// Relaxes until the largest out-of-balance force and torque fall below
 /// `tol` of the load; returns the steps taken.
 fn relax(sim: &mut Simulation, load: f64, tol: f64) -> u64 {
-    for chunk in 0..400 {
-        sim.run(1000).unwrap();
-        let el = &sim.elements;
-        let res = (1..N)
-            .map(|i| ((el.force[i] - el.force_local[i]).norm()).max((el.torque[i] - el.torque_local[i]).norm() / T))
-            .fold(0.0, f64::max);
-        if res < tol * load {
-            return (chunk + 1) * 1000;
-        }
-    }
-    panic!("no static equilibrium");
+    dem_core::statics::relax(sim, tol * load, T, 400_000).expect("static equilibrium")
 }
 
 const E: f64 = 1029.0 * GPA_IN_EV_PER_A3;

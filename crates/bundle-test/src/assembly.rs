@@ -4,19 +4,16 @@
 use cnt_calib::ModelParams;
 use dem_contacts::adapters::{CrosslinkLaw, EndContactLaw, EvmBondLaw, ModeSlots, ParallelBondLaw};
 use dem_contacts::{
-    different_groups, AnisoVdwLaw, CrosslinkParams, CrosslinkState, EndContactParams, EvmParams, EvmState,
-    ParallelBondParams, ParallelBondState, VdwDashpotLaw, VdwLaw, ViscousParams,
+    different_groups, CrosslinkParams, CrosslinkState, EndContactParams, EvmParams, EvmState, ParallelBondParams,
+    ParallelBondState, VdwDashpotLaw, VdwLaw, ViscousParams,
 };
-use dem_core::{
-    BodyState, BondLaw, BondList, BondSet, BondSetId, ElementInit, Elements, Quat, RotationScheme, Simulation,
-    StepParams, Vec3,
-};
+use dem_core::{BodyState, BondLaw, BondList, BondSet, BondSetId, Elements, Simulation, StepParams, Vec3};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::config::{choice_name, BondChoice, ConfigError, LinkBasis, LinkProfile, RunConfig, Stagger, VdwChoice};
+use crate::config::{choice_name, BondChoice, ConfigError, LinkBasis, LinkProfile, RunConfig, Stagger};
 
 /// Ledger slot names.
 pub mod slot {
@@ -229,13 +226,7 @@ impl Geometry {
         let mut el = Elements::new();
         for p in 0..self.per_row {
             for (r, &(y, z, _)) in self.hex.iter().enumerate() {
-                el.push(ElementInit {
-                    pos: Vec3::new(p as f64 * seg.length_a, y, z),
-                    orient: Quat::identity(),
-                    mass: seg.mass,
-                    inertia: seg.inertia(),
-                    group: r as u32,
-                });
+                el.push(params.segment_at(Vec3::new(p as f64 * seg.length_a, y, z), Vec3::x(), r as u32));
             }
         }
         el
@@ -313,41 +304,19 @@ fn place_crosslinks(cfg: &RunConfig, g: &Geometry) -> Result<Vec<(usize, usize)>
 
 /// The vdW law the config names.
 fn vdw_law(cfg: &RunConfig, params: &ModelParams) -> Result<VdwLaw, ConfigError> {
-    Ok(match cfg.model.vdw {
-        VdwChoice::Isotropic => VdwLaw::Iso(params.vdw_isotropic),
-        VdwChoice::Fitted => VdwLaw::Aniso(AnisoVdwLaw::new(&params.vdw_fitted.ok_or_else(|| ConfigError {
-            key: "model.vdw".into(),
-            msg: "'fitted' needs a params file with a fitted vdW set (cnt-calib --out)".into(),
-        })?)),
-        VdwChoice::Paper => {
-            // The published set describes (10,10) tubes; for another tube it
-            // would silently give the wrong contact.
-            let (set_r, tube_r) = (params.vdw_paper.radius_a, params.segment.radius_a);
-            if !params.paper_vdw_fits_tube() {
-                return Err(ConfigError {
-                    key: "model.vdw".into(),
-                    msg: format!(
-                        "'paper' is the published set for tubes of radius {set_r} Å, and these parameters are for radius {tube_r:.3} Å ({},{}); allowed here: \"fitted\" (cnt-calib's fit for this tube)",
-                        params.chirality.n, params.chirality.m
-                    ),
-                });
-            }
-            VdwLaw::Aniso(AnisoVdwLaw::new(&params.vdw_paper))
-        }
+    params.vdw_law(cfg.model.vdw).map_err(|e| match e {
+        cnt_calib::CalibError::Input { flag, msg } => ConfigError { key: flag, msg },
+        e => ConfigError { key: "model.vdw".into(), msg: e.to_string() },
     })
 }
 
-fn step_params(cfg: &RunConfig, vdw: &VdwLaw) -> StepParams {
+/// The model's step settings with the run's time step, damping and skin.
+fn step_params(cfg: &RunConfig, params: &ModelParams, vdw: &VdwLaw) -> StepParams {
     StepParams {
         dt_fs: cfg.protocol.dt_fs,
         local_damping: cfg.protocol.local_damping,
-        cutoff_a: vdw.cutoff_a(),
         skin_a: cfg.model.skin_a,
-        rotation: RotationScheme::SplitRk4,
-        // A chunk's pairs reach ~4 slabs past its own; at 2048 pairs that
-        // overlap costs ~4.5 accumulators per element instead of 6.7 at 1024,
-        // at the same speed (4096 measured 15 % slower).
-        chunk: 2048,
+        ..params.step_params(vdw)
     }
 }
 
@@ -495,30 +464,9 @@ fn set_grips(sim: &mut Simulation, cfg: &RunConfig, g: &Geometry) -> (Vec<usize>
     (left, right)
 }
 
-/// The largest time step velocity Verlet is stable at for these segments
-/// and bonds, fs, with the mode that sets it: √(inertia/stiffness) of the
-/// stiffest bond mode (a chain's highest mode has ω = 2√(k/m)).
-pub fn stability_limit_fs(params: &ModelParams) -> (f64, &'static str) {
-    let (s, b) = (&params.segment, &params.parallel_bond);
-    [
-        ((s.mass / b.k_axial_ev_per_a2).sqrt(), "√(segment.mass / parallel_bond.k_axial_ev_per_a2)"),
-        ((s.mass / b.k_shear_ev_per_a2).sqrt(), "√(segment.mass / parallel_bond.k_shear_ev_per_a2)"),
-        (
-            (s.inertia_transverse / b.k_bend_ev_per_rad2).sqrt(),
-            "√(segment.inertia_transverse / parallel_bond.k_bend_ev_per_rad2)",
-        ),
-        (
-            (s.inertia_axial / b.k_twist_ev_per_rad2).sqrt(),
-            "√(segment.inertia_axial / parallel_bond.k_twist_ev_per_rad2)",
-        ),
-    ]
-    .into_iter()
-    .fold((f64::INFINITY, ""), |a, m| if m.0 < a.0 { m } else { a })
-}
-
 /// Refuses a time step at or above the stability limit of the parameters.
 fn check_time_step(cfg: &RunConfig, params: &ModelParams) -> Result<(), ConfigError> {
-    let (limit, mode) = stability_limit_fs(params);
+    let (limit, mode) = params.stability_limit_fs();
     let dt = cfg.protocol.dt_fs;
     if dt < limit {
         return Ok(());
@@ -576,10 +524,11 @@ pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigErro
     let chosen = place_crosslinks(cfg, &g)?;
     let vdw = vdw_law(cfg, params)?;
     check_rows_within_reach(cfg, params, &vdw)?;
-    let mut sim = Simulation::new(g.elements(params), step_params(cfg, &vdw));
+    let mut sim = Simulation::new(g.elements(params), step_params(cfg, params, &vdw));
     let slots = add_slots(&mut sim);
     let dashpot = ViscousParams { c_ev_fs_per_a2: cfg.model.viscous_c, c_rot_ev_fs: cfg.model.viscous_c_rot };
-    sim.set_pair_law(Box::new(VdwDashpotLaw::new(vdw, dashpot, slots.vdw, different_groups)));
+    sim.set_pair_law(Box::new(VdwDashpotLaw::new(vdw, dashpot, slots.vdw, different_groups)))
+        .expect("the list cutoff is the law's");
     let (bonds, n_bonds) = add_tube_bonds(&mut sim, cfg, params, &g, &chosen, slots.modes);
     let (ends, n_ends) = add_end_contacts(&mut sim, params, &g, slots.end);
     let links = add_crosslinks(&mut sim, crosslink_params(cfg, params), &chosen, params.segment.radius_a, slots.link);

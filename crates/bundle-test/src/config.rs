@@ -85,17 +85,9 @@ pub enum LinkProfile {
     Shell,
 }
 
-/// vdW law between tubes (TOML: "paper", "fitted", "isotropic").
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum VdwChoice {
-    /// The published anisotropic set. Default.
-    Paper,
-    /// The anisotropic set fitted by cnt-calib (needs a params file with one).
-    Fitted,
-    /// The isotropic Lennard-Jones-type law.
-    Isotropic,
-}
+/// vdW law between tubes (TOML: "paper", the default, "fitted",
+/// "isotropic"): the parameter file's sets.
+pub use cnt_calib::VdwSet as VdwChoice;
 
 /// The equilibrium row spacing (Å) a parameter file gives for the vdW set
 /// `vdw`, with the key it comes from; None for the isotropic law, which
@@ -195,9 +187,14 @@ pub struct ModelConfig {
 
 impl Default for ModelConfig {
     fn default() -> Self {
-        // c calibrated once on γ = 0 at the default grip speed: σ_c 0.520 / 0.549 GPa at
-        // c = 4.94 / 5.5, interpolated to the paper's 0.53 (docs/bundle-test.md).
-        Self { vdw: VdwChoice::Paper, bond: BondChoice::Parallel, viscous_c: 5.13, viscous_c_rot: 0.0, skin_a: 3.0 }
+        let d = cnt_calib::params::Dynamics::default();
+        Self {
+            vdw: VdwChoice::Paper,
+            bond: BondChoice::Parallel,
+            viscous_c: d.viscous_c_ev_fs_per_a2,
+            viscous_c_rot: d.viscous_c_rot_ev_fs,
+            skin_a: d.skin_a,
+        }
     }
 }
 
@@ -246,9 +243,10 @@ pub struct ProtocolConfig {
 
 impl Default for ProtocolConfig {
     fn default() -> Self {
+        let d = cnt_calib::params::Dynamics::default();
         Self {
-            dt_fs: 12.5,
-            local_damping: 0.2,
+            dt_fs: d.dt_fs,
+            local_damping: d.local_damping,
             // The paper's 10,000 / 1000 / 5000 cycles at 10 fs: 0.1 / 0.01 / 0.05 ns.
             relax_ps: 100.0,
             equilibrate_ps: 10.0,

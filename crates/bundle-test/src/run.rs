@@ -916,8 +916,8 @@ impl TensileTest {
         if !self.bundle.sim.step.is_multiple_of(SIGNAL_CHECK_STEPS) {
             return None;
         }
-        let any = self.bundle.sim.max_across_ranks(mine.map_or(0, |s| s.unsigned_abs()));
-        (any != 0).then_some(any as i32)
+        let any = self.bundle.sim.max_across_ranks(mine.map_or(0.0, f64::from));
+        (any > 0.0).then_some(any as i32)
     }
 
     /// Writes a checkpoint at this step and the error that says how to resume.

@@ -396,7 +396,7 @@ fn undamped_energy_band(dt_fs: f64) -> Option<f64> {
     cfg.protocol.local_damping = 0.0;
     cfg.model.viscous_c = 0.0;
     let mut b = build(&cfg, &ModelParams::paper_defaults()).unwrap();
-    b.sim.set_params(dem_core::StepParams { dt_fs, ..b.sim.params().clone() });
+    b.sim.set_params(dem_core::StepParams { dt_fs, ..b.sim.params().clone() }).unwrap();
     let el = &mut b.sim.elements;
     let wobble = |k: usize| (k as f64 * 12.9898).sin() * 43_758.545 % 1.0; // in (−1, 1)
     for i in 0..el.len() {

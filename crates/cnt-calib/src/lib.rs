@@ -2,10 +2,12 @@
 //!
 //! Every parameter of the CNT DEM model from atomistic constants:
 //! tube geometry and segment mass/inertia ([`geometry`]), bond section and
-//! stiffnesses and the cross-link spring ([`derive`]), the atomistic
+//! stiffnesses and the cross-link spring ([`derive`](mod@derive)), the atomistic
 //! Lennard-Jones intertube reference ([`lj`]), the least-squares fit of the
-//! anisotropic vdW law to it ([`fit`]), and the parameter file that
-//! `bundle-test` reads ([`ModelParams`]). It never runs the simulator.
+//! anisotropic vdW law to it ([`fit`]), the parameter file that
+//! `bundle-test` reads ([`ModelParams`]), and that file as the laws, step
+//! settings and straight tubes a dem-core simulation is built from
+//! ([`model`]). It never runs the simulator.
 //!
 //! Units: Å, eV, GPa (inputs), amu and eV·fs²/Å² (masses).
 
@@ -13,10 +15,12 @@ pub mod derive;
 pub mod fit;
 pub mod geometry;
 pub mod lj;
+pub mod model;
 pub mod params;
 pub mod report;
 
 pub use geometry::{Chirality, SegmentParams, TubeGeometry};
+pub use model::VdwSet;
 pub use params::ModelParams;
 pub use report::{run, CalibInputs, CalibReport, TubeTubeEntry};
 

@@ -38,6 +38,57 @@ pub struct ModelParams {
     /// defaults, whose bundle uses the paper's 17.1 Å.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tube_spacing: Option<TubeSpacing>,
+    /// The wall's elastic moduli the bond stiffnesses were derived from.
+    #[serde(default)]
+    pub moduli: Moduli,
+    /// Defaults for a simulation of this model: time step, damping, skin
+    /// and dashpot ([`crate::model`] builds step settings and laws from them).
+    #[serde(default)]
+    pub dynamics: Dynamics,
+}
+
+/// Elastic moduli of the tube wall, GPa.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Moduli {
+    /// Young's modulus E, GPa.
+    pub young_gpa: f64,
+    /// Shear modulus G, GPa.
+    pub shear_gpa: f64,
+}
+
+impl Default for Moduli {
+    /// The paper's wall: E = 1029 GPa, G = 459 GPa.
+    fn default() -> Self {
+        Self { young_gpa: 1029.0, shear_gpa: 459.0 }
+    }
+}
+
+/// Defaults for the dynamics of a simulation of this model.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Dynamics {
+    /// Time step, fs: the time-step study's default (E, σ_c and ε_c within
+    /// 0.5 % of 5 fs and the energy balance within 1 % for every case type
+    /// of the paper bundle). [`ModelParams::time_step_fs`] caps it for a
+    /// stiffer or lighter segment.
+    pub dt_fs: f64,
+    /// Local (Cundall) damping α, dimensionless.
+    pub local_damping: f64,
+    /// Verlet skin, Å.
+    pub skin_a: f64,
+    /// Viscous coefficient c of the pair dashpot, eV·fs/Å²: calibrated
+    /// once on the paper bundle at γ = 0 and the default grip speed (σ_c
+    /// 0.520 / 0.549 GPa at c = 4.94 / 5.5, interpolated to the paper's 0.53).
+    pub viscous_c_ev_fs_per_a2: f64,
+    /// Rotational viscous coefficient c_r, eV·fs/rad².
+    pub viscous_c_rot_ev_fs: f64,
+}
+
+impl Default for Dynamics {
+    fn default() -> Self {
+        Self { dt_fs: 12.5, local_damping: 0.2, skin_a: 3.0, viscous_c_ev_fs_per_a2: 5.13, viscous_c_rot_ev_fs: 0.0 }
+    }
 }
 
 /// Equilibrium centre distances of two parallel tubes, Å: the row spacing
@@ -105,6 +156,13 @@ pub const PARAM_LIMITS: &[Limit] = &[
     Limit::closed("tube_spacing.atomistic_a", "Å", 2.0, 400.0),
     Limit::closed("tube_spacing.paper_a", "Å", 2.0, 400.0),
     Limit::closed("tube_spacing.fitted_a", "Å", 2.0, 400.0),
+    Limit::closed("moduli.young_gpa", "GPa", 1.0, 1e5),
+    Limit::closed("moduli.shear_gpa", "GPa", 1.0, 1e5),
+    Limit::above("dynamics.dt_fs", "fs", 0.0, 1e4),
+    Limit::closed("dynamics.local_damping", "", 0.0, 0.99),
+    Limit::closed("dynamics.skin_a", "Å", 0.0, 100.0),
+    Limit::closed("dynamics.viscous_c_ev_fs_per_a2", "eV·fs/Å²", 0.0, 1e6),
+    Limit::closed("dynamics.viscous_c_rot_ev_fs", "eV·fs/rad²", 0.0, 1e9),
 ];
 
 /// The markdown table of [`PARAM_LIMITS`] (docs/calibration.md holds it; a
@@ -171,6 +229,8 @@ impl ModelParams {
             vdw_fitted: None,
             vdw_isotropic: IsoVdwParams::default(),
             tube_spacing: None,
+            moduli: Moduli::default(),
+            dynamics: Dynamics::default(),
         }
     }
 

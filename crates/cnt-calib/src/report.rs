@@ -12,7 +12,7 @@ use crate::geometry::{Chirality, SegmentParams, TubeGeometry};
 use crate::lj::{
     continuum_tube_tube, golden_min, segment_energy, segment_tube_energy, tube_tube_energy, LjParams, SegmentConfig,
 };
-use crate::params::{ModelParams, TubeSpacing};
+use crate::params::{Dynamics, ModelParams, Moduli, TubeSpacing};
 use crate::CalibError;
 
 /// Atomistic inputs, each with the paper's value as default.
@@ -252,7 +252,9 @@ pub const GAP_BRACKET_A: (f64, f64) = (1.0, 7.0);
 /// Segment configurations more repulsive than this (eV) are not fitted.
 pub const MAX_FIT_ENERGY_EV: f64 = 3.0;
 
-fn law_entry(p: &AnisoVdwParams, t_a: f64, r_a: f64) -> TubeTubeEntry {
+/// Equilibrium of two parallel infinite tubes of segments `t_a` (Å) long
+/// and radius `r_a` (Å) under the law `p`: centre distance and energy per length.
+pub fn tube_tube_equilibrium(p: &AnisoVdwParams, t_a: f64, r_a: f64) -> TubeTubeEntry {
     let (d, e) =
         golden_min(&|d| law_tube_tube(p, d, t_a), 2.0 * r_a + GAP_BRACKET_A.0, 2.0 * r_a + GAP_BRACKET_A.1, 1e-5);
     TubeTubeEntry { d_eq_a: d, e_min_ev_per_a: e }
@@ -309,7 +311,10 @@ pub fn start_params(paper: &AnisoVdwParams, r_a: f64) -> AnisoVdwParams {
     }
 }
 
-/// Runs the calibration.
+/// The whole calibration from `inputs` (validated first, the error naming
+/// the flag): tube geometry and segment, bond and cross-link parameters,
+/// the atomistic Lennard-Jones sums, the vdW fit unless `inputs.fit` is
+/// false, and the parameter file with each set's tube spacing.
 pub fn run(inputs: &CalibInputs) -> Result<CalibReport, CalibError> {
     let t0 = std::time::Instant::now();
     inputs.validate()?;
@@ -336,13 +341,13 @@ pub fn run(inputs: &CalibInputs) -> Result<CalibReport, CalibError> {
         1e-4,
     );
     let paper = AnisoVdwParams::default();
-    let tt_paper = law_entry(&paper, paper.radius_a * 2.0, paper.radius_a);
+    let tt_paper = tube_tube_equilibrium(&paper, paper.radius_a * 2.0, paper.radius_a);
 
     let start = start_params(&paper, r);
     let (fit_report, fit_data, tt_fitted) = if inputs.fit {
         let data = build_fit_data(&inputs.lj, &tube, t, d_at);
         let rep = calibrate(&start, &data, d_at)?;
-        let entry = law_entry(&rep.report.params, t, r);
+        let entry = tube_tube_equilibrium(&rep.report.params, t, r);
         (Some(rep), Some(data), Some(entry))
     } else {
         (None, None, None)
@@ -372,6 +377,8 @@ pub fn run(inputs: &CalibInputs) -> Result<CalibReport, CalibError> {
         vdw_fitted: fit_report.as_ref().map(|f| f.report.params),
         vdw_isotropic: IsoVdwParams { radius_a: r, taper_start_a: 6.0 * r, cutoff_a: 8.0 * r, ..IsoVdwParams::default() },
         tube_spacing: None,
+        moduli: Moduli { young_gpa: inputs.young_gpa, shear_gpa: inputs.shear_gpa },
+        dynamics: Dynamics::default(),
     };
     let registry_atomistic = REGISTRIES
         .iter()

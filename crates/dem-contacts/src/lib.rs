@@ -4,14 +4,14 @@
 //! element states (and, for bonds, a stored reference state) that returns
 //! forces and world-frame torques on both elements and the energy:
 //!
-//! * [`parallel_bond`]: intra-tube bond, stretch/shear/bend/twist, conservative and objective;
-//! * [`evm_bond`]: the enhanced vector model bond (Euler–Bernoulli beam element);
-//! * [`vdw_aniso`]: anisotropic segment–segment vdW contact with full-gradient torques;
-//! * [`vdw_iso`]: isotropic vdW contact;
-//! * [`viscous`]: pair dashpot, with its dissipated power;
-//! * [`crosslink`]: breakable shear-spring contact bond between tubes;
-//! * [`end_contact`]: compression-only contact of abutting tube ends;
-//! * [`vdw_pair`]: a vdW law plus the dashpot as one pair law, for the pairs a filter admits.
+//! * [`parallel_bond`](mod@parallel_bond): intra-tube bond, stretch/shear/bend/twist, conservative and objective;
+//! * [`evm_bond`](mod@evm_bond): the enhanced vector model bond (Euler–Bernoulli beam element);
+//! * [`vdw_aniso`](mod@vdw_aniso): anisotropic segment–segment vdW contact with full-gradient torques;
+//! * [`vdw_iso`](mod@vdw_iso): isotropic vdW contact;
+//! * [`viscous`](mod@viscous): pair dashpot, with its dissipated power;
+//! * [`crosslink`](mod@crosslink): breakable shear-spring contact bond between tubes;
+//! * [`end_contact`](mod@end_contact): compression-only contact of abutting tube ends;
+//! * [`vdw_pair`](mod@vdw_pair): a vdW law plus the dashpot as one pair law, for the pairs a filter admits.
 //!
 //! [`adapters`] wraps the bond laws as [`dem_core::BondLaw`]s.
 //! Units: Å, eV, fs, rad; stresses eV/Å³ unless named `_gpa`.

@@ -2,7 +2,7 @@
 
 use dem_core::{Mat3, Quat, Vec3};
 
-/// Skew matrix [v]× with [v]× u = v × u.
+/// Skew matrix \[v\]× with \[v\]× u = v × u.
 #[inline]
 pub fn skew(v: &Vec3) -> Mat3 {
     Mat3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)

@@ -75,6 +75,10 @@ impl PairLaw for VdwDashpotLaw {
         (self.filter)(el, i, j)
     }
 
+    fn cutoff_a(&self) -> f64 {
+        self.vdw.cutoff_a()
+    }
+
     fn prepare(&mut self, el: &Elements) {
         if matches!(self.vdw, VdwLaw::Aniso(_)) {
             self.axes.clear();

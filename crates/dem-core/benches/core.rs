@@ -13,6 +13,9 @@ impl PairLaw for Soft {
     fn is_candidate(&self, _: &Elements, _: usize, _: usize) -> bool {
         true
     }
+    fn cutoff_a(&self) -> f64 {
+        1.2
+    }
     fn eval(&self, el: &Elements, i: usize, j: usize, e: &mut Energies, out: &mut PairOut) {
         let d = el.pos[j] - el.pos[i];
         let r = d.norm();
@@ -52,12 +55,10 @@ fn benches(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::new("neighbour_build", n), &el, |b, el| {
             b.iter(|| cell_list_pairs(&el.pos, 1.5, &|_, _| true).len())
         });
-        let mut sim = Simulation::new(
-            el.clone(),
-            StepParams { dt_fs: 0.01, cutoff_a: 1.2, skin_a: 0.3, ..StepParams::default() },
-        );
+        let mut sim =
+            Simulation::new(el.clone(), StepParams { skin_a: 0.3, chunk: 1024, ..StepParams::new(0.01, 1.2) });
         sim.add_energy_category("soft");
-        sim.set_pair_law(Box::new(Soft));
+        sim.set_pair_law(Box::new(Soft)).expect("the list reaches the law's cutoff");
         sim.refresh();
         g.bench_function(BenchmarkId::new("step", n), |b| b.iter(|| sim.step().unwrap()));
     }

@@ -298,10 +298,10 @@ impl Simulation {
     /// The largest of every rank's `value` (a collective call: all ranks
     /// must make it at the same step); `value` itself when not decomposed.
     /// Lets ranks take one decision, such as stopping, at the same step.
-    pub fn max_across_ranks(&self, value: u32) -> u32 {
+    pub fn max_across_ranks(&self, value: f64) -> f64 {
         let Some(d) = &self.domain else { return value };
         let all = d.comm.all_gather(&value.to_le_bytes());
-        all.iter().filter_map(|b| Some(u32::from_le_bytes(b.get(..4)?.try_into().ok()?))).fold(value, u32::max)
+        all.iter().filter_map(|b| Some(f64::from_le_bytes(b.get(..8)?.try_into().ok()?))).fold(value, f64::max)
     }
 
     /// Rank and number of ranks (0 and 1 when not decomposed).

@@ -216,6 +216,10 @@ pub trait PairLaw: Send + Sync {
     /// neighbours, same-tube pairs, ...) are decided here, by the caller.
     fn is_candidate(&self, elements: &Elements, i: usize, j: usize) -> bool;
 
+    /// Centre distance at and beyond which the law gives no force, Å; the
+    /// neighbour list's cutoff must reach it ([`crate::Simulation::set_pair_law`]).
+    fn cutoff_a(&self) -> f64;
+
     /// Called by the step loop once before each evaluation of the pair list,
     /// with the state that evaluation will see. A law caches per-element
     /// quantities here (world axes, ...) instead of recomputing them for

@@ -22,7 +22,9 @@ pub struct Ledger {
     pub dissipated_local: f64,
     /// Energy removed by dissipative interactions (viscous damping) since the rebase, eV.
     pub dissipated_interactions: f64,
-    /// Work done by the constraint forces of fixed and driven DOFs since the rebase, eV.
+    /// Work done on the elements from outside since the rebase, eV: by the
+    /// constraint forces of fixed and driven DOFs and by the applied loads
+    /// (`Elements::applied_force`, `applied_torque`).
     pub external_work: f64,
     /// Elastic energy held by bonds when they broke, since the rebase, eV.
     pub released: f64,

@@ -24,6 +24,7 @@ pub mod mpi_comm;
 pub mod neighbour;
 pub mod sim;
 pub mod simd;
+pub mod statics;
 pub mod units;
 pub mod vtk;
 

@@ -71,16 +71,12 @@ pub struct StepParams {
     pub chunk: usize,
 }
 
-impl Default for StepParams {
-    fn default() -> Self {
-        Self {
-            dt_fs: 10.0,
-            local_damping: 0.0,
-            cutoff_a: 54.24,
-            skin_a: 4.0,
-            rotation: RotationScheme::SplitRk4,
-            chunk: 1024,
-        }
+impl StepParams {
+    /// Time step `dt_fs` (fs) and list cutoff `cutoff_a` (Å, at least the
+    /// pair law's [`PairLaw::cutoff_a`]), no local damping, a 3 Å skin, the
+    /// split RK4 rotation and chunks of 2048 interactions.
+    pub fn new(dt_fs: f64, cutoff_a: f64) -> Self {
+        Self { dt_fs, local_damping: 0.0, cutoff_a, skin_a: 3.0, rotation: RotationScheme::SplitRk4, chunk: 2048 }
     }
 }
 
@@ -103,6 +99,19 @@ pub enum SimError {
         /// Reason.
         msg: String,
     },
+    /// The model was set up inconsistently (names what and the fix).
+    #[error("{0}")]
+    Setup(String),
+    /// [`crate::statics::relax`] did not reach static equilibrium.
+    #[error("not in static equilibrium after {steps} steps: out of balance by {out_of_balance_ev_per_a:.3e} eV/Å, allowed below {tol_ev_per_a:.3e} eV/Å")]
+    Unsettled {
+        /// Steps taken.
+        steps: u64,
+        /// The largest out-of-balance load left, eV/Å.
+        out_of_balance_ev_per_a: f64,
+        /// The tolerance asked for, eV/Å.
+        tol_ev_per_a: f64,
+    },
     /// File error.
     #[error("{path}: {source}")]
     Io {
@@ -111,6 +120,16 @@ pub enum SimError {
         /// Cause.
         source: std::io::Error,
     },
+}
+
+/// Ok when a list cutoff of `list_a` (Å) reaches a pair law's `reach_a` (Å).
+fn list_reaches(list_a: f64, reach_a: f64) -> Result<(), SimError> {
+    if list_a.partial_cmp(&reach_a).is_some_and(|o| o.is_ge()) {
+        return Ok(());
+    }
+    Err(SimError::Setup(format!(
+        "the neighbour list's cutoff StepParams::cutoff_a = {list_a} Å is shorter than the pair law's reach of {reach_a} Å; allowed ≥ {reach_a} Å"
+    )))
 }
 
 /// Handle of a bond list in a [`Simulation`], typed by its law.
@@ -326,10 +345,14 @@ impl Simulation {
         }
     }
 
-    /// Sets the pair law evaluated over the neighbour list.
-    pub fn set_pair_law(&mut self, law: Box<dyn PairLaw>) {
+    /// Sets the pair law evaluated over the neighbour list; refuses a law
+    /// that reaches beyond the list's cutoff (its pairs there would be
+    /// missed without a word).
+    pub fn set_pair_law(&mut self, law: Box<dyn PairLaw>) -> Result<(), SimError> {
+        list_reaches(self.params.cutoff_a, law.cutoff_a())?;
         self.pair_law = Some(law);
         self.invalidate();
+        Ok(())
     }
 
     /// Adds a bond list; returns its handle, which gives the list back
@@ -355,14 +378,19 @@ impl Simulation {
     }
 
     /// Replaces the numerical parameters; a new cutoff, skin or chunk size
-    /// rebuilds the pair list at the next step.
-    pub fn set_params(&mut self, params: StepParams) {
+    /// rebuilds the pair list at the next step. Refuses a cutoff short of
+    /// the pair law's reach, as [`Simulation::set_pair_law`] does.
+    pub fn set_params(&mut self, params: StepParams) -> Result<(), SimError> {
+        if let Some(law) = &self.pair_law {
+            list_reaches(params.cutoff_a, law.cutoff_a())?;
+        }
         let relist = (params.cutoff_a, params.skin_a, params.chunk)
             != (self.params.cutoff_a, self.params.skin_a, self.params.chunk);
         self.params = params;
         if relist {
             self.invalidate();
         }
+        Ok(())
     }
 
     /// The Verlet list of the pair law.

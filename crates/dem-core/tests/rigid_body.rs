@@ -7,7 +7,7 @@ fn one_body(inertia: Vec3, omega_w: Vec3, q: Quat) -> Simulation {
     let mut el = Elements::new();
     el.push(ElementInit { pos: Vec3::zeros(), orient: q, mass: 1.0, inertia, group: 0 });
     el.omega[0] = omega_w;
-    Simulation::new(el, StepParams { dt_fs: 1.0, ..StepParams::default() })
+    Simulation::new(el, StepParams::new(1.0, 10.0))
 }
 
 /// A symmetric top (I_x = 2, I_y = I_z = 1) spun off-axis: its symmetry axis
@@ -18,7 +18,7 @@ fn symmetric_top_precession_rate_and_conservation() {
     let q0 = Quat::from_euler_angles(0.2, 0.4, -0.3);
     let wb = Vec3::new(0.02, 0.01, 0.0);
     let mut sim = one_body(inertia, q0 * wb, q0);
-    sim.set_params(dem_core::StepParams { dt_fs: 2.0, ..sim.params().clone() });
+    sim.set_params(dem_core::StepParams { dt_fs: 2.0, ..sim.params().clone() }).unwrap();
     sim.refresh();
     let l0 = sim.elements.spin_angular_momentum(0);
     let e0 = sim.ledger.kinetic();

@@ -19,7 +19,7 @@ fn oscillator(dt: f64) -> Simulation {
     }
     el.trans_dof[0] = [Dof::Fixed; 3];
     el.vel[1] = Vec3::new(0.1, 0.0, 0.0);
-    let mut sim = Simulation::new(el, StepParams { dt_fs: dt, ..StepParams::default() });
+    let mut sim = Simulation::new(el, StepParams::new(dt, 10.0));
     let slot = sim.add_energy_category("spring");
     let mut bonds = BondList::new("spring", Spring { k: 1.0, slot });
     bonds.push(0, 1, 2.0);
@@ -54,7 +54,7 @@ fn harmonic_oscillator_energy_error_scales_as_dt2() {
 #[test]
 fn local_damping_dissipation_is_booked() {
     let mut sim = oscillator(0.1);
-    sim.set_params(dem_core::StepParams { local_damping: 0.3, ..sim.params().clone() });
+    sim.set_params(dem_core::StepParams { local_damping: 0.3, ..sim.params().clone() }).unwrap();
     sim.refresh();
     let e0 = sim.ledger.mechanical();
     sim.run(3000).unwrap();
@@ -79,7 +79,7 @@ fn local_damping_per_unit_time_is_independent_of_dt() {
         .iter()
         .map(|&dt| {
             let mut sim = oscillator(dt);
-            sim.set_params(dem_core::StepParams { local_damping: 0.2, ..sim.params().clone() });
+            sim.set_params(dem_core::StepParams { local_damping: 0.2, ..sim.params().clone() }).unwrap();
             sim.refresh();
             let e0 = sim.ledger.mechanical();
             let n = (30.0 / dt).round() as u64;
@@ -126,8 +126,22 @@ fn many_body(n: usize, rotation: RotationScheme, c_visc: f64, alpha: f64) -> Sim
         StepParams { dt_fs: 0.025, local_damping: alpha, cutoff_a: 5.0, skin_a: 0.6, rotation, chunk: 64 },
     );
     let slot = sim.add_energy_category("aligning");
-    sim.set_pair_law(Box::new(Aligning { eps: 0.5, kappa: 0.3, rc: 5.0, c_visc, slot }));
+    sim.set_pair_law(Box::new(Aligning { eps: 0.5, kappa: 0.3, rc: 5.0, c_visc, slot })).unwrap();
     sim
+}
+
+/// A pair law reaching beyond the list's cutoff is refused, when it is set
+/// and when the cutoff is shortened later, naming both lengths.
+#[test]
+fn a_list_cutoff_short_of_the_pair_law_is_refused() {
+    let mut sim = Simulation::new(random_elements(8, 2.7, 5), StepParams::new(0.025, 4.0));
+    let law = Aligning { eps: 0.5, kappa: 0.3, rc: 5.0, c_visc: 0.0, slot: 0 };
+    let e = sim.set_pair_law(Box::new(law)).unwrap_err().to_string();
+    assert!(e.contains("4 Å") && e.contains("5 Å"), "{e}");
+    let mut sim = many_body(8, RotationScheme::SplitRk4, 0.0, 0.0);
+    let e = sim.set_params(StepParams { cutoff_a: 4.9, ..sim.params().clone() }).unwrap_err().to_string();
+    assert!(e.contains("4.9 Å") && e.contains("5 Å"), "{e}");
+    assert_eq!(sim.params().cutoff_a, 5.0);
 }
 
 /// Undamped many-body system with torques: energy conserved, and the

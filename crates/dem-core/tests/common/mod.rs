@@ -38,6 +38,9 @@ impl PairLaw for Aligning {
     fn is_candidate(&self, _el: &Elements, _i: usize, _j: usize) -> bool {
         true
     }
+    fn cutoff_a(&self) -> f64 {
+        self.rc
+    }
     fn eval(&self, el: &Elements, i: usize, j: usize, e: &mut Energies, out: &mut PairOut) {
         let d = el.pos[j] - el.pos[i];
         let r = d.norm();
