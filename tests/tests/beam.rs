@@ -2,7 +2,7 @@
 //! static equilibrium by dem-core with local damping, against beam theory.
 //! The load acts on segment 49, so the loaded span is L = 49 T = 664.4 Å.
 
-use dem_contacts::adapters::{EvmBondLaw, ModeSlots, ParallelBondLaw};
+use dem_contacts::{EvmBondLaw, ModeSlots, ParallelBondLaw};
 use dem_contacts::{EvmParams, EvmState, ParallelBondParams, ParallelBondState};
 use dem_core::units::{AMU, CARBON_MASS_AMU, GPA_IN_EV_PER_A3};
 use dem_core::{BondList, Dof, ElementInit, Elements, Quat, Simulation, StepParams, Vec3};

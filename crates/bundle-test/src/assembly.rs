@@ -2,11 +2,11 @@
 //! end contacts and cross-links, and the pair law between rows.
 
 use cnt_calib::ModelParams;
-use dem_contacts::adapters::{CrosslinkLaw, EndContactLaw, EvmBondLaw, ModeSlots, ParallelBondLaw};
 use dem_contacts::{
     different_groups, CrosslinkParams, CrosslinkState, EndContactParams, EvmParams, EvmState, ParallelBondParams,
     ParallelBondState, VdwDashpotLaw, VdwLaw, ViscousParams,
 };
+use dem_contacts::{CrosslinkLaw, EndContactLaw, EvmBondLaw, ModeSlots, ParallelBondLaw};
 use dem_core::{BodyState, BondLaw, BondList, BondSet, BondSetId, Elements, Simulation, StepParams, Vec3};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;

@@ -719,22 +719,54 @@ impl RunConfig {
 /// parameters are known, Å (the (10,10) segment).
 const SEGMENT_LENGTH_NOMINAL_A: f64 = 13.56;
 
-/// The allowed values of every choice in a run configuration.
-pub const CONFIG_CHOICES: &[(&str, &[&str])] = &[
-    ("bundle.stagger", &["none", "regular", "random"]),
-    ("crosslinks.basis", &["face_to_face", "paper_nvdw"]),
-    ("crosslinks.profile", &["uniform", "shell"]),
-    ("crosslinks.stiffness", &["contact", "series"]),
-    ("model.vdw", &["paper", "fitted", "isotropic"]),
-    ("model.bond", &["parallel", "evm"]),
-];
+/// A choice in a run configuration: an enum whose values are written as
+/// their serde names.
+pub trait Choice: Serialize + Copy + 'static {
+    /// Every value, in the order the docs list them.
+    const ALL: &'static [Self];
+}
+
+/// Lists an enum's values as its [`Choice::ALL`]; the match fails to
+/// compile when a value is left out.
+macro_rules! choices {
+    ($t:ty: $($v:path),+) => {
+        impl Choice for $t {
+            const ALL: &'static [Self] = &[$($v),+];
+        }
+        const _: fn($t) = |x| match x { $($v)|+ => () };
+    };
+}
+choices!(Stagger: Stagger::None, Stagger::Regular, Stagger::Random);
+choices!(LinkBasis: LinkBasis::FaceToFace, LinkBasis::PaperNvdw);
+choices!(LinkProfile: LinkProfile::Uniform, LinkProfile::Shell);
+choices!(LinkStiffness: LinkStiffness::Contact, LinkStiffness::Series);
+choices!(VdwChoice: VdwChoice::Paper, VdwChoice::Fitted, VdwChoice::Isotropic);
+choices!(BondChoice: BondChoice::Parallel, BondChoice::Evm);
+
+fn names<T: Choice>() -> Vec<String> {
+    T::ALL.iter().map(choice_name).collect()
+}
+
+/// The allowed values of every choice in a run configuration, by key,
+/// from the enums.
+pub fn config_choices() -> Vec<(&'static str, Vec<String>)> {
+    vec![
+        ("bundle.stagger", names::<Stagger>()),
+        ("crosslinks.basis", names::<LinkBasis>()),
+        ("crosslinks.profile", names::<LinkProfile>()),
+        ("crosslinks.stiffness", names::<LinkStiffness>()),
+        ("model.vdw", names::<VdwChoice>()),
+        ("model.bond", names::<BondChoice>()),
+    ]
+}
 
 /// The markdown table of every key of a configuration: unit, the value in
-/// `cfg` and what is allowed, from [`CONFIG_LIMITS`] and [`CONFIG_CHOICES`]
+/// `cfg` and what is allowed, from [`CONFIG_LIMITS`] and [`config_choices`]
 /// (docs/bundle-test.md holds it for the paper preset; a test compares).
 pub fn key_table(cfg: &RunConfig) -> String {
     let tree = toml::Value::try_from(cfg).expect("a config serialises");
     let mut rows = String::from("| key | unit | default | allowed |\n|---|---|---|---|\n");
+    let choices = config_choices();
     let toml::Value::Table(sections) = tree else { unreachable!("a config is a table") };
     for (section, t) in &sections {
         let toml::Value::Table(t) = t else { continue };
@@ -742,7 +774,7 @@ pub fn key_table(cfg: &RunConfig) -> String {
             let key = format!("{section}.{k}");
             let (unit, allowed) = match CONFIG_LIMITS.iter().find(|l| l.key == key) {
                 Some(l) => (l.unit.to_string(), l.range_text()),
-                None => match (CONFIG_CHOICES.iter().find(|c| c.0 == key), v) {
+                None => match (choices.iter().find(|c| c.0 == key), v) {
                     (Some((_, values)), _) => (String::new(), values.join(", ")),
                     (None, toml::Value::Boolean(_)) => (String::new(), "true, false".into()),
                     (None, _) => (String::new(), "?".into()),
@@ -772,7 +804,7 @@ pub fn commented_toml(cfg: &RunConfig) -> String {
             let note = match CONFIG_LIMITS.iter().find(|l| l.key == key) {
                 Some(l) if l.unit.is_empty() => format!("allowed {}", l.range_text()),
                 Some(l) => format!("{}; allowed {}", l.unit, l.range_text()),
-                None => CONFIG_CHOICES
+                None => config_choices()
                     .iter()
                     .find(|c| c.0 == key)
                     .map_or("true or false".into(), |c| format!("one of {}", c.1.join(", "))),
@@ -912,9 +944,9 @@ mod tests {
         assert!(!want.contains("| ? |"), "a key without a range or choice list:\n{want}");
         let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/bundle-test.md")).unwrap();
         assert!(doc.contains(&want), "docs/bundle-test.md must hold this table:\n{want}");
-        for (key, values) in CONFIG_CHOICES {
+        for (key, values) in config_choices() {
             let (table, k) = key.split_once('.').unwrap();
-            for v in *values {
+            for v in &values {
                 RunConfig::from_toml_over(&RunConfig::default(), &format!("[{table}]\n{k} = \"{v}\"\n")).unwrap();
             }
         }

@@ -20,7 +20,9 @@ use dem_contacts::crosslink::{crosslink, CrosslinkParams};
 use dem_core::interaction::BondSet;
 
 use crate::config::RunConfig;
-use crate::run::{Observer, ProtocolState, RunError, Stage, TensileTest};
+use crate::error::RunError;
+use crate::records::{ProtocolState, Stage};
+use crate::run::{Observer, TensileTest};
 
 /// The full state of a run at one step, and what another run must share
 /// with it to continue from there.

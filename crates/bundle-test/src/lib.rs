@@ -10,6 +10,8 @@
 
 pub mod assembly;
 pub mod config;
+pub mod error;
+pub mod folder;
 pub mod fork;
 pub mod interrupt;
 pub mod observables;
@@ -18,11 +20,14 @@ pub mod output;
 pub mod provenance;
 pub mod pullout;
 pub mod ranks;
+pub mod records;
 pub mod run;
 pub mod svg;
 pub mod trajectory;
 
 pub use assembly::{build, Bundle, Layout};
 pub use config::{ConfigError, RunConfig};
+pub use error::RunError;
 pub use fork::Fork;
-pub use run::{Observer, RunError, Summary, TensileTest};
+pub use records::Summary;
+pub use run::{Observer, TensileTest};

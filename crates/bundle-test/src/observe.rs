@@ -5,9 +5,12 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use crate::output::{append, summary_table, LiveCurves};
+use crate::error::RunError;
+use crate::folder::append;
+use crate::output::{summary_table, LiveCurves};
 use crate::provenance;
-use crate::run::{Observer, RunError, Summary, TensileTest};
+use crate::records::Summary;
+use crate::run::{Observer, TensileTest};
 use crate::trajectory::Trajectory;
 
 /// Saves a checkpoint every `protocol.checkpoint_every_ps` and after the

@@ -6,27 +6,15 @@ use std::fmt::Write;
 use std::path::Path;
 
 use dem_contacts::parallel_bond;
-use dem_core::io::atomic_write;
+
 use dem_core::BondSet;
 
 use crate::assembly::TubeBonds;
-use crate::run::{nn, Observer, RelaxSample, RunError, Sample, Summary, TensileTest};
+use crate::error::RunError;
+use crate::folder::{append, write_in};
+use crate::records::{RelaxSample, Sample, Summary};
+use crate::run::{nn, Observer, TensileTest};
 use crate::svg::{line_plot, Series};
-
-fn write_in(dir: &Path, name: &str, text: &str) -> Result<(), RunError> {
-    write(&dir.join(name), text)
-}
-
-/// Writes `path` atomically.
-pub(crate) fn write(path: &Path, text: &str) -> Result<(), RunError> {
-    atomic_write(path, text.as_bytes()).map_err(|source| RunError::Io { path: path.display().to_string(), source })
-}
-
-/// Appends `text` to `path` in one write (creating it).
-pub(crate) fn append(path: &Path, text: &str) -> Result<(), RunError> {
-    dem_core::io::append(path, text.as_bytes())
-        .map_err(|source| RunError::Io { path: path.display().to_string(), source })
-}
 
 const STRESS_STRAIN_HEADER: &str =
     "step,time_ps,strain_percent,stress_GPa,force_left_nN,force_right_nN,crosslinks_intact,crosslinks_broken,stage\n";
@@ -284,7 +272,7 @@ pub(crate) fn bond_axial_forces(t: &TensileTest) -> Vec<(usize, usize, Option<f6
 
 /// Energy components against strain (the seed's Fig. 3, below).
 pub fn energy_plot(t: &TensileTest) -> String {
-    let col = |f: &dyn Fn(&crate::run::Sample) -> f64| -> Vec<(f64, f64)> {
+    let col = |f: &dyn Fn(&crate::records::Sample) -> f64| -> Vec<(f64, f64)> {
         t.state.samples.iter().map(|s| (s.strain_percent, f(s))).collect()
     };
     let w = col(&|s| s.external_work_ev);

@@ -10,7 +10,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::assembly::build;
 use crate::config::{RunConfig, Stagger, VdwChoice};
-use crate::run::{nn, RunError};
+use crate::error::RunError;
+use crate::run::nn;
 
 /// Force–displacement record of one pull-out, in report units.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]

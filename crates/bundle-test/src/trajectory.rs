@@ -12,9 +12,10 @@ use dem_contacts::crosslink;
 use dem_core::vtk::PolyData;
 use dem_core::{BondSet, Vec3};
 
-use crate::config::RunConfig;
-use crate::output::{append, bond_axial_forces, write};
-use crate::run::{nn, Observer, RunError, TensileTest};
+use crate::error::RunError;
+use crate::folder::{append, write};
+use crate::output::bond_axial_forces;
+use crate::run::{nn, Observer, TensileTest};
 
 /// Writes the frames of a run into `vtk/` of its output folder.
 pub struct Trajectory {
@@ -97,79 +98,11 @@ fn time_ps(t: &TensileTest) -> f64 {
 
 /// Strain of the last sample, % (0 before loading).
 fn strain_percent(t: &TensileTest) -> f64 {
-    if t.loading() || t.state.stage == crate::run::Stage::Done {
+    if t.loading() || t.state.stage == crate::records::Stage::Done {
         t.state.samples.last().map_or(0.0, |s| s.strain_percent)
     } else {
         0.0
     }
-}
-
-/// Bytes one frame takes per element, measured on the small bundle: the
-/// two VTK files (330) and the LAMMPS dump's frame (130), rounded up.
-const FRAME_BYTES_PER_ELEMENT: u64 = 460;
-
-/// Most frames a run may write (4 files each): more than a viewer plays
-/// through usefully, and a bound on the files a typo can create.
-pub const MAX_FRAMES: u64 = 2_000;
-
-/// Refuses, before the run, frames (`cfg.frames_estimate()` of `elements`
-/// each) that would fill the disk holding `dir` or be more than
-/// [`MAX_FRAMES`], naming the estimate and the least `protocol.vtk_every_ps`
-/// that fits.
-pub fn check_frame_disk_use(cfg: &RunConfig, elements: usize, dir: &Path) -> Result<(), RunError> {
-    let frames = cfg.frames_estimate();
-    let bytes = frames.saturating_mul(elements as u64).saturating_mul(FRAME_BYTES_PER_ELEMENT);
-    // The folder may not exist yet: its nearest existing parent's disk.
-    let free = dir.ancestors().find(|a| a.is_dir()).and_then(dem_core::io::free_bytes);
-    let fits_disk = free.is_none_or(|f| bytes < f);
-    if frames <= MAX_FRAMES && fits_disk {
-        return Ok(());
-    }
-    let most = free.map_or(MAX_FRAMES, |f| (f / (elements as u64 * FRAME_BYTES_PER_ELEMENT).max(1)).min(MAX_FRAMES));
-    // Whole steps, printed without the binary's rounding noise.
-    let every_ps = 1e-3 * cfg.protocol.dt_fs * (cfg.estimated_steps() as f64 / most.max(1) as f64).ceil();
-    let every_ps = (every_ps * 1e6).round() / 1e6;
-    Err(RunError::Input(format!(
-        "protocol.vtk_every_ps = {} ps writes about {frames} frames, {:.2} GB{}; allowed at most {MAX_FRAMES} frames that fit on the disk: vtk_every_ps ≥ {} ps, or 0 for the final frame only",
-        dem_core::limits::number(cfg.protocol.vtk_every_ps),
-        bytes as f64 / 1e9,
-        free.map_or(String::new(), |f| format!(" ({:.2} GB free in {})", f as f64 / 1e9, dir.display())),
-        dem_core::limits::number(every_ps)
-    )))
-}
-
-/// Removes what an earlier run left in `dir` that a new run would not
-/// overwrite: its trajectory frames (a `.pvd` lists every frame in `vtk/`),
-/// its dump, its checkpoint and its summary. Refuses first a `vtk` entry
-/// that is a link or not a folder: frames would go, and earlier frames be
-/// deleted, elsewhere.
-pub fn remove_previous_run(dir: &Path) -> Result<(), RunError> {
-    let vtk = dir.join("vtk");
-    dem_core::io::check_folder_or_absent(&vtk).map_err(|e| {
-        RunError::Input(format!(
-            "{}: {e} (a link refused for the frames; remove it, or choose another --out)",
-            vtk.display()
-        ))
-    })?;
-    let gone = |p: &Path| match std::fs::remove_file(p) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-            Err(RunError::Io { path: p.display().to_string(), source: e })
-        }
-        _ => Ok(()),
-    };
-    for name in ["dump.lammpstrj", "checkpoint.bin", "summary.json"] {
-        gone(&dir.join(name))?;
-    }
-    let Ok(entries) = std::fs::read_dir(&vtk) else { return Ok(()) };
-    for e in entries.flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        let frame = (name.starts_with("elements") || name.starts_with("chains"))
-            && (name.ends_with(".vtp") || name.ends_with(".pvd"));
-        if frame {
-            gone(&e.path())?;
-        }
-    }
-    Ok(())
 }
 
 /// The `.pvd` collection of every `KIND_STEP.vtp` frame in `vtk`, by step.

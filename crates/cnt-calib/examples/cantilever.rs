@@ -6,7 +6,7 @@
 //! continuous beam by 1/(4n²) = 0.06 % at n = 20).
 use cnt_calib::model::{bond_chain, straight_tube};
 use cnt_calib::ModelParams;
-use dem_contacts::adapters::ModeSlots;
+use dem_contacts::ModeSlots;
 use dem_core::units::GPA_IN_EV_PER_A3;
 use dem_core::{statics, BondList, Dof, Elements, Simulation, StepParams, Vec3};
 

@@ -7,7 +7,7 @@
 //! `cargo run --release -p cnt-calib --example random_tubes -- [FOLDER]`
 use cnt_calib::model::{bond_chain, straight_tube};
 use cnt_calib::{ModelParams, VdwSet};
-use dem_contacts::{adapters::ModeSlots, different_groups};
+use dem_contacts::{different_groups, ModeSlots};
 use dem_core::{vtk, BondList, Elements, Simulation, Vec3};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

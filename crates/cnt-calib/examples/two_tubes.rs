@@ -6,7 +6,7 @@
 use cnt_calib::model::{bond_chain, straight_tube};
 use cnt_calib::report::tube_tube_equilibrium;
 use cnt_calib::{ModelParams, VdwSet};
-use dem_contacts::{adapters::ModeSlots, different_groups};
+use dem_contacts::{different_groups, ModeSlots};
 use dem_core::{statics, BondList, Elements, Simulation, Vec3};
 
 const N: usize = 12;

@@ -4,8 +4,8 @@
 //! simulation; the functions fill the parts a [`dem_core::Simulation`] is
 //! made of.
 
-use dem_contacts::adapters::{ModeSlots, ParallelBondLaw};
 use dem_contacts::{AnisoVdwLaw, PairFilter, ParallelBondState, VdwDashpotLaw, VdwLaw, ViscousParams};
+use dem_contacts::{ModeSlots, ParallelBondLaw};
 use dem_core::{BondList, ElementInit, Elements, Quat, RotationScheme, StepParams, Vec3};
 use serde::{Deserialize, Serialize};
 

@@ -18,6 +18,7 @@
 //! i's frame, so i takes it.
 
 use dem_core::{BodyState, PairForces, Vec3};
+use dem_core::{BondLaw, Elements, Energies, PairOut};
 use serde::{Deserialize, Serialize};
 
 /// Cross-link parameters.
@@ -125,4 +126,22 @@ pub fn crosslink(p: &CrosslinkParams, s: &CrosslinkState, a: &BodyState, b: &Bod
     let g = a.orient * (ds * ks + s.normal_i * normal_force); // ∂U/∂x_j, world
     let forces = PairForces { force_i: g, force_j: -g, torque_i: (gap_w + ri).cross(&g), torque_j: -rj.cross(&g) };
     CrosslinkOut { forces, energy, shear_force, normal_force, broken }
+}
+
+/// Cross-link as a bond-list law.
+#[derive(Clone, Debug)]
+pub struct CrosslinkLaw {
+    /// Parameters.
+    pub params: CrosslinkParams,
+    /// Ledger slot.
+    pub slot: usize,
+}
+
+impl BondLaw for CrosslinkLaw {
+    type State = CrosslinkState;
+    fn eval(&self, el: &Elements, i: usize, j: usize, st: &CrosslinkState, e: &mut Energies) -> (PairOut, bool) {
+        let o = crosslink(&self.params, st, &el.state(i), &el.state(j));
+        e[self.slot] += o.energy;
+        (PairOut { cons: o.forces, ..PairOut::ZERO }, o.broken)
+    }
 }

@@ -7,6 +7,7 @@
 //!   U = ½ k (r₀ − r)²  for r < r₀,  0 otherwise.
 
 use dem_core::{BodyState, PairForces};
+use dem_core::{BondLaw, Elements, Energies, PairOut};
 use serde::{Deserialize, Serialize};
 
 /// End-contact parameters.
@@ -35,4 +36,22 @@ pub fn end_contact(p: &EndContactParams, a: &BodyState, b: &BodyState) -> (PairF
     let s = p.rest_a - l;
     let f = r / l * (p.k_ev_per_a2 * s); // on j, outward
     (PairForces { force_i: -f, force_j: f, ..PairForces::ZERO }, 0.5 * p.k_ev_per_a2 * s * s)
+}
+
+/// End contact as a bond-list law (the state is unused).
+#[derive(Clone, Debug)]
+pub struct EndContactLaw {
+    /// Parameters.
+    pub params: EndContactParams,
+    /// Ledger slot.
+    pub slot: usize,
+}
+
+impl BondLaw for EndContactLaw {
+    type State = ();
+    fn eval(&self, el: &Elements, i: usize, j: usize, _: &(), e: &mut Energies) -> (PairOut, bool) {
+        let (f, u) = end_contact(&self.params, &el.state(i), &el.state(j));
+        e[self.slot] += u;
+        (PairOut { cons: f, ..PairOut::ZERO }, false)
+    }
 }

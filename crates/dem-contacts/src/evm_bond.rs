@@ -17,8 +17,10 @@
 use dem_core::{BodyState, PairForces, Quat, Vec3};
 use serde::{Deserialize, Serialize};
 
+use crate::parallel_bond::ModeSlots;
 use crate::parallel_bond::{BondEnergy, BondSection};
 use crate::units::GPA_IN_EV_PER_A3;
+use dem_core::{BondLaw, Elements, Energies, PairOut};
 
 /// EVM stiffness constants.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -101,4 +103,22 @@ pub fn evm_bond(p: &EvmParams, st: &EvmState, a: &BodyState, b: &BodyState) -> (
     let ti = -d.cross(&ni[0]) * (0.5 * p.b2_ev) + m_tb;
     let tj = d.cross(&nj[0]) * (0.5 * p.b2_ev) - m_tb;
     (PairForces { force_i: fi, force_j: -fi, torque_i: ti, torque_j: tj }, energy)
+}
+
+/// EVM bond as a bond-list law.
+#[derive(Clone, Debug)]
+pub struct EvmBondLaw {
+    /// Parameters.
+    pub params: EvmParams,
+    /// Ledger slots.
+    pub slots: ModeSlots,
+}
+
+impl BondLaw for EvmBondLaw {
+    type State = EvmState;
+    fn eval(&self, el: &Elements, i: usize, j: usize, st: &EvmState, e: &mut Energies) -> (PairOut, bool) {
+        let (f, en) = evm_bond(&self.params, st, &el.state(i), &el.state(j));
+        self.slots.book(&en, e);
+        (PairOut { cons: f, ..PairOut::ZERO }, false)
+    }
 }

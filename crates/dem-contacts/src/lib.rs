@@ -13,10 +13,11 @@
 //! * [`end_contact`](mod@end_contact): compression-only contact of abutting tube ends;
 //! * [`vdw_pair`](mod@vdw_pair): a vdW law plus the dashpot as one pair law, for the pairs a filter admits.
 //!
-//! [`adapters`] wraps the bond laws as [`dem_core::BondLaw`]s.
+//! Each bond law's file also holds it as a [`dem_core::BondLaw`] (`ParallelBondLaw`,
+//! `EvmBondLaw`, `CrosslinkLaw`, `EndContactLaw`), writing its energy into the
+//! ledger slots it was given.
 //! Units: Å, eV, fs, rad; stresses eV/Å³ unless named `_gpa`.
 
-pub mod adapters;
 pub mod crosslink;
 pub mod end_contact;
 pub mod evm_bond;
@@ -30,11 +31,12 @@ pub mod viscous;
 
 pub use dem_core::units;
 
-pub use crosslink::{crosslink, CrosslinkOut, CrosslinkParams, CrosslinkState};
-pub use end_contact::{end_contact, EndContactParams};
-pub use evm_bond::{evm_bond, EvmParams, EvmState};
+pub use crosslink::{crosslink, CrosslinkLaw, CrosslinkOut, CrosslinkParams, CrosslinkState};
+pub use end_contact::{end_contact, EndContactLaw, EndContactParams};
+pub use evm_bond::{evm_bond, EvmBondLaw, EvmParams, EvmState};
 pub use parallel_bond::{
-    parallel_bond, BondEnergy, BondSection, BondStrength, ParallelBondOut, ParallelBondParams, ParallelBondState,
+    parallel_bond, BondEnergy, BondSection, BondStrength, ModeSlots, ParallelBondLaw, ParallelBondOut,
+    ParallelBondParams, ParallelBondState,
 };
 pub use vdw_aniso::{vdw_aniso, AnisoVdwLaw, AnisoVdwParams};
 pub use vdw_iso::{vdw_iso, IsoVdwParams};

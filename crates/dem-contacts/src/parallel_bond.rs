@@ -20,8 +20,10 @@ use dem_core::simd::{cross, qmul};
 use dem_core::{BodyState, PairForces, Quat, Vec3};
 use serde::{Deserialize, Serialize};
 
+use crate::simd::{self, Isa};
 use crate::so3;
 use crate::units::GPA_IN_EV_PER_A3;
+use dem_core::{BondLaw, Elements, Energies, PairOut};
 
 /// Cross-section of the bond (the CNT wall annulus by default).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -375,4 +377,97 @@ pub fn parallel_bond_lanes<const W: usize>(p: &ParallelBondParams, x: &BondLanes
         }
     }
     series.then_some(o)
+}
+
+// The law as a bond list's law.
+/// Ledger slots for a bond's four modes (may all be the same slot).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ModeSlots {
+    /// Slot of the stretch energy.
+    pub stretch: usize,
+    /// Slot of the shear energy.
+    pub shear: usize,
+    /// Slot of the bending energy.
+    pub bend: usize,
+    /// Slot of the twist energy.
+    pub twist: usize,
+}
+
+impl ModeSlots {
+    /// All modes into one slot.
+    pub fn all(slot: usize) -> Self {
+        Self { stretch: slot, shear: slot, bend: slot, twist: slot }
+    }
+}
+
+impl ModeSlots {
+    /// Adds a bond's energy by mode (eV) into these ledger slots.
+    #[inline]
+    pub fn book(&self, en: &BondEnergy, e: &mut Energies) {
+        e[self.stretch] += en.stretch;
+        e[self.shear] += en.shear;
+        e[self.bend] += en.bend;
+        e[self.twist] += en.twist;
+    }
+}
+
+/// Parallel bond as a bond-list law.
+#[derive(Clone, Debug)]
+pub struct ParallelBondLaw {
+    /// Parameters.
+    pub params: ParallelBondParams,
+    /// Ledger slots.
+    pub slots: ModeSlots,
+}
+
+impl BondLaw for ParallelBondLaw {
+    type State = ParallelBondState;
+    fn eval(&self, el: &Elements, i: usize, j: usize, st: &ParallelBondState, e: &mut Energies) -> (PairOut, bool) {
+        let o = parallel_bond(&self.params, st, &el.state(i), &el.state(j));
+        self.slots.book(&o.energy, e);
+        (PairOut { cons: o.forces, ..PairOut::ZERO }, o.broken)
+    }
+
+    fn eval_many(
+        &self,
+        el: &Elements,
+        pairs: &[(u32, u32)],
+        states: &[ParallelBondState],
+        e: &mut [Energies],
+        out: &mut [(PairOut, bool)],
+    ) {
+        // Groups of BOND_LANES through the multi-lane kernel; a short last
+        // group repeats its final bond and drops the copy. A group with a
+        // rotation beyond the kernel's range is evaluated bond by bond.
+        let isa = Isa::detect();
+        let n = pairs.len();
+        for g0 in (0..n).step_by(BOND_LANES) {
+            let mut x = BondLanes::<BOND_LANES>::default();
+            for k in 0..BOND_LANES {
+                let b = (g0 + k).min(n - 1);
+                let (i, j) = (pairs[b].0 as usize, pairs[b].1 as usize);
+                x.set(k, &states[b], &el.pos[i], &el.orient[i], &el.pos[j], &el.orient[j]);
+            }
+            let lanes = simd::run(
+                isa,
+                #[inline(always)]
+                || parallel_bond_lanes(&self.params, &x),
+            );
+            for k in 0..BOND_LANES.min(n - g0) {
+                let b = g0 + k;
+                out[b] = match &lanes {
+                    Some(l) => {
+                        self.slots.book(&l.energy(k), &mut e[b]);
+                        (PairOut { cons: l.forces(k), ..PairOut::ZERO }, l.broken[k])
+                    }
+                    None => {
+                        let (i, j) = (pairs[b].0 as usize, pairs[b].1 as usize);
+                        let o = parallel_bond(&self.params, &states[b], &el.state(i), &el.state(j));
+                        self.slots.book(&o.energy, &mut e[b]);
+                        (PairOut { cons: o.forces, ..PairOut::ZERO }, o.broken)
+                    }
+                };
+            }
+        }
+    }
 }

@@ -1,0 +1,250 @@
+//! A test's output folder: preparing it (refusing what cannot take the
+//! run, locking it, clearing an earlier run's frames), the files written
+//! into it, checkpoints and the resume from them, which refuses a
+//! checkpoint of another run.
+
+use std::path::Path;
+
+use cnt_calib::ModelParams;
+use serde::{Deserialize, Serialize};
+
+use crate::config::RunConfig;
+use crate::error::RunError;
+use crate::records::ProtocolState;
+use crate::run::TensileTest;
+
+/// What a checkpoint stores besides the simulation: the run's identity and
+/// its protocol state.
+#[derive(Serialize, Deserialize)]
+struct CheckpointUser {
+    config_toml: String,
+    params_toml: String,
+    state: ProtocolState,
+}
+
+/// The dotted keys whose values differ between two TOML texts.
+fn changed_keys(a: &str, b: &str) -> String {
+    fn flat(v: &toml::Value, key: &str, out: &mut Vec<(String, String)>) {
+        match v {
+            toml::Value::Table(t) => {
+                for (k, x) in t {
+                    flat(x, &if key.is_empty() { k.clone() } else { format!("{key}.{k}") }, out);
+                }
+            }
+            other => out.push((key.to_string(), other.to_string())),
+        }
+    }
+    let parse = |t: &str| {
+        let mut out = Vec::new();
+        if let Ok(v) = t.parse::<toml::Value>() {
+            flat(&v, "", &mut out);
+        }
+        out
+    };
+    let (x, y) = (parse(a), parse(b));
+    let mut keys: Vec<String> = x.iter().filter(|kv| !y.contains(kv)).map(|(k, _)| k.clone()).collect();
+    keys.extend(y.iter().filter(|kv| !x.contains(kv)).map(|(k, _)| k.clone()));
+    keys.sort();
+    keys.dedup();
+    if keys.is_empty() {
+        "the text (formatting)".into()
+    } else {
+        keys.join(", ")
+    }
+}
+
+/// The exclusive lock of an output folder; a folder another run holds is
+/// bad input (exit 2), named with the reason.
+fn lock(dir: &Path) -> Result<dem_core::io::FolderLock, RunError> {
+    dem_core::io::lock_folder(dir).map_err(|e| match e.kind() {
+        std::io::ErrorKind::WouldBlock => RunError::Input(format!("{}: {e}", dir.display())),
+        _ => RunError::Io { path: dir.join(dem_core::io::LOCK_FILE).display().to_string(), source: e },
+    })
+}
+
+impl TensileTest {
+    /// Writes checkpoints and results to `dir` (created, and locked against
+    /// any other run for as long as this test lives; config and params saved
+    /// there; temporary files an interrupted write left are removed).
+    pub fn with_output(self, dir: &Path) -> Result<Self, RunError> {
+        // Nothing has run yet: a folder that cannot take the run is bad
+        // input (exit 2), named with its reason.
+        self.prepare_output(dir).map_err(|e| match e {
+            RunError::Io { path, source } => RunError::Input(format!("--out: {path}: {source}")),
+            other => other,
+        })
+    }
+
+    fn prepare_output(mut self, dir: &Path) -> Result<Self, RunError> {
+        if dir.as_os_str().is_empty() {
+            return Err(RunError::Input("the output folder is empty; give a folder".into()));
+        }
+        check_frame_disk_use(&self.cfg, self.bundle.sim.elements.len(), dir)?;
+        dem_core::io::create_dir_no_link(dir)
+            .map_err(|source| RunError::Io { path: dir.display().to_string(), source })?;
+        self.lock = Some(lock(dir)?);
+        dem_core::io::remove_stale_temporaries(dir);
+        remove_previous_run(dir)?;
+        let w = |name: &str, text: String| {
+            let p = dir.join(name);
+            dem_core::io::atomic_write(&p, text.as_bytes())
+                .map_err(|source| RunError::Io { path: p.display().to_string(), source })
+        };
+        w("config.toml", toml::to_string_pretty(&self.cfg).expect("config serialises"))?;
+        w("params.toml", self.params.to_toml())?;
+        self.out_dir = Some(dir.to_path_buf());
+        Ok(self)
+    }
+
+    /// Continues the interrupted run in `dir` from its checkpoint. Refuses
+    /// a checkpoint of another run: the configuration and parameters it was
+    /// computed with must be the folder's, and the error names what differs.
+    pub fn resume(dir: &Path) -> Result<Self, RunError> {
+        Self::resume_as(dir, true)
+    }
+
+    /// [`TensileTest::resume`] for one rank of an MPI run: the `lead`
+    /// (rank 0) takes the folder as its output; the others read it only.
+    pub fn resume_as(dir: &Path, lead: bool) -> Result<Self, RunError> {
+        let read = |name: &str| {
+            let p = dir.join(name);
+            std::fs::read_to_string(&p).map_err(|e| RunError::Input(format!("{}: {e}", p.display())))
+        };
+        let cfg = RunConfig::from_toml_over(&RunConfig::default(), &read("config.toml")?)?;
+        let params =
+            ModelParams::from_toml(&read("params.toml")?).map_err(|e| RunError::Input(format!("params.toml: {e}")))?;
+        if !dir.join("checkpoint.bin").exists() {
+            return Err(RunError::Input(format!(
+                "{}: no checkpoint.bin yet: the run stopped before its first checkpoint (protocol.checkpoint_every_ps = {} ps); start it again with the same `bundle-test tension` command and --force (the folder's config.toml and params.toml hold its settings)",
+                dir.display(),
+                dem_core::limits::number(cfg.protocol.checkpoint_every_ps),
+            )));
+        }
+        let mut t = Self::new(cfg, params)?;
+        // A checkpoint that does not load is bad input, like a bad file.
+        let user =
+            t.bundle.sim.load_checkpoint(&dir.join("checkpoint.bin")).map_err(|e| RunError::Input(e.to_string()))?;
+        let (saved, _): (CheckpointUser, usize) = bincode::serde::decode_from_slice(&user, bincode::config::standard())
+            .map_err(|e| RunError::Input(format!("checkpoint protocol state: {e}")))?;
+        let here = t.identity();
+        for (file, then, now) in
+            [("config.toml", &saved.config_toml, &here.0), ("params.toml", &saved.params_toml, &here.1)]
+        {
+            if then != now {
+                return Err(RunError::Input(format!(
+                    "{}: the checkpoint was computed with another {file}; changed: {} (restore the file, or start a new run)",
+                    dir.display(),
+                    changed_keys(then, now)
+                )));
+            }
+        }
+        t.state = saved.state;
+        if lead {
+            t.lock = Some(lock(dir)?);
+            dem_core::io::remove_stale_temporaries(dir);
+            dem_core::io::remove_stale_temporaries(&dir.join("vtk"));
+            t.out_dir = Some(dir.to_path_buf());
+        }
+        Ok(t)
+    }
+
+    /// The resolved configuration and parameters as TOML: what identifies a run.
+    fn identity(&self) -> (String, String) {
+        (toml::to_string_pretty(&self.cfg).expect("a validated config serialises"), self.params.to_toml())
+    }
+
+    /// Saves a checkpoint (if an output folder is set), with the run's identity.
+    pub fn checkpoint(&self) -> Result<(), RunError> {
+        let Some(dir) = &self.out_dir else { return Ok(()) };
+        let (config_toml, params_toml) = self.identity();
+        let user = CheckpointUser { config_toml, params_toml, state: self.state.clone() };
+        let bytes = bincode::serde::encode_to_vec(&user, bincode::config::standard())
+            .map_err(|e| RunError::Input(format!("encoding protocol state: {e}")))?;
+        self.bundle.sim.save_checkpoint(&dir.join("checkpoint.bin"), &bytes)?;
+        Ok(())
+    }
+}
+
+pub(crate) fn write_in(dir: &Path, name: &str, text: &str) -> Result<(), RunError> {
+    write(&dir.join(name), text)
+}
+
+/// Writes `path` atomically.
+pub(crate) fn write(path: &Path, text: &str) -> Result<(), RunError> {
+    dem_core::io::atomic_write(path, text.as_bytes())
+        .map_err(|source| RunError::Io { path: path.display().to_string(), source })
+}
+
+/// Appends `text` to `path` in one write (creating it).
+pub(crate) fn append(path: &Path, text: &str) -> Result<(), RunError> {
+    dem_core::io::append(path, text.as_bytes())
+        .map_err(|source| RunError::Io { path: path.display().to_string(), source })
+}
+
+/// Bytes one frame takes per element, measured on the small bundle: the
+/// two VTK files (330) and the LAMMPS dump's frame (130), rounded up.
+const FRAME_BYTES_PER_ELEMENT: u64 = 460;
+
+/// Most frames a run may write (4 files each): more than a viewer plays
+/// through usefully, and a bound on the files a typo can create.
+pub const MAX_FRAMES: u64 = 2_000;
+
+/// Refuses, before the run, frames (`cfg.frames_estimate()` of `elements`
+/// each) that would fill the disk holding `dir` or be more than
+/// [`MAX_FRAMES`], naming the estimate and the least `protocol.vtk_every_ps`
+/// that fits.
+pub fn check_frame_disk_use(cfg: &RunConfig, elements: usize, dir: &Path) -> Result<(), RunError> {
+    let frames = cfg.frames_estimate();
+    let bytes = frames.saturating_mul(elements as u64).saturating_mul(FRAME_BYTES_PER_ELEMENT);
+    // The folder may not exist yet: its nearest existing parent's disk.
+    let free = dir.ancestors().find(|a| a.is_dir()).and_then(dem_core::io::free_bytes);
+    let fits_disk = free.is_none_or(|f| bytes < f);
+    if frames <= MAX_FRAMES && fits_disk {
+        return Ok(());
+    }
+    let most = free.map_or(MAX_FRAMES, |f| (f / (elements as u64 * FRAME_BYTES_PER_ELEMENT).max(1)).min(MAX_FRAMES));
+    // Whole steps, printed without the binary's rounding noise.
+    let every_ps = 1e-3 * cfg.protocol.dt_fs * (cfg.estimated_steps() as f64 / most.max(1) as f64).ceil();
+    let every_ps = (every_ps * 1e6).round() / 1e6;
+    Err(RunError::Input(format!(
+        "protocol.vtk_every_ps = {} ps writes about {frames} frames, {:.2} GB{}; allowed at most {MAX_FRAMES} frames that fit on the disk: vtk_every_ps ≥ {} ps, or 0 for the final frame only",
+        dem_core::limits::number(cfg.protocol.vtk_every_ps),
+        bytes as f64 / 1e9,
+        free.map_or(String::new(), |f| format!(" ({:.2} GB free in {})", f as f64 / 1e9, dir.display())),
+        dem_core::limits::number(every_ps)
+    )))
+}
+
+/// Removes what an earlier run left in `dir` that a new run would not
+/// overwrite: its trajectory frames (a `.pvd` lists every frame in `vtk/`),
+/// its dump, its checkpoint and its summary. Refuses first a `vtk` entry
+/// that is a link or not a folder: frames would go, and earlier frames be
+/// deleted, elsewhere.
+pub fn remove_previous_run(dir: &Path) -> Result<(), RunError> {
+    let vtk = dir.join("vtk");
+    dem_core::io::check_folder_or_absent(&vtk).map_err(|e| {
+        RunError::Input(format!(
+            "{}: {e} (a link refused for the frames; remove it, or choose another --out)",
+            vtk.display()
+        ))
+    })?;
+    let gone = |p: &Path| match std::fs::remove_file(p) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            Err(RunError::Io { path: p.display().to_string(), source: e })
+        }
+        _ => Ok(()),
+    };
+    for name in ["dump.lammpstrj", "checkpoint.bin", "summary.json"] {
+        gone(&dir.join(name))?;
+    }
+    let Ok(entries) = std::fs::read_dir(&vtk) else { return Ok(()) };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let frame = (name.starts_with("elements") || name.starts_with("chains"))
+            && (name.ends_with(".vtp") || name.ends_with(".pvd"));
+        if frame {
+            gone(&e.path())?;
+        }
+    }
+    Ok(())
+}
