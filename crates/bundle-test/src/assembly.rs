@@ -14,6 +14,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::config::{choice_name, BondChoice, ConfigError, LinkBasis, LinkProfile, RunConfig, Stagger};
+use crate::specimen::{Chain, Counts, Specimen};
 
 /// Ledger slot names.
 pub mod slot {
@@ -574,4 +575,112 @@ pub fn crosslink_params(cfg: &RunConfig, params: &ModelParams) -> CrosslinkParam
         k_normal_ev_per_a2: f * base.k_normal_ev_per_a2,
         ..base
     }
+}
+
+/// The bundle as a [`Specimen`]: the layout and bond lists of [`build`],
+/// without the simulation (the protocol owns that).
+pub struct BundleSpecimen {
+    /// Geometry and counts.
+    pub layout: Layout,
+    /// The bond lists.
+    pub sets: Sets,
+    /// Row spacing, Å (the slip vector's neighbourhood is 1.25 of it).
+    pub spacing_a: f64,
+}
+
+impl Specimen for BundleSpecimen {
+    fn grips(&self) -> [&[usize]; 2] {
+        [&self.layout.grip_left, &self.layout.grip_right]
+    }
+
+    fn probes(&self) -> Vec<usize> {
+        self.layout.probes()
+    }
+
+    /// Mean over rows of (x_last − x_first) + T.
+    fn gauge_length_a(&self, pos: &[Vec3]) -> f64 {
+        let l = &self.layout;
+        let span: f64 = (0..l.rows).map(|r| pos[l.id(r, l.per_row - 1)].x - pos[l.id(r, 0)].x).sum();
+        span / l.rows as f64 + l.segment_length_a
+    }
+
+    fn nominal_length_a(&self) -> f64 {
+        self.layout.nominal_length_a
+    }
+
+    fn section_area_a2(&self) -> f64 {
+        self.layout.stress_area_a2
+    }
+
+    fn slip_range_a(&self) -> f64 {
+        1.25 * self.spacing_a
+    }
+
+    fn links(&self) -> Option<usize> {
+        Some(self.sets.links.into())
+    }
+
+    fn element_shape(&self) -> (f64, f64) {
+        (self.layout.segment_length_a, self.layout.radius_a)
+    }
+
+    fn labels(&self) -> Vec<(&'static str, Vec<i32>)> {
+        let l = &self.layout;
+        let n = l.tube_of.len();
+        vec![
+            ("tube", l.tube_of.iter().map(|&k| k as i32).collect()),
+            ("row", (0..n).map(|i| l.row_of(i) as i32).collect()),
+            ("index", l.index_of.iter().map(|&k| k as i32).collect()),
+        ]
+    }
+
+    /// Every intra-tube bond (axial force; 0 for EVM bonds), intact link
+    /// (shear force) and broken link (0).
+    fn chains(&self, sim: &Simulation) -> Vec<Chain> {
+        let el = &sim.elements;
+        let chain = |i: usize, j: usize, force_ev_per_a: f64, kind: i32| Chain { i, j, force_ev_per_a, kind };
+        let mut out: Vec<Chain> = bond_axial_forces(sim, self.sets.bonds)
+            .into_iter()
+            .map(|(i, j, f)| chain(i, j, f.unwrap_or(0.0), 0))
+            .collect();
+        let links = sim.bonds(self.sets.links);
+        for (&(i, j), st) in links.pairs().iter().zip(links.states()) {
+            let o = dem_contacts::crosslink(&links.law.params, st, &el.state(i as usize), &el.state(j as usize));
+            out.push(chain(i as usize, j as usize, o.shear_force, 1));
+        }
+        out.extend(links.broken().iter().map(|x| chain(x.i as usize, x.j as usize, 0.0, 2)));
+        out
+    }
+
+    fn counts(&self) -> Counts {
+        Counts { tubes: self.layout.tubes, crosslinks: self.layout.crosslinks, link_sites: self.layout.n_face_to_face }
+    }
+
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
+}
+
+/// Intra-tube bonds with their axial force (eV/Å, tension > 0: the pull on i
+/// along i's axis); `None` for bond models without that evaluation here (EVM).
+pub fn bond_axial_forces(sim: &Simulation, bonds: TubeBonds) -> Vec<(usize, usize, Option<f64>)> {
+    let el = &sim.elements;
+    let mut out = Vec::new();
+    match bonds {
+        TubeBonds::Parallel { normal, weakened } => {
+            for list in [sim.bonds(normal), sim.bonds(weakened)] {
+                for (&(i, j), st) in list.pairs().iter().zip(list.states()) {
+                    let (i, j) = (i as usize, j as usize);
+                    let o = dem_contacts::parallel_bond(&list.law.params, st, &el.state(i), &el.state(j));
+                    out.push((i, j, Some(o.forces.force_i.dot(&(el.orient[i] * Vec3::x())))));
+                }
+            }
+        }
+        TubeBonds::Evm { normal, weakened } => {
+            for list in [sim.bond_set(normal), sim.bond_set(weakened)] {
+                out.extend(list.pairs().iter().map(|&(i, j)| (i as usize, j as usize, None)));
+            }
+        }
+    }
+    out
 }

@@ -79,7 +79,7 @@ impl TensileTest {
         if dir.as_os_str().is_empty() {
             return Err(RunError::Input("the output folder is empty; give a folder".into()));
         }
-        check_frame_disk_use(&self.cfg, self.bundle.sim.elements.len(), dir)?;
+        check_frame_disk_use(&self.cfg, self.sim.elements.len(), dir)?;
         dem_core::io::create_dir_no_link(dir)
             .map_err(|source| RunError::Io { path: dir.display().to_string(), source })?;
         self.lock = Some(lock(dir)?);
@@ -122,8 +122,7 @@ impl TensileTest {
         }
         let mut t = Self::new(cfg, params)?;
         // A checkpoint that does not load is bad input, like a bad file.
-        let user =
-            t.bundle.sim.load_checkpoint(&dir.join("checkpoint.bin")).map_err(|e| RunError::Input(e.to_string()))?;
+        let user = t.sim.load_checkpoint(&dir.join("checkpoint.bin")).map_err(|e| RunError::Input(e.to_string()))?;
         let (saved, _): (CheckpointUser, usize) = bincode::serde::decode_from_slice(&user, bincode::config::standard())
             .map_err(|e| RunError::Input(format!("checkpoint protocol state: {e}")))?;
         let here = t.identity();
@@ -160,7 +159,7 @@ impl TensileTest {
         let user = CheckpointUser { config_toml, params_toml, state: self.state.clone() };
         let bytes = bincode::serde::encode_to_vec(&user, bincode::config::standard())
             .map_err(|e| RunError::Input(format!("encoding protocol state: {e}")))?;
-        self.bundle.sim.save_checkpoint(&dir.join("checkpoint.bin"), &bytes)?;
+        self.sim.save_checkpoint(&dir.join("checkpoint.bin"), &bytes)?;
         Ok(())
     }
 }

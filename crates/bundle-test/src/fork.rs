@@ -131,7 +131,7 @@ impl ForkRecorder {
     /// `every` steps of loading (ramp and pull). Only from the first step,
     /// since the peak link force must cover every step.
     pub fn new(t: &TensileTest, every: u64) -> Result<Self, RunError> {
-        if t.bundle.sim.step != 0 || t.state.stage != Stage::Relax {
+        if t.sim.step != 0 || t.state.stage != Stage::Relax {
             return Err(RunError::Input("forks can only be recorded from the first step of a run".into()));
         }
         if every == 0 {
@@ -163,7 +163,7 @@ impl ForkRecorder {
     fn due(&self, t: &TensileTest, peak: f64) -> Result<Option<Fork>, RunError> {
         let s = &t.state;
         let before_loading = s.stage == Stage::Equilibrate && s.stage_step == t.cfg.protocol.steps().equilibrate;
-        if !(before_loading || (t.loading() && t.bundle.sim.step.is_multiple_of(self.every))) {
+        if !(before_loading || (t.loading() && t.sim.step.is_multiple_of(self.every))) {
             return Ok(None);
         }
         let user = bincode::serde::encode_to_vec(&t.state, bincode::config::standard())
@@ -171,11 +171,11 @@ impl ForkRecorder {
         Ok(Some(Fork {
             cfg: t.cfg.clone(),
             params: t.params.clone(),
-            step: t.bundle.sim.step,
+            step: t.sim.step,
             before_loading,
             peak_intact_link_shear_ev_per_a: peak,
-            links_broken: t.bundle.sim.bonds(t.bundle.sets.links).broken().len(),
-            image: t.bundle.sim.state_bytes(&user).map_err(RunError::Input)?,
+            links_broken: t.link_counts().1,
+            image: t.sim.state_bytes(&user).map_err(RunError::Input)?,
         }))
     }
 }
@@ -204,7 +204,7 @@ impl TensileTest {
     pub fn from_fork(cfg: RunConfig, params: ModelParams, fork: &Fork) -> Result<Self, RunError> {
         fork.admits(&cfg, &params).map_err(|why| RunError::Input(format!("cannot continue from the fork: {why}")))?;
         let mut t = Self::new(cfg, params)?;
-        let user = t.bundle.sim.restore_bytes(&fork.image).map_err(|e| RunError::Input(format!("fork image: {e}")))?;
+        let user = t.sim.restore_bytes(&fork.image).map_err(|e| RunError::Input(format!("fork image: {e}")))?;
         let (mut state, _): (ProtocolState, usize) =
             bincode::serde::decode_from_slice(&user, bincode::config::standard())
                 .map_err(|e| RunError::Input(format!("fork protocol state: {e}")))?;
@@ -217,8 +217,9 @@ impl TensileTest {
     /// Largest shear force of the intact cross-links in the current state,
     /// eV/Å, computed exactly as the law computes it in the step.
     pub(crate) fn intact_link_peak(&self) -> f64 {
-        let list = self.bundle.sim.bonds(self.bundle.sets.links);
-        let el = &self.bundle.sim.elements;
+        let Some(b) = self.bundle() else { return 0.0 };
+        let list = self.sim.bonds(b.sets.links);
+        let el = &self.sim.elements;
         list.pairs()
             .iter()
             .zip(list.states())

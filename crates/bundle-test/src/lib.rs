@@ -1,9 +1,13 @@
 //! # bundle-test
 //!
-//! The cross-linked CNT bundle tensile test of the seed paper (§III):
-//! [`assembly`] builds the bundle, [`run`] drives the protocol (relax,
-//! grip, equilibrate, ramp, pull) and records the observables, [`fork`]
-//! lets runs share the steps they have in common, [`output`] writes them.
+//! The cross-linked CNT bundle tensile test (§III of *Distinct element
+//! method for multiscale modeling of cross-linked carbon nanotube bundles:
+//! From soft to strong nanomaterials*, "the paper"): [`assembly`] builds
+//! the bundle, a [`specimen::Specimen`] says what the protocol reads of it,
+//! [`run`] drives the protocol (relax, grip, equilibrate, ramp, pull) and
+//! records the observables in [`records`], [`folder`] keeps the output
+//! folder, [`fork`] lets runs share the steps they have in common,
+//! [`output`] and [`trajectory`] write the results and frames.
 //! The `bundle-test` binary is the command-line front end.
 //!
 //! Units: Å, eV, fs inside; GPa, %, nN, K in reports.
@@ -22,6 +26,7 @@ pub mod pullout;
 pub mod ranks;
 pub mod records;
 pub mod run;
+pub mod specimen;
 pub mod svg;
 pub mod trajectory;
 

@@ -4,7 +4,7 @@ use dem_core::units::{EV_IN_J, MASS_UNIT_IN_KG};
 use dem_core::Vec3;
 use serde::{Deserialize, Serialize};
 
-/// CNT heat capacity used for the temperature rise, J/(kg K) (seed).
+/// CNT heat capacity used for the temperature rise, J/(kg K) (the paper).
 pub const CNT_HEAT_CAPACITY_J_PER_KG_K: f64 = 710.0;
 
 /// Lower end of the modulus window as a fraction of the peak strain.
@@ -57,7 +57,7 @@ pub fn temperature_rise_k(dissipated_ev: f64, mass: f64) -> f64 {
     dissipated_ev * EV_IN_J / (mass * MASS_UNIT_IN_KG * CNT_HEAT_CAPACITY_J_PER_KG_K)
 }
 
-/// Reference for the slip vector (seed eq. 1): each element's neighbours
+/// Reference for the slip vector (the paper's eq. 1): each element's neighbours
 /// and positions at the start of loading.
 #[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
 pub struct SlipReference {

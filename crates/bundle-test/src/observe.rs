@@ -28,7 +28,7 @@ impl Checkpoints {
 
 impl Observer for Checkpoints {
     fn after_step(&mut self, t: &TensileTest, last: bool) -> Result<(), RunError> {
-        if last || t.bundle.sim.step.is_multiple_of(self.every_steps) {
+        if last || t.sim.step.is_multiple_of(self.every_steps) {
             t.checkpoint()?;
         }
         Ok(())
@@ -64,18 +64,14 @@ impl Progress {
     pub fn log_file(t: &TensileTest) -> Result<Option<Self>, RunError> {
         let Some(dir) = t.out_dir() else { return Ok(None) };
         let path = dir.join("log.txt");
-        let start = if t.bundle.sim.step == 0 {
-            "new run".to_string()
-        } else {
-            format!("resumed at step {}", t.bundle.sim.step)
-        };
+        let start = if t.sim.step == 0 { "new run".to_string() } else { format!("resumed at step {}", t.sim.step) };
         let header = format!(
             "bundle-test {}\ncommand: {}\nmachine: {}\nthreads: {} per process, processes (MPI ranks): {}\nstarted: {} UTC, {start}\n",
             provenance::version_line(),
             provenance::command_line(),
             provenance::machine(),
             rayon::current_num_threads(),
-            t.bundle.sim.rank().1,
+            t.sim.rank().1,
             utc_now()
         );
         append(&path, &header)?;
@@ -86,7 +82,7 @@ impl Progress {
     /// total is the bound to the final strain, and the ETA says "≤"; past
     /// it, the stop rule's expected end, and the ETA says "~".
     fn line(&self, t: &TensileTest, last: bool) -> (f64, String) {
-        let step = t.bundle.sim.step;
+        let step = t.sim.step;
         let (total, estimated) = if last { (step, true) } else { t.expected_end_step() };
         let total = total.max(step).max(1);
         let rate = self.clock.filter(|c| step > c.1).map(|(t0, s0)| t0.elapsed().as_secs_f64() / (step - s0) as f64);
@@ -108,7 +104,7 @@ impl Progress {
 impl Observer for Progress {
     fn after_step(&mut self, t: &TensileTest, last: bool) -> Result<(), RunError> {
         if self.clock.is_none() {
-            self.clock = Some((Instant::now(), t.bundle.sim.step));
+            self.clock = Some((Instant::now(), t.sim.step));
         }
         let (frac, line) = self.line(t, last);
         let pct = (frac * 100.0) as i64;

@@ -5,11 +5,7 @@
 use std::fmt::Write;
 use std::path::Path;
 
-use dem_contacts::parallel_bond;
-
-use dem_core::BondSet;
-
-use crate::assembly::TubeBonds;
+use crate::assembly::bond_axial_forces;
 use crate::error::RunError;
 use crate::folder::{append, write_in};
 use crate::records::{RelaxSample, Sample, Summary};
@@ -214,22 +210,13 @@ pub fn write_results(t: &TensileTest, dir: &Path, summary: &Summary) -> Result<(
         write_in(dir, name, &curve_csv(t, f))?;
     }
     if let Some(slip) = t.slip() {
-        let el = &t.bundle.sim.elements;
-        let l = &t.bundle.layout;
-        let mut sl = String::from("element,tube,row,index,x_A,slip_x_A,slip_y_A,slip_z_A,slip_A\n");
+        let el = &t.sim.elements;
+        let labels = t.specimen.labels();
+        let names: String = labels.iter().map(|(name, _)| format!("{name},")).collect();
+        let mut sl = format!("element,{names}x_A,slip_x_A,slip_y_A,slip_z_A,slip_A\n");
         for (i, d) in slip.iter().enumerate() {
-            let _ = writeln!(
-                sl,
-                "{i},{},{},{},{:.4},{:.5},{:.5},{:.5},{:.5}",
-                l.tube_of[i],
-                l.row_of(i),
-                l.index_of[i],
-                el.pos[i].x,
-                d.x,
-                d.y,
-                d.z,
-                d.norm()
-            );
+            let values: String = labels.iter().map(|(_, v)| format!("{},", v[i])).collect();
+            let _ = writeln!(sl, "{i},{values}{:.4},{:.5},{:.5},{:.5},{:.5}", el.pos[i].x, d.x, d.y, d.z, d.norm());
         }
         write_in(dir, "slip.csv", &sl)?;
     }
@@ -245,32 +232,7 @@ pub fn write_results(t: &TensileTest, dir: &Path, summary: &Summary) -> Result<(
     Ok(())
 }
 
-/// Intra-tube bonds with their axial force (eV/Å, tension > 0: the pull on i
-/// along i's axis); `None` for bond models without that evaluation here (EVM).
-pub(crate) fn bond_axial_forces(t: &TensileTest) -> Vec<(usize, usize, Option<f64>)> {
-    let sim = &t.bundle.sim;
-    let el = &sim.elements;
-    let mut out = Vec::new();
-    match t.bundle.sets.bonds {
-        TubeBonds::Parallel { normal, weakened } => {
-            for list in [sim.bonds(normal), sim.bonds(weakened)] {
-                for (&(i, j), st) in list.pairs().iter().zip(list.states()) {
-                    let (i, j) = (i as usize, j as usize);
-                    let o = parallel_bond(&list.law.params, st, &el.state(i), &el.state(j));
-                    out.push((i, j, Some(o.forces.force_i.dot(&(el.orient[i] * dem_core::Vec3::x())))));
-                }
-            }
-        }
-        TubeBonds::Evm { normal, weakened } => {
-            for list in [sim.bonds(normal).pairs(), sim.bonds(weakened).pairs()] {
-                out.extend(list.iter().map(|&(i, j)| (i as usize, j as usize, None)));
-            }
-        }
-    }
-    out
-}
-
-/// Energy components against strain (the seed's Fig. 3, below).
+/// Energy components against strain (the paper's Fig. 3, below).
 pub fn energy_plot(t: &TensileTest) -> String {
     let col = |f: &dyn Fn(&crate::records::Sample) -> f64| -> Vec<(f64, f64)> {
         t.state.samples.iter().map(|s| (s.strain_percent, f(s))).collect()
@@ -298,11 +260,12 @@ pub fn energy_plot(t: &TensileTest) -> String {
 
 /// Slip-vector magnitude of every element as a picture: one strip per row,
 /// x along the bundle axis, colour from white (0) to dark red (max), with
-/// the maximum in the title (the seed's Fig. 3, above).
+/// the maximum in the title (the paper's Fig. 3, above). Empty for a
+/// specimen other than the bundle, or before loading.
 pub fn slip_map(t: &TensileTest) -> String {
-    let Some(slip) = t.slip() else { return String::new() };
-    let l = &t.bundle.layout;
-    let el = &t.bundle.sim.elements;
+    let (Some(slip), Some(b)) = (t.slip(), t.bundle()) else { return String::new() };
+    let l = &b.layout;
+    let el = &t.sim.elements;
     let max = slip.iter().map(|d| d.norm()).fold(1e-12, f64::max);
     let (w, rh, ml, mt) = (900.0, 10.0, 60.0, 40.0);
     let xmax = l.nominal_length_a;
@@ -382,20 +345,21 @@ fn colour_bar(s: &mut String, x: f64, y: f64, max_a: f64) {
     );
 }
 
-/// Force chains projected on the x–y plane (the seed's Fig. 2): bonds blue
+/// Force chains projected on the x–y plane (the paper's Fig. 2): bonds blue
 /// in tension and green in compression, width by force; intact cross-links
-/// grey, broken ones black.
+/// grey, broken ones black. Empty for a specimen other than the bundle.
 pub fn chains_projection(t: &TensileTest) -> String {
-    let sim = &t.bundle.sim;
+    let Some(b) = t.bundle() else { return String::new() };
+    let sim = &t.sim;
     let el = &sim.elements;
-    let l = &t.bundle.layout;
+    let l = &b.layout;
     let (w, h) = (1000.0, 300.0);
     let ymax = l.row_yz.iter().map(|p| p.0.abs()).fold(1.0, f64::max) + 10.0;
     let xmax = l.nominal_length_a * 1.05;
     let sx = |x: f64| 20.0 + x / xmax * (w - 40.0);
     let sy = |y: f64| h / 2.0 - 15.0 - y / ymax * (h / 2.0 - 55.0);
     let forces: Vec<(usize, usize, f64)> =
-        bond_axial_forces(t).into_iter().filter_map(|(i, j, f)| f.map(|f| (i, j, f))).collect();
+        bond_axial_forces(sim, b.sets.bonds).into_iter().filter_map(|(i, j, f)| f.map(|f| (i, j, f))).collect();
     let fmax = forces.iter().map(|f| f.2.abs()).fold(1e-12, f64::max);
     let mut s = String::new();
     s.push_str(&crate::svg::svg_open(w, h));
@@ -420,7 +384,7 @@ pub fn chains_projection(t: &TensileTest) -> String {
             0.3 + 3.0 * f.abs() / fmax
         );
     }
-    let links = sim.bond_set(t.bundle.sets.links);
+    let links = sim.bond_set(b.sets.links);
     for &(i, j) in links.pairs() {
         let m = 0.5 * (el.pos[i as usize] + el.pos[j as usize]);
         let _ = writeln!(s, r##"<circle cx="{:.1}" cy="{:.1}" r="1.2" fill="#999"/>"##, sx(m.x), sy(m.y));

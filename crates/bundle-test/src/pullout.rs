@@ -1,4 +1,4 @@
-//! Pulling the central tube through a 7-tube bundle (the seed's argument for
+//! Pulling the central tube through a 7-tube bundle (the paper's argument for
 //! the anisotropic law): the central tube is driven along its axis at a
 //! constant speed while the six outer tubes are held in x; the drag force
 //! against the displacement shows the isotropic law's stick-slip

@@ -1,4 +1,4 @@
-//! The loading protocol (seed §III) as a resumable state machine.
+//! The loading protocol (the paper's §III) as a resumable state machine.
 //!
 //! Relax (no grips) → grips' x fixed, equilibrate → ramp the grip speed
 //! linearly from 0 to v → pull at v until the final strain, or until the
@@ -11,15 +11,16 @@ use std::time::Instant;
 
 use cnt_calib::ModelParams;
 use dem_core::units::{ev_per_a3_to_gpa, ev_per_mass_unit_to_kj_per_kg, EV_PER_A_IN_NN};
-use dem_core::Dof;
+use dem_core::{Dof, Simulation};
 
-use crate::assembly::{build, slot, Bundle};
+use crate::assembly::{slot, BundleSpecimen};
 use crate::config::RunConfig;
 pub use crate::error::RunError;
 use crate::observables::{modulus, peak, peak_reached, temperature_rise_k, SlipReference};
 use crate::provenance;
 use crate::records::LoadStart;
 pub use crate::records::{ProtocolState, RelaxReport, RelaxSample, Sample, Stage, Summary};
+use crate::specimen::{build_specimen, Specimen};
 
 /// A change of the protocol's stage, made between steps.
 enum Transition {
@@ -51,8 +52,10 @@ pub struct TensileTest {
     pub cfg: RunConfig,
     /// Model parameters.
     pub params: ModelParams,
-    /// The bundle.
-    pub bundle: Bundle,
+    /// The simulation of the specimen.
+    pub sim: Simulation,
+    /// What the protocol and the outputs read of the specimen.
+    pub specimen: Box<dyn Specimen>,
     /// Protocol state.
     pub state: ProtocolState,
     pub(crate) out_dir: Option<PathBuf>,
@@ -79,20 +82,14 @@ pub trait Observer {
 }
 
 /// Mean x of a set of elements, Å.
-fn mean_x(b: &Bundle, ids: &[usize]) -> f64 {
-    ids.iter().map(|&i| b.sim.elements.pos[i].x).sum::<f64>() / ids.len() as f64
+fn mean_x(sim: &Simulation, ids: &[usize]) -> f64 {
+    ids.iter().map(|&i| sim.elements.pos[i].x).sum::<f64>() / ids.len() as f64
 }
 
-/// Mean over rows of (x_last − x_first) + T, Å.
-fn bundle_length(b: &Bundle) -> f64 {
-    let l = &b.layout;
-    let el = &b.sim.elements;
-    (0..l.rows).map(|r| el.pos[l.id(r, l.per_row - 1)].x - el.pos[l.id(r, 0)].x).sum::<f64>() / l.rows as f64
-        + l.segment_length_a
-}
-
-fn energies(b: &Bundle) -> [f64; 5] {
-    let l = &b.sim.ledger;
+/// The ledger's energies by the categories a sample reports, eV: tube
+/// strain (the four bond modes), cross-links, vdW, end contacts, kinetic.
+fn energies(sim: &Simulation) -> [f64; 5] {
+    let l = &sim.ledger;
     let strain = [slot::STRETCH, slot::SHEAR, slot::BEND, slot::TWIST].iter().map(|s| l.potential_of(s)).sum();
     [strain, l.potential_of(slot::CROSSLINK), l.potential_of(slot::VDW), l.potential_of(slot::END), l.kinetic()]
 }
@@ -100,11 +97,12 @@ fn energies(b: &Bundle) -> [f64; 5] {
 impl TensileTest {
     /// Assembles a new test.
     pub fn new(cfg: RunConfig, params: ModelParams) -> Result<Self, RunError> {
-        let bundle = build(&cfg, &params)?;
+        let (sim, specimen) = build_specimen(&cfg, &params)?;
         Ok(Self {
             cfg,
             params,
-            bundle,
+            sim,
+            specimen,
             state: ProtocolState {
                 stage: Stage::Relax,
                 stage_step: 0,
@@ -126,49 +124,63 @@ impl TensileTest {
     }
 
     fn set_grip_speed(&mut self, v: f64) {
-        let el = &mut self.bundle.sim.elements;
-        for &g in &self.bundle.layout.grip_left {
+        let el = &mut self.sim.elements;
+        let [left, right] = self.specimen.grips();
+        for &g in left {
             el.trans_dof[g][0] = Dof::Driven(-v);
         }
-        for &g in &self.bundle.layout.grip_right {
+        for &g in right {
             el.trans_dof[g][0] = Dof::Driven(v);
         }
     }
 
     fn begin_loading(&mut self) {
-        let b = &mut self.bundle;
-        b.sim.ledger.rebase();
-        let l = &b.layout;
+        self.sim.ledger.rebase();
+        let (sim, sp) = (&self.sim, &self.specimen);
+        let [left, right] = sp.grips();
         self.state.load = Some(LoadStart {
-            step: b.sim.step,
-            grip_left_x: mean_x(b, &l.grip_left),
-            grip_right_x: mean_x(b, &l.grip_right),
-            length_a: bundle_length(b),
-            energies: energies(b),
-            slip: SlipReference::new(&b.sim.elements.pos, 1.25 * self.cfg.bundle.spacing_a),
+            step: sim.step,
+            grip_left_x: mean_x(sim, left),
+            grip_right_x: mean_x(sim, right),
+            length_a: sp.gauge_length_a(&sim.elements.pos),
+            energies: energies(sim),
+            slip: SlipReference::new(&sim.elements.pos, sp.slip_range_a()),
         });
+    }
+
+    /// The specimen when it is the bundle, for outputs only the bundle has.
+    pub fn bundle(&self) -> Option<&BundleSpecimen> {
+        self.specimen.as_any().downcast_ref::<BundleSpecimen>()
+    }
+
+    /// Intact and broken links of the specimen (0 and 0 without links).
+    pub(crate) fn link_counts(&self) -> (usize, usize) {
+        self.specimen.links().map_or((0, 0), |k| {
+            let set = self.sim.bond_set(k);
+            (set.pairs().len(), set.broken().len())
+        })
     }
 
     /// The current sample.
     pub fn sample(&self) -> Sample {
-        let b = &self.bundle;
-        let l = &b.layout;
+        let sim = &self.sim;
+        let [left, right] = self.specimen.grips();
         let ld = self.state.load.as_ref().expect("sampling during loading");
-        let u = (mean_x(b, &l.grip_right) - ld.grip_right_x) + (ld.grip_left_x - mean_x(b, &l.grip_left));
-        let el = &b.sim.elements;
-        let fr: f64 = l.grip_right.iter().map(|&g| el.reaction_force[g].x).sum();
-        let fl: f64 = -l.grip_left.iter().map(|&g| el.reaction_force[g].x).sum::<f64>();
-        let e = energies(b);
-        let lg = &b.sim.ledger;
-        let links = b.sim.bond_set(b.sets.links);
+        let u = (mean_x(sim, right) - ld.grip_right_x) + (ld.grip_left_x - mean_x(sim, left));
+        let el = &sim.elements;
+        let fr: f64 = right.iter().map(|&g| el.reaction_force[g].x).sum();
+        let fl: f64 = -left.iter().map(|&g| el.reaction_force[g].x).sum::<f64>();
+        let e = energies(sim);
+        let lg = &sim.ledger;
+        let (links_intact, links_broken) = self.link_counts();
         Sample {
-            step: b.sim.step,
+            step: sim.step,
             strain_percent: 100.0 * u / ld.length_a,
-            stress_gpa: ev_per_a3_to_gpa(0.5 * (fr + fl) / l.stress_area_a2),
+            stress_gpa: ev_per_a3_to_gpa(0.5 * (fr + fl) / self.specimen.section_area_a2()),
             force_left_nn: nn(fl),
             force_right_nn: nn(fr),
-            links_intact: links.pairs().len(),
-            links_broken: links.broken().len(),
+            links_intact,
+            links_broken,
             tube_strain_ev: e[0] - ld.energies[0],
             crosslink_ev: e[1] - ld.energies[1],
             vdw_ev: e[2] - ld.energies[2],
@@ -187,13 +199,13 @@ impl TensileTest {
     /// Every rank must build the same test and call this; each then
     /// steps its own part, and all hold the same samples and summary.
     pub fn decompose(&mut self, comm: Box<dyn dem_core::domain::Comm>) {
-        let slabs = dem_core::domain::Slabs::balanced(&self.bundle.sim.elements.pos, 0, comm.size());
-        self.bundle.sim.decompose(comm, Box::new(slabs));
+        let slabs = dem_core::domain::Slabs::balanced(&self.sim.elements.pos, 0, comm.size());
+        self.sim.decompose(comm, Box::new(slabs));
     }
 
     /// Estimated total steps of the whole test.
     pub fn estimated_steps(&self) -> u64 {
-        self.cfg.protocol.total_steps(self.bundle.layout.nominal_length_a)
+        self.cfg.protocol.total_steps(self.specimen.nominal_length_a())
     }
 
     /// The step the test is expected to end at, from what it has shown so
@@ -228,7 +240,7 @@ impl TensileTest {
         if self.state.stage == Stage::Done {
             return Ok(false);
         }
-        if self.bundle.sim.step >= self.cfg.protocol.max_steps {
+        if self.sim.step >= self.cfg.protocol.max_steps {
             return Err(RunError::StepLimit(format!(
                 "stopped at protocol.max_steps = {} in stage {:?}, before the protocol ended",
                 self.cfg.protocol.max_steps, self.state.stage
@@ -248,22 +260,22 @@ impl TensileTest {
             }
             _ => {}
         }
-        self.bundle.sim.step().map_err(|e| RunError::Diverged(e.to_string()))?;
+        self.sim.step().map_err(|e| RunError::Diverged(e.to_string()))?;
         self.state.stage_step += 1;
         match self.reads_now() {
-            Reads::All => self.bundle.sim.sync_view(),
-            Reads::Probes => self.bundle.sim.sync_elements(&self.bundle.layout.probes()),
+            Reads::All => self.sim.sync_view(),
+            Reads::Probes => self.sim.sync_elements(&self.specimen.probes()),
             Reads::Nothing => {}
         }
         let settling = matches!(self.state.stage, Stage::Relax | Stage::Equilibrate);
-        if settling && self.bundle.sim.step.is_multiple_of(n.sample_every) {
-            let e = energies(&self.bundle);
+        if settling && self.sim.step.is_multiple_of(n.sample_every) {
+            let e = energies(&self.sim);
             self.state.relax_samples.push(RelaxSample {
-                step: self.bundle.sim.step,
-                length_a: bundle_length(&self.bundle),
+                step: self.sim.step,
+                length_a: self.specimen.gauge_length_a(&self.sim.elements.pos),
                 tube_strain_ev: e[0],
                 vdw_ev: e[2],
-                potential_ev: self.bundle.sim.ledger.potential_total(),
+                potential_ev: self.sim.ledger.potential_total(),
                 kinetic_ev: e[4],
             });
         }
@@ -279,7 +291,7 @@ impl TensileTest {
     /// every rank first. Every rank answers the same, with or without output.
     fn reads_now(&self) -> Reads {
         let n = self.cfg.protocol.steps();
-        let step = self.bundle.sim.step;
+        let step = self.sim.step;
         let every = |k: u64| k > 0 && step.is_multiple_of(k);
         if every(n.vtk_every) || every(n.checkpoint_every) || self.due_transition().is_some() {
             Reads::All
@@ -310,10 +322,13 @@ impl TensileTest {
         let Some(t) = self.due_transition() else { return false };
         match t {
             Transition::StartRelax => {
-                self.bundle.sim.refresh();
-                let e = energies(&self.bundle);
-                self.state.relax_start =
-                    Some((bundle_length(&self.bundle), e[0], self.bundle.sim.ledger.potential_total()));
+                self.sim.refresh();
+                let e = energies(&self.sim);
+                self.state.relax_start = Some((
+                    self.specimen.gauge_length_a(&self.sim.elements.pos),
+                    e[0],
+                    self.sim.ledger.potential_total(),
+                ));
             }
             Transition::EndRelax => {
                 self.state.relax = Some(self.relax_report());
@@ -338,15 +353,15 @@ impl TensileTest {
     /// What the relaxation changed, from its recorded start to now.
     fn relax_report(&self) -> RelaxReport {
         let (l0, s0, u0) = self.state.relax_start.expect("relax start recorded");
-        let e = energies(&self.bundle);
-        let m = self.bundle.layout.total_mass;
-        let l1 = bundle_length(&self.bundle);
+        let e = energies(&self.sim);
+        let m = self.sim.elements.total_mass();
+        let l1 = self.specimen.gauge_length_a(&self.sim.elements.pos);
         RelaxReport {
             length_before_a: l0,
             length_after_a: l1,
             length_change_percent: 100.0 * (l1 - l0) / l0,
             strain_energy_change_kj_per_kg: ev_per_mass_unit_to_kj_per_kg(e[0] - s0, m),
-            potential_change_kj_per_kg: ev_per_mass_unit_to_kj_per_kg(self.bundle.sim.ledger.potential_total() - u0, m),
+            potential_change_kj_per_kg: ev_per_mass_unit_to_kj_per_kg(self.sim.ledger.potential_total() - u0, m),
         }
     }
 
@@ -354,8 +369,8 @@ impl TensileTest {
     /// away, and ends the test when the stop rule says so.
     fn take_sample(&mut self) -> Result<(), RunError> {
         let s = self.sample();
-        let ledger = &self.bundle.sim.ledger;
-        let ke_per_element = ledger.kinetic() / self.bundle.sim.elements.len() as f64;
+        let ledger = &self.sim.ledger;
+        let ke_per_element = ledger.kinetic() / self.sim.elements.len() as f64;
         let balance = ledger.relative_balance_error();
         // A brittle failure can turn eV per element of stored strain
         // energy into motion; only a ledger that stops balancing, or a
@@ -447,7 +462,7 @@ impl TensileTest {
             let more = self.advance()?;
             self.state.wall_seconds = wall0 + t0.elapsed().as_secs_f64();
             if !more {
-                self.bundle.sim.sync_view();
+                self.sim.sync_view();
             }
             for o in observers.iter_mut() {
                 o.after_step(self, !more)?;
@@ -471,22 +486,22 @@ impl TensileTest {
             return None;
         }
         let mine = crate::interrupt::requested();
-        if self.bundle.sim.rank().1 == 1 {
+        if self.sim.rank().1 == 1 {
             return mine;
         }
-        if !self.bundle.sim.step.is_multiple_of(SIGNAL_CHECK_STEPS) {
+        if !self.sim.step.is_multiple_of(SIGNAL_CHECK_STEPS) {
             return None;
         }
-        let any = self.bundle.sim.max_across_ranks(mine.map_or(0.0, f64::from));
+        let any = self.sim.max_across_ranks(mine.map_or(0.0, f64::from));
         (any > 0.0).then_some(any as i32)
     }
 
     /// Writes a checkpoint at this step and the error that says how to resume.
     fn stop_for(&mut self, signal: i32) -> RunError {
-        self.bundle.sim.sync_view();
+        self.sim.sync_view();
         let dir = self.out_dir.as_ref().map_or(String::new(), |d| d.display().to_string());
         match self.checkpoint() {
-            Ok(()) => RunError::Interrupted { signal, step: self.bundle.sim.step, dir },
+            Ok(()) => RunError::Interrupted { signal, step: self.sim.step, dir },
             Err(e) => e,
         }
     }
@@ -506,7 +521,7 @@ impl TensileTest {
             .fold(0.0, f64::max);
         let last = self.state.samples.last().cloned();
         let dissipated = last.as_ref().map_or(0.0, |s| s.dissipated_local_ev + s.dissipated_viscous_ev + s.released_ev);
-        let steps = self.bundle.sim.step;
+        let steps = self.sim.step;
         Summary {
             E_GPa: e.map(|x| x.0),
             E_window_percent: e.map(|x| (x.2, x.3)),
@@ -520,10 +535,10 @@ impl TensileTest {
                 .unload_from
                 .and_then(|k| curve.get(k.checked_sub(1)?))
                 .map(|c| c.0),
-            crosslinks: self.bundle.layout.crosslinks,
-            crosslinks_broken: self.bundle.sim.bond_set(self.bundle.sets.links).broken().len(),
+            crosslinks: self.specimen.counts().crosslinks,
+            crosslinks_broken: self.link_counts().1,
             energy_balance_max_rel_error: balance,
-            temperature_rise_K: temperature_rise_k(dissipated, self.bundle.layout.total_mass),
+            temperature_rise_K: temperature_rise_k(dissipated, self.sim.elements.total_mass()),
             steps,
             wall_seconds: self.state.wall_seconds,
             ms_per_step: 1e3 * self.state.wall_seconds / steps.max(1) as f64,
@@ -532,10 +547,10 @@ impl TensileTest {
             threads: rayon::current_num_threads(),
             gamma: self.cfg.crosslinks.gamma,
             seed: self.cfg.crosslinks.seed,
-            elements: self.bundle.sim.elements.len(),
-            tubes: self.bundle.layout.tubes,
-            n_face_to_face: self.bundle.layout.n_face_to_face,
-            stress_area_A2: self.bundle.layout.stress_area_a2,
+            elements: self.sim.elements.len(),
+            tubes: self.specimen.counts().tubes,
+            n_face_to_face: self.specimen.counts().link_sites,
+            stress_area_A2: self.specimen.section_area_a2(),
             final_strain_percent: last.as_ref().map_or(0.0, |s| s.strain_percent),
             relaxation: self.state.relax.clone(),
             final_energy: last,
@@ -550,7 +565,7 @@ impl TensileTest {
 
     /// Slip vectors of every element against the start of loading, Å.
     pub fn slip(&self) -> Option<Vec<dem_core::Vec3>> {
-        self.state.load.as_ref().map(|l| l.slip.slip(&self.bundle.sim.elements.pos))
+        self.state.load.as_ref().map(|l| l.slip.slip(&self.sim.elements.pos))
     }
 
     /// True while the grips move (ramp and pull).

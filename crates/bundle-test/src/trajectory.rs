@@ -8,13 +8,11 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
-use dem_contacts::crosslink;
 use dem_core::vtk::PolyData;
-use dem_core::{BondSet, Vec3};
+use dem_core::Vec3;
 
 use crate::error::RunError;
 use crate::folder::{append, write};
-use crate::output::bond_axial_forces;
 use crate::run::{nn, Observer, TensileTest};
 
 /// Writes the frames of a run into `vtk/` of its output folder.
@@ -41,7 +39,7 @@ impl Trajectory {
         let p = &t.cfg.protocol;
         let mut me =
             Self { every_steps: p.steps().vtk_every, dump: p.lammps_dump, last_written: None, lists_written: None };
-        let step = t.bundle.sim.step;
+        let step = t.sim.step;
         let frame_due = step > 0 && me.every_steps > 0 && step.is_multiple_of(me.every_steps);
         if let (true, Some(dir)) = (p.lammps_dump, t.out_dir()) {
             trim_dump(&dir.join("dump.lammpstrj"), if frame_due { step - 1 } else { step })?;
@@ -56,7 +54,7 @@ impl Trajectory {
     /// if `LIST_EVERY_S` has passed since they were last written or `last`.
     fn frame(&mut self, t: &TensileTest, last: bool) -> Result<(), RunError> {
         let Some(dir) = t.out_dir() else { return Ok(()) };
-        let step = t.bundle.sim.step;
+        let step = t.sim.step;
         let vtk = dir.join("vtk");
         if self.last_written != Some(step) {
             dem_core::io::create_dir_no_link(&vtk)
@@ -80,7 +78,7 @@ impl Trajectory {
 
 impl Observer for Trajectory {
     fn after_step(&mut self, t: &TensileTest, _last: bool) -> Result<(), RunError> {
-        if self.every_steps > 0 && t.bundle.sim.step.is_multiple_of(self.every_steps) {
+        if self.every_steps > 0 && t.sim.step.is_multiple_of(self.every_steps) {
             self.frame(t, false)?;
         }
         Ok(())
@@ -93,7 +91,7 @@ impl Observer for Trajectory {
 
 /// Time of the present state since the start of the run, ps.
 fn time_ps(t: &TensileTest) -> f64 {
-    t.bundle.sim.step as f64 * t.cfg.protocol.dt_fs * 1e-3
+    t.sim.step as f64 * t.cfg.protocol.dt_fs * 1e-3
 }
 
 /// Strain of the last sample, % (0 before loading).
@@ -131,69 +129,57 @@ fn with_strain(mut f: PolyData, t: &TensileTest) -> PolyData {
 
 /// The elements as [`dem_core::vtk::elements_frame`] gives them (points
 /// with axis, length and radius for a cylinder glyph, velocities, tags),
-/// with slip, intact cross-links, tube, row and grip flag.
+/// with slip, intact cross-links, the specimen's labels (for the bundle:
+/// tube, row, index along the tube) and the grip flag.
 fn elements_vtp(t: &TensileTest) -> String {
-    let b = &t.bundle;
-    let el = &b.sim.elements;
+    let el = &t.sim.elements;
     let n = el.len();
     let slip = t.slip().unwrap_or_else(|| vec![Vec3::zeros(); n]);
     let mut links = vec![0i32; n];
-    for &(i, j) in b.sim.bonds(b.sets.links).pairs() {
+    for &(i, j) in t.specimen.links().map_or(&[][..], |k| t.sim.bond_set(k).pairs()) {
         links[i as usize] += 1;
         links[j as usize] += 1;
     }
     let grip = el.tag_id("grip");
-    let frame = dem_core::vtk::elements_frame(&b.sim, b.layout.segment_length_a, b.layout.radius_a, time_ps(t));
-    let mut f = with_strain(frame, t);
+    let (length, radius) = t.specimen.element_shape();
+    let mut f = with_strain(dem_core::vtk::elements_frame(&t.sim, length, radius, time_ps(t)), t);
     f.point_vec3s("slip_A", slip.iter())
         .point_f64s("slip_magnitude_A", 1, slip.iter().map(|d| d.norm()))
-        .point_i32s("crosslinks", links.into_iter())
-        .point_i32s("tube", b.layout.tube_of.iter().map(|&k| k as i32))
-        .point_i32s("row", (0..n).map(|i| b.layout.row_of(i) as i32))
-        .point_i32s("grip", el.tag.iter().map(|&g| i32::from(Some(g) == grip)));
+        .point_i32s("crosslinks", links.into_iter());
+    for (name, values) in t.specimen.labels() {
+        f.point_i32s(name, values.into_iter());
+    }
+    f.point_i32s("grip", el.tag.iter().map(|&g| i32::from(Some(g) == grip)));
     f.to_vtp()
 }
 
-/// Force chains: every intra-tube bond (axial force, tension > 0; 0 for
-/// bond laws without one here), intact cross-link (shear force) and broken
-/// cross-link (0) as a line between its elements, with `force_nN` and
-/// `kind` (0 bond, 1 cross-link, 2 broken cross-link).
+/// The specimen's force chains ([`crate::specimen::Specimen::chains`]) as
+/// lines between their elements, with `force_nN` and `kind` (0 bond, 1
+/// cross-link, 2 broken cross-link).
 fn chains_vtp(t: &TensileTest) -> String {
-    let b = &t.bundle;
-    let el = &b.sim.elements;
-    let links = b.sim.bonds(b.sets.links);
-    let mut lines: Vec<(usize, usize, f64, i32)> =
-        bond_axial_forces(t).into_iter().map(|(i, j, f)| (i, j, f.unwrap_or(0.0), 0)).collect();
-    for (&(i, j), st) in links.pairs().iter().zip(links.states()) {
-        let o = crosslink(&links.law.params, st, &el.state(i as usize), &el.state(j as usize));
-        lines.push((i as usize, j as usize, o.shear_force, 1));
-    }
-    lines.extend(links.broken().iter().map(|x| (x.i as usize, x.j as usize, 0.0, 2)));
-    let cells = lines.iter().map(|&(i, j, _, _)| (i as u32, j as u32)).collect();
-    let mut f = PolyData::lines(&el.pos, cells);
-    f.field_f64("TimeValue", time_ps(t)).field_i64("step", b.sim.step as i64);
+    let lines = t.specimen.chains(&t.sim);
+    let cells = lines.iter().map(|c| (c.i as u32, c.j as u32)).collect();
+    let mut f = PolyData::lines(&t.sim.elements.pos, cells);
+    f.field_f64("TimeValue", time_ps(t)).field_i64("step", t.sim.step as i64);
     let mut f = with_strain(f, t);
-    f.cell_f64s("force_nN", lines.iter().map(|l| nn(l.2))).cell_i32s("kind", lines.iter().map(|l| l.3));
+    f.cell_f64s("force_nN", lines.iter().map(|c| nn(c.force_ev_per_a))).cell_i32s("kind", lines.iter().map(|c| c.kind));
     f.to_vtp()
 }
 
 /// One frame of a LAMMPS `dump custom` file: id, type (1 free, 2 grip),
 /// position (Å), orientation quaternion, velocity (Å/fs), radius (Å).
 fn lammps_frame(t: &TensileTest) -> String {
-    let b = &t.bundle;
-    let el = &b.sim.elements;
+    let el = &t.sim.elements;
+    let (length, radius) = t.specimen.element_shape();
     let grip = el.tag_id("grip");
     let (mut lo, mut hi) = (el.pos[0], el.pos[0]);
     for p in &el.pos {
         lo = lo.inf(p);
         hi = hi.sup(p);
     }
-    let pad = b.layout.radius_a + b.layout.segment_length_a;
-    let mut s = format!(
-        "ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n{}\nITEM: BOX BOUNDS ff ff ff\n",
-        t.bundle.sim.step,
-        el.len()
-    );
+    let pad = radius + length;
+    let mut s =
+        format!("ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n{}\nITEM: BOX BOUNDS ff ff ff\n", t.sim.step, el.len());
     for a in 0..3 {
         let _ = writeln!(s, "{:.6} {:.6}", lo[a] - pad, hi[a] + pad);
     }
@@ -215,7 +201,7 @@ fn lammps_frame(t: &TensileTest) -> String {
             v.x,
             v.y,
             v.z,
-            b.layout.radius_a
+            radius
         );
     }
     s

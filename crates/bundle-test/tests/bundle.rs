@@ -53,9 +53,8 @@ fn relaxed_row_spacing_is_r0() {
     while t.state.relax.is_none() {
         t.advance().unwrap();
     }
-    let b = &t.bundle;
-    let l = &b.layout;
-    let el = &b.sim.elements;
+    let l = &t.bundle().expect("a bundle").layout;
+    let el = &t.sim.elements;
     let centre = |r: usize| {
         let (mut y, mut z) = (0.0, 0.0);
         for p in 0..l.per_row {

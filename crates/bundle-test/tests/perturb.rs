@@ -60,7 +60,7 @@ fn outcome(cfg: Result<RunConfig, String>, params: Result<ModelParams, String>, 
             Err(e) => return Err(format!("{what}: an error without a message: {e:?}")),
         }
     }
-    let el = &t.bundle.sim.elements;
+    let el = &t.sim.elements;
     if el.pos.iter().chain(&el.vel).all(|v| v.iter().all(|c| c.is_finite())) {
         Ok(())
     } else {

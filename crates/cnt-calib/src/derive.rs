@@ -34,7 +34,7 @@ pub fn bond_params(
     ))
 }
 
-/// The cross-link calibration of the seed (its Fig. 1).
+/// The cross-link calibration of the paper (its Fig. 1).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CrosslinkCalibration {
     /// Critical shear elongation Δx = l0 √((1 + ε_c)² − 1), Å.

@@ -142,7 +142,7 @@ pub struct SegmentParams {
     pub radius_a: f64,
     /// Wall thickness t (graphite interlayer spacing), Å.
     pub wall_a: f64,
-    /// Atoms per segment (whole atoms, rounded down as the seed does: 220).
+    /// Atoms per segment (whole atoms, rounded down as the paper does: 220).
     pub atoms: usize,
     /// Exact atoms per segment (atoms per length × T).
     pub atoms_exact: f64,

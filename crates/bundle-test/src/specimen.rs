@@ -1,0 +1,74 @@
+//! What the loading protocol, its samples, the result files and the frames
+//! read of the thing being tested, and the one place specimens are made.
+//! The protocol owns the simulation; a specimen says which of its elements
+//! are the grips and the gauge ends, what length and section the strain
+//! and stress refer to, and how to label and draw its elements. The
+//! bundle ([`crate::assembly::BundleSpecimen`]) is the first.
+
+use std::any::Any;
+
+use cnt_calib::ModelParams;
+use dem_core::{Simulation, Vec3};
+
+use crate::config::{ConfigError, RunConfig};
+
+/// A line of the force-chain frames: elements `i` and `j`, the force it
+/// carries (eV/Å; tension > 0) and its kind (0 bond, 1 link, 2 broken link).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Chain {
+    /// First element.
+    pub i: usize,
+    /// Second element.
+    pub j: usize,
+    /// Force, eV/Å.
+    pub force_ev_per_a: f64,
+    /// 0 bond, 1 intact link, 2 broken link.
+    pub kind: i32,
+}
+
+/// Counts a summary reports beside the results.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Counts {
+    /// Tubes.
+    pub tubes: usize,
+    /// Cross-links placed.
+    pub crosslinks: usize,
+    /// Pairs links could be placed on (γ's basis N_ff).
+    pub link_sites: usize,
+}
+
+/// The specimen under a loading protocol.
+pub trait Specimen: Send + Sync {
+    /// The elements the left and right grips drive (along −x and +x).
+    fn grips(&self) -> [&[usize]; 2];
+    /// The elements a sample reads (the grips and the gauge ends), ascending.
+    fn probes(&self) -> Vec<usize>;
+    /// Gauge length of the present positions `pos`, Å.
+    fn gauge_length_a(&self, pos: &[Vec3]) -> f64;
+    /// Gauge length as built, before any relaxation, Å (step estimates).
+    fn nominal_length_a(&self) -> f64;
+    /// Area the stress is taken over, Å².
+    fn section_area_a2(&self) -> f64;
+    /// Reach of an element's neighbourhood for its slip vector, Å.
+    fn slip_range_a(&self) -> f64;
+    /// Index of the bond set of breakable links, if any.
+    fn links(&self) -> Option<usize>;
+    /// Length and radius of the elements as cylinders, Å.
+    fn element_shape(&self) -> (f64, f64);
+    /// Integer labels per element for frames and `slip.csv`: (name, one value per element).
+    fn labels(&self) -> Vec<(&'static str, Vec<i32>)>;
+    /// The force chains of the present state of `sim`.
+    fn chains(&self, sim: &Simulation) -> Vec<Chain>;
+    /// Counts for the summary.
+    fn counts(&self) -> Counts;
+    /// The concrete specimen, for outputs only it has.
+    fn as_any(&self) -> &dyn Any;
+}
+
+/// Builds the specimen `cfg` describes with its simulation. A new specimen
+/// is its own file implementing [`Specimen`] plus its line here.
+pub fn build_specimen(cfg: &RunConfig, params: &ModelParams) -> Result<(Simulation, Box<dyn Specimen>), ConfigError> {
+    let b = crate::assembly::build(cfg, params)?;
+    let specimen = crate::assembly::BundleSpecimen { layout: b.layout, sets: b.sets, spacing_a: cfg.bundle.spacing_a };
+    Ok((b.sim, Box::new(specimen)))
+}
