@@ -92,7 +92,7 @@ pub(crate) fn report(out: &Path, paper: &[[f64; 4]], outcome: Outcome, info: Run
     pullout_section(&mut r, pulls);
     gallery_section(&mut r, out);
     relaxation_and_ideal_sections(&mut r, done);
-    let _ = writeln!(r, "## Parameters and where they come from\n\n- segment, bonds, cross-link: the paper's values (`ModelParams::paper_defaults`; docs/calibration.md derives each);\n- vdW: the published anisotropic set, and the set fitted by cnt-calib to a 12-6 LJ reference;\n- protocol and damping: `RunConfig::{}` (docs/bundle-test.md gives the studies behind the defaults; the grip speed and the inter-tube viscosity c are the two parameters calibrated on Table I values, ε_c and σ_c at γ = 0).\n\n```toml\n{}```\n", if quick { "small" } else { "paper" }, toml_of(&done[0].case.cfg));
+    let _ = writeln!(r, "## Parameters and where they come from\n\n- segment, bonds, cross-link: the paper's values (`ModelParams::paper_defaults`; docs/calibration.md derives each);\n- vdW: the published anisotropic set, and the set fitted by cnt-calib to a 12-6 LJ reference;\n- protocol and damping: `RunConfig::{}` (docs/studies.md gives the studies behind the defaults; the grip speed and the inter-tube viscosity c are the two parameters calibrated on Table I values, ε_c and σ_c at γ = 0).\n\n```toml\n{}```\n", if quick { "small" } else { "paper" }, toml_of(&done[0].case.cfg));
     cost_section(&mut r, done, info.suite_seconds, info.exec);
     write(out, "report.md", &r)
 }
@@ -444,7 +444,7 @@ fn sensitivity_notes(done: &[Done], paper: &[[f64; 4]], pairs: &[(Kind, &Done, &
                 "Damping at γ = {g}: ten times the inter-tube viscosity moves σ_c by {ds:+.0} % and E by {:+.1} %{}.",
                 pct(e_of(d), e_of(b)),
                 if ds.abs() > 20.0 {
-                    "; σ_c depends strongly on c, which the paper does not give (it cites a calibration to experiments); c is calibrated here once, on σ_c of γ = 0 at the default grip speed (docs/bundle-test.md)"
+                    "; σ_c depends strongly on c, which the paper does not give (it cites a calibration to experiments); c is calibrated here once, on σ_c of γ = 0 at the default grip speed (docs/studies.md)"
                 } else {
                     ""
                 }
@@ -477,7 +477,7 @@ fn sensitivity_notes(done: &[Done], paper: &[[f64; 4]], pairs: &[(Kind, &Done, &
 }
 
 /// How far a set of Table I numbers lies from the paper: ln(ours/paper) of
-/// each, named (the readings' criterion, docs/bundle-test.md).
+/// each, named (the readings' criterion, docs/studies.md).
 #[derive(Default)]
 pub(crate) struct Table1Score {
     pub(crate) logs: Vec<(String, f64)>,

@@ -14,7 +14,7 @@
 //! config = { protocol = { dt_fs = 5 }, crosslinks = { gamma = 0 } }
 //! ```
 //! `config` and `base` take any key of the run configuration
-//! (docs/bundle-test.md). Cases of one group that cover Table I's γ values
+//! (docs/bundle-test.md, "Configuration keys"). Cases of one group that cover Table I's γ values
 //! are scored against the paper: the rms of ln(ours/paper) over E, σ_c
 //! and ε_c, each the mean over the group's seeds at that γ.
 

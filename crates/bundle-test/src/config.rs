@@ -129,7 +129,7 @@ pub fn choice_name<T: Serialize>(v: &T) -> String {
     }
 }
 
-/// Reading of the cross-link stiffness k_s = 4E_b/Δx² (docs/bundle-test.md).
+/// Reading of the cross-link stiffness k_s = 4E_b/Δx² (docs/studies.md).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum LinkStiffness {
@@ -205,11 +205,11 @@ impl Default for ModelConfig {
 #[serde(deny_unknown_fields, default)]
 pub struct ProtocolConfig {
     /// Time step, fs (default 12.5: the largest step of the convergence study
-    /// in docs/bundle-test.md that keeps E, σ_c and ε_c within 0.5 % of 5 fs
+    /// in docs/studies.md that keeps E, σ_c and ε_c within 0.5 % of 5 fs
     /// and the energy balance within 1 % for every case type).
     pub dt_fs: f64,
     /// Local damping α (dimensionless; a force, so its effect per unit time
-    /// does not depend on Δt: docs/bundle-test.md).
+    /// does not depend on Δt: docs/studies.md).
     pub local_damping: f64,
     /// Relaxation (no grips), ps.
     pub relax_ps: f64,
@@ -252,7 +252,7 @@ impl Default for ProtocolConfig {
             equilibrate_ps: 10.0,
             ramp_ps: 50.0,
             // 6.07e-4 Å/fs = 61 m/s: at γ = 0 the peak falls at the end of the ramp, so
-            // ε_c = v·T_ramp/L, and this v gives the paper's 1.12 % (docs/bundle-test.md).
+            // ε_c = v·T_ramp/L, and this v gives the paper's 1.12 % (docs/studies.md).
             grip_speed_a_per_fs: 6.07e-4,
             grip_layers: 2,
             // Long enough for the strongest links of the suite (α = 2 and 4) to peak.
@@ -410,7 +410,7 @@ fn interval(key: &str, ps: f64, dt_fs: f64, zero_ok: bool) -> Result<(), ConfigE
 
 /// A duration the stress–strain curve depends on must be a whole number of
 /// steps: rounded, the samples would no longer fall on the end of the ramp
-/// (at Δt = 15 fs that moved the γ = 0 peak by 0.7 %, docs/bundle-test.md).
+/// (at Δt = 15 fs that moved the γ = 0 peak by 0.7 %, docs/studies.md).
 fn whole_steps(key: &str, ps: f64, dt_fs: f64) -> Result<(), ConfigError> {
     let steps = ps * 1e3 / dt_fs;
     if (steps - steps.round()).abs() <= 1e-6 * steps.max(1.0) {
@@ -479,7 +479,7 @@ impl RunConfig {
                 ..ProtocolConfig::default()
             },
             // Viscous enough that the uncross-linked bundle's response is
-            // damping-controlled, as the paper's γ = 0 row is (docs/bundle-test.md).
+            // damping-controlled, as the paper's γ = 0 row is.
             model: ModelConfig { viscous_c: 20.0, ..ModelConfig::default() },
             ..Self::default()
         }

@@ -94,9 +94,7 @@ impl ModelParams {
             cutoff_a: law.cutoff_a(),
             skin_a: self.dynamics.skin_a,
             rotation: RotationScheme::SplitRk4,
-            // A chunk's pairs reach ~4 slabs past its own; at 2048 pairs that
-            // overlap costs ~4.5 accumulators per element instead of 6.7 at
-            // 1024, at the same speed (4096 measured 15 % slower).
+            // Bonds per work chunk of each bond list.
             chunk: 2048,
         }
     }

@@ -66,8 +66,9 @@ pub struct StepParams {
     pub skin_a: f64,
     /// Rotation scheme.
     pub rotation: RotationScheme,
-    /// Interactions per parallel work chunk (fixed, so results do not depend
-    /// on threads); used as 1..=[`MAX_CHUNK`].
+    /// Bonds per parallel work chunk of a bond list (fixed, so results do
+    /// not depend on threads); used as 1..=[`MAX_CHUNK`]. The pair list is
+    /// cut by blocks of [`BLOCK_ELEMENTS`] elements instead.
     pub chunk: usize,
 }
 
