@@ -26,6 +26,7 @@ pub mod simd;
 pub mod so3;
 pub mod vdw_aniso;
 pub mod vdw_iso;
+pub mod vdw_math;
 pub mod vdw_pair;
 pub mod viscous;
 

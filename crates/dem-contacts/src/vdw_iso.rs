@@ -8,7 +8,7 @@
 use dem_core::{BodyState, PairForces};
 use serde::{Deserialize, Serialize};
 
-use crate::vdw_aniso::{radial, taper};
+use crate::vdw_math::{radial, taper};
 
 /// Parameters of the isotropic law.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
