@@ -25,6 +25,7 @@ pub mod provenance;
 pub mod pullout;
 pub mod ranks;
 pub mod records;
+pub mod registry;
 pub mod run;
 pub mod specimen;
 pub mod svg;

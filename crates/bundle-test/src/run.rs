@@ -20,7 +20,8 @@ use crate::observables::{modulus, peak, peak_reached, temperature_rise_k, SlipRe
 use crate::provenance;
 use crate::records::LoadStart;
 pub use crate::records::{ProtocolState, RelaxReport, RelaxSample, Sample, Stage, Summary};
-use crate::specimen::{build_specimen, Specimen};
+use crate::registry::build_specimen;
+use crate::specimen::Specimen;
 
 /// A change of the protocol's stage, made between steps.
 enum Transition {

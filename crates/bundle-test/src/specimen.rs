@@ -1,5 +1,5 @@
 //! What the loading protocol, its samples, the result files and the frames
-//! read of the thing being tested, and the one place specimens are made.
+//! read of the thing being tested ([`crate::registry`] makes them).
 //! The protocol owns the simulation; a specimen says which of its elements
 //! are the grips and the gauge ends, what length and section the strain
 //! and stress refer to, and how to label and draw its elements. The
@@ -7,10 +7,7 @@
 
 use std::any::Any;
 
-use cnt_calib::ModelParams;
 use dem_core::{Simulation, Vec3};
-
-use crate::config::{ConfigError, RunConfig};
 
 /// A line of the force-chain frames: elements `i` and `j`, the force it
 /// carries (eV/Å; tension > 0) and its kind (0 bond, 1 link, 2 broken link).
@@ -63,12 +60,4 @@ pub trait Specimen: Send + Sync {
     fn counts(&self) -> Counts;
     /// The concrete specimen, for outputs only it has.
     fn as_any(&self) -> &dyn Any;
-}
-
-/// Builds the specimen `cfg` describes with its simulation. A new specimen
-/// is its own file implementing [`Specimen`] plus its line here.
-pub fn build_specimen(cfg: &RunConfig, params: &ModelParams) -> Result<(Simulation, Box<dyn Specimen>), ConfigError> {
-    let b = crate::assembly::build(cfg, params)?;
-    let specimen = crate::assembly::BundleSpecimen { layout: b.layout, sets: b.sets, spacing_a: cfg.bundle.spacing_a };
-    Ok((b.sim, Box::new(specimen)))
 }

@@ -30,6 +30,11 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::domain::Domain;
+
+mod ranks;
+mod reduce;
+mod snapshot;
+
 use crate::exact::{add_energies_exact, energies_value, ExactEnergies, ExactSum};
 use crate::integrate::{
     all_free, kick_free_rotation_lanes, kick_rotation, kick_translation, rk4_free_rotation_lanes, rk4_rotation,
@@ -37,7 +42,8 @@ use crate::integrate::{
 };
 use crate::interaction::{BondLaw, BondList, BondSet, Energies, ForceSums as Acc, PairLaw, PairOut, PairSink, RUN};
 use crate::simd::{self, Isa};
-use crate::{checkpoint, io, Dof, Elements, Ledger, Quat, Vec3, VerletList, MAX_ENERGY_SLOTS};
+use crate::{Dof, Elements, Ledger, Quat, Vec3, VerletList, MAX_ENERGY_SLOTS};
+use reduce::{BondChunk, ReductionPlan};
 
 /// How rotation is advanced.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -184,82 +190,6 @@ pub struct Simulation {
     isa: Isa,
 }
 
-/// Where each interaction's forces go: chunk blocks of accumulators and,
-/// per element, the accumulator slots that hold its contributions.
-#[derive(Clone, Debug, Default)]
-struct ReductionPlan {
-    /// Per interaction (pair list, then each bond set): local indices of i and j in its chunk's block.
-    local: Vec<(u16, u16)>,
-    /// Start of each chunk's block in the accumulator array (one past the last at the end).
-    block_start: Vec<u32>,
-    /// CSR over elements into `slots`.
-    slot_start: Vec<u32>,
-    /// Accumulator indices per element, in block order.
-    slots: Vec<u32>,
-    /// Starts of the pair-list chunks in the list, and its length at the end.
-    pair_starts: Vec<u32>,
-    /// The bond lists' chunks, in set order.
-    bond_chunks: Vec<BondChunk>,
-}
-
-/// A chunk of a bond list: `len` bonds from `start`, or, when decomposed,
-/// the bonds `ks` of that run that touch this rank's elements.
-#[derive(Clone, Debug, Default)]
-struct BondChunk {
-    set: usize,
-    start: usize,
-    len: usize,
-    ks: Option<Vec<u32>>,
-}
-
-/// Gives each chunk its dense block of accumulators.
-#[derive(Default)]
-struct PlanBuilder {
-    plan: ReductionPlan,
-    block_of: Vec<u32>,
-    local_of: Vec<u32>,
-    owners: Vec<u32>,
-}
-
-impl PlanBuilder {
-    /// Adds one chunk of interactions.
-    fn chunk(&mut self, pairs: impl Iterator<Item = (u32, u32)>) {
-        let b = (self.plan.block_start.len() - 1) as u32;
-        let base = *self.plan.block_start.last().unwrap_or(&0);
-        let mut count = 0u32;
-        let (block_of, local_of, owners) = (&mut self.block_of, &mut self.local_of, &mut self.owners);
-        let mut local = |e: u32| -> u16 {
-            let e = e as usize;
-            if block_of[e] != b {
-                block_of[e] = b;
-                local_of[e] = count;
-                owners.push(e as u32);
-                count += 1;
-            }
-            local_of[e] as u16 // < 2 × MAX_CHUNK = 65,536
-        };
-        for (i, j) in pairs {
-            let li = local(i);
-            let lj = local(j);
-            self.plan.local.push((li, lj));
-        }
-        self.plan.block_start.push(base + count);
-    }
-}
-
-#[derive(Serialize, Deserialize)]
-struct Snapshot {
-    elements: Elements,
-    params: StepParams,
-    neighbours: VerletList,
-    ledger: Ledger,
-    step: u64,
-    initialized: bool,
-    ledger_started: bool,
-    bond_states: Vec<Vec<u8>>,
-    user: Vec<u8>,
-}
-
 /// Largest chunk: a chunk touches at most 2 × chunk elements, whose
 /// block-local indices must fit in 16 bits.
 pub const MAX_CHUNK: usize = 32_768;
@@ -303,25 +233,6 @@ pub(crate) struct StepParts {
     pub(crate) kinetic: [ExactSum; 2],
     /// Bonds breaking now: (set, index, energy eV), ascending.
     pub(crate) broken: Vec<(u32, u32, f64)>,
-}
-
-/// Starts of the pair list's chunks: a new chunk where the first element's
-/// block changes, and every [`MAX_CHUNK`] pairs within a block. The list is
-/// sorted by its first element, so a chunk depends on the pairs alone.
-fn pair_chunk_starts(pairs: &[(u32, u32)]) -> Vec<u32> {
-    let mut starts = Vec::with_capacity(pairs.len() / 1024 + 2);
-    let mut block = usize::MAX;
-    let mut start = 0usize;
-    for (k, &(i, _)) in pairs.iter().enumerate() {
-        let b = i as usize / BLOCK_ELEMENTS;
-        if b != block || k - start == MAX_CHUNK {
-            block = b;
-            start = k;
-            starts.push(k as u32);
-        }
-    }
-    starts.push(pairs.len() as u32);
-    starts
 }
 
 impl Simulation {
@@ -539,7 +450,7 @@ impl Simulation {
     /// when decomposed) and removes the bonds that broke.
     fn book(&mut self, parts: StepParts) {
         let parts = match &self.domain {
-            Some(d) => d.combine(&parts),
+            Some(d) => ranks::combine(d, &parts),
             None => parts,
         };
         for f in &parts.flows {
@@ -561,78 +472,6 @@ impl Simulation {
         }
         self.ledger.kinetic_translational = parts.kinetic[0].value();
         self.ledger.kinetic_rotational = parts.kinetic[1].value();
-    }
-
-    /// Cuts the interactions into fixed chunks and gives each chunk a dense
-    /// block of accumulators for the elements it touches, so the evaluation
-    /// writes into cache-sized blocks instead of one record per interaction.
-    fn rebuild_plan(&mut self) {
-        let n = self.elements.len();
-        let mut pb = PlanBuilder { block_of: vec![u32::MAX; n], local_of: vec![0u32; n], ..Default::default() };
-        pb.plan.block_start.push(0);
-        // Chunk boundaries restart at every interaction set so a chunk never
-        // spans a pair list and a bond list.
-        let pair_list = &self.neighbours.pairs;
-        pb.plan.pair_starts = pair_chunk_starts(pair_list);
-        let bond_chunks = self.bond_chunks();
-        // Exact capacity: grown by doubling, the list could hold up to twice
-        // its size for the whole run.
-        pb.plan.local.reserve_exact(pair_list.len() + bond_chunks.iter().map(|c| c.len).sum::<usize>());
-        for w in pb.plan.pair_starts.clone().windows(2) {
-            pb.chunk(pair_list[w[0] as usize..w[1] as usize].iter().copied());
-        }
-        for c in &bond_chunks {
-            let pairs = self.bonds[c.set].pairs();
-            match &c.ks {
-                None => pb.chunk(pairs[c.start..c.start + c.len].iter().copied()),
-                Some(ks) => pb.chunk(ks.iter().map(|&k| pairs[k as usize])),
-            }
-        }
-        pb.plan.bond_chunks = bond_chunks;
-        let (mut plan, owners) = (pb.plan, pb.owners);
-        // Element → accumulator slots, in block order (a fixed order).
-        let mut start = vec![0u32; n + 1];
-        for &e in &owners {
-            start[e as usize + 1] += 1;
-        }
-        for k in 0..n {
-            start[k + 1] += start[k];
-        }
-        let mut fill = start.clone();
-        let mut slots = vec![0u32; owners.len()];
-        for (s, &e) in owners.iter().enumerate() {
-            slots[fill[e as usize] as usize] = s as u32;
-            fill[e as usize] += 1;
-        }
-        plan.slot_start = start;
-        plan.slots = slots;
-        plan.block_start.shrink_to_fit();
-        self.acc = vec![Acc::default(); owners.len()];
-        self.plan = plan;
-        self.csr_dirty = false;
-    }
-
-    /// The bond lists cut into runs of `chunk` bonds; when decomposed, each
-    /// run keeps only the bonds that touch this rank's elements.
-    fn bond_chunks(&self) -> Vec<BondChunk> {
-        let chunk = self.chunk();
-        let owned = self.domain.as_deref().map(|d| &d.owned);
-        let mut out = Vec::new();
-        for (set, b) in self.bonds.iter().enumerate() {
-            let pairs = b.pairs();
-            for start in (0..pairs.len()).step_by(chunk) {
-                let len = chunk.min(pairs.len() - start);
-                let ks = owned.map(|o| {
-                    (start..start + len)
-                        .filter(|&k| o[pairs[k].0 as usize] || o[pairs[k].1 as usize])
-                        .map(|k| k as u32)
-                        .collect::<Vec<u32>>()
-                });
-                let len = ks.as_ref().map_or(len, |k| k.len());
-                out.push(BondChunk { set, start, len, ks });
-            }
-        }
-        out
     }
 
     /// Evaluates all interactions and reduces them onto the elements;
@@ -723,43 +562,6 @@ impl Simulation {
         match self.domain.as_deref() {
             Some(d) => d.owned_runs.clone(),
             None => std::iter::once(0..self.elements.len()).collect(),
-        }
-    }
-
-    /// Adds each element's accumulators in slot order into its force and
-    /// torque (this rank's elements only: ghosts are not integrated here).
-    fn gather(&mut self) {
-        let acc = &self.acc;
-        let start = &self.plan.slot_start;
-        let slots = &self.plan.slots;
-        let runs = self.own_runs();
-        let el = &mut self.elements;
-        let (fa, ta) = (&el.applied_force, &el.applied_torque);
-        for r in runs {
-            let i0 = r.start;
-            (
-                &mut el.force[r.clone()],
-                &mut el.torque[r.clone()],
-                &mut el.force_diss[r.clone()],
-                &mut el.torque_diss[r],
-            )
-                .into_par_iter()
-                .enumerate()
-                .for_each(|(k, (f, t, fd, td))| {
-                    let i = i0 + k;
-                    let mut sum = Acc::default();
-                    for &s in &slots[start[i] as usize..start[i + 1] as usize] {
-                        let a = &acc[s as usize];
-                        sum.force += a.force;
-                        sum.torque += a.torque;
-                        sum.force_diss += a.force_diss;
-                        sum.torque_diss += a.torque_diss;
-                    }
-                    *f = fa[i] + sum.force + sum.force_diss;
-                    *t = ta[i] + sum.torque + sum.torque_diss;
-                    *fd = sum.force_diss;
-                    *td = sum.torque_diss;
-                });
         }
     }
 
@@ -938,72 +740,6 @@ impl Simulation {
             kr.add(r);
         }
         [kt, kr]
-    }
-
-    /// The full state (and the caller's `user` bytes) as a checksummed
-    /// byte image: what [`Simulation::save_checkpoint`] writes to a file.
-    /// When decomposed, call [`Simulation::sync_view`] first (on every rank).
-    pub fn state_bytes(&self, user: &[u8]) -> Result<Vec<u8>, String> {
-        let bond_states = self.bonds.iter().map(|b| b.save_state()).collect::<Result<Vec<_>, _>>()?;
-        let snap = Snapshot {
-            elements: self.elements.clone(),
-            params: self.params.clone(),
-            // The list itself is made again from the reference positions
-            // at restore (a rank's list holds only its own pairs).
-            neighbours: {
-                let mut list = self.neighbours.clone();
-                list.pairs.clear();
-                list
-            },
-            ledger: self.ledger.clone(),
-            step: self.step,
-            initialized: self.initialized,
-            ledger_started: self.ledger_started,
-            bond_states,
-            user: user.to_vec(),
-        };
-        let payload = bincode::serde::encode_to_vec(&snap, bincode::config::standard()).map_err(|e| e.to_string())?;
-        Ok(checkpoint::wrap(&payload))
-    }
-
-    /// Restores an image made by [`Simulation::state_bytes`] into a
-    /// simulation built with the same laws and bond lists (law parameters
-    /// are not in the image: they stay the ones built); returns the user bytes.
-    pub fn restore_bytes(&mut self, bytes: &[u8]) -> Result<Vec<u8>, String> {
-        let payload = checkpoint::unwrap(bytes)?;
-        let (snap, _): (Snapshot, usize) =
-            bincode::serde::decode_from_slice(payload, bincode::config::standard()).map_err(|e| e.to_string())?;
-        if snap.bond_states.len() != self.bonds.len() {
-            return Err(format!("{} bond lists saved, model has {}", snap.bond_states.len(), self.bonds.len()));
-        }
-        for (b, s) in self.bonds.iter_mut().zip(&snap.bond_states) {
-            b.load_state(s)?;
-        }
-        self.elements = snap.elements;
-        self.params = snap.params;
-        self.neighbours = snap.neighbours;
-        self.ledger = snap.ledger;
-        self.step = snap.step;
-        self.initialized = snap.initialized;
-        self.ledger_started = snap.ledger_started;
-        self.domain = None;
-        self.relist();
-        Ok(snap.user)
-    }
-
-    /// Saves the full state (and the caller's `user` bytes) to `path`, atomically.
-    pub fn save_checkpoint(&self, path: &std::path::Path, user: &[u8]) -> Result<(), SimError> {
-        let bytes =
-            self.state_bytes(user).map_err(|msg| SimError::Checkpoint { path: path.display().to_string(), msg })?;
-        io::atomic_write(path, &bytes).map_err(|source| SimError::Io { path: path.display().to_string(), source })
-    }
-
-    /// Restores a state saved by [`Simulation::save_checkpoint`] into a
-    /// simulation built with the same laws and bond lists; returns the user bytes.
-    pub fn load_checkpoint(&mut self, path: &std::path::Path) -> Result<Vec<u8>, SimError> {
-        let p = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|source| SimError::Io { path: p.clone(), source })?;
-        self.restore_bytes(&bytes).map_err(|msg| SimError::Checkpoint { path: p, msg })
     }
 }
 

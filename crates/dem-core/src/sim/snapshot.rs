@@ -1,0 +1,88 @@
+//! The whole state of a simulation as a checksummed byte image, and
+//! checkpoints: saved and restored bit for bit.
+
+use serde::{Deserialize, Serialize};
+
+use super::{SimError, Simulation, StepParams};
+use crate::{checkpoint, io, Elements, Ledger, VerletList};
+
+#[derive(Serialize, Deserialize)]
+struct Snapshot {
+    elements: Elements,
+    params: StepParams,
+    neighbours: VerletList,
+    ledger: Ledger,
+    step: u64,
+    initialized: bool,
+    ledger_started: bool,
+    bond_states: Vec<Vec<u8>>,
+    user: Vec<u8>,
+}
+
+impl Simulation {
+    /// The full state (and the caller's `user` bytes) as a checksummed
+    /// byte image: what [`Simulation::save_checkpoint`] writes to a file.
+    /// When decomposed, call [`Simulation::sync_view`] first (on every rank).
+    pub fn state_bytes(&self, user: &[u8]) -> Result<Vec<u8>, String> {
+        let bond_states = self.bonds.iter().map(|b| b.save_state()).collect::<Result<Vec<_>, _>>()?;
+        let snap = Snapshot {
+            elements: self.elements.clone(),
+            params: self.params.clone(),
+            // The list itself is made again from the reference positions
+            // at restore (a rank's list holds only its own pairs).
+            neighbours: {
+                let mut list = self.neighbours.clone();
+                list.pairs.clear();
+                list
+            },
+            ledger: self.ledger.clone(),
+            step: self.step,
+            initialized: self.initialized,
+            ledger_started: self.ledger_started,
+            bond_states,
+            user: user.to_vec(),
+        };
+        let payload = bincode::serde::encode_to_vec(&snap, bincode::config::standard()).map_err(|e| e.to_string())?;
+        Ok(checkpoint::wrap(&payload))
+    }
+
+    /// Restores an image made by [`Simulation::state_bytes`] into a
+    /// simulation built with the same laws and bond lists (law parameters
+    /// are not in the image: they stay the ones built); returns the user bytes.
+    pub fn restore_bytes(&mut self, bytes: &[u8]) -> Result<Vec<u8>, String> {
+        let payload = checkpoint::unwrap(bytes)?;
+        let (snap, _): (Snapshot, usize) =
+            bincode::serde::decode_from_slice(payload, bincode::config::standard()).map_err(|e| e.to_string())?;
+        if snap.bond_states.len() != self.bonds.len() {
+            return Err(format!("{} bond lists saved, model has {}", snap.bond_states.len(), self.bonds.len()));
+        }
+        for (b, s) in self.bonds.iter_mut().zip(&snap.bond_states) {
+            b.load_state(s)?;
+        }
+        self.elements = snap.elements;
+        self.params = snap.params;
+        self.neighbours = snap.neighbours;
+        self.ledger = snap.ledger;
+        self.step = snap.step;
+        self.initialized = snap.initialized;
+        self.ledger_started = snap.ledger_started;
+        self.domain = None;
+        self.relist();
+        Ok(snap.user)
+    }
+
+    /// Saves the full state (and the caller's `user` bytes) to `path`, atomically.
+    pub fn save_checkpoint(&self, path: &std::path::Path, user: &[u8]) -> Result<(), SimError> {
+        let bytes =
+            self.state_bytes(user).map_err(|msg| SimError::Checkpoint { path: path.display().to_string(), msg })?;
+        io::atomic_write(path, &bytes).map_err(|source| SimError::Io { path: path.display().to_string(), source })
+    }
+
+    /// Restores a state saved by [`Simulation::save_checkpoint`] into a
+    /// simulation built with the same laws and bond lists; returns the user bytes.
+    pub fn load_checkpoint(&mut self, path: &std::path::Path) -> Result<Vec<u8>, SimError> {
+        let p = path.display().to_string();
+        let bytes = std::fs::read(path).map_err(|source| SimError::Io { path: p.clone(), source })?;
+        self.restore_bytes(&bytes).map_err(|msg| SimError::Checkpoint { path: p, msg })
+    }
+}
