@@ -7,7 +7,7 @@ use std::sync::{Arc, Condvar, Mutex};
 use std::time::Instant;
 
 use bundle_test::fork::{comparable, latest_admitted, ForkRecorder};
-use bundle_test::output::{chains_projection, energy_plot, slip_map, write_results};
+use bundle_test::results::{chains_projection, energy_plot, slip_map, write_results};
 use bundle_test::{Fork, RunConfig, Summary, TensileTest};
 use cnt_calib::ModelParams;
 

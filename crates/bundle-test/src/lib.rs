@@ -7,7 +7,7 @@
 //! [`run`] drives the protocol (relax, grip, equilibrate, ramp, pull) and
 //! records the observables in [`records`], [`folder`] keeps the output
 //! folder, [`fork`] lets runs share the steps they have in common,
-//! [`output`] and [`trajectory`] write the results and frames.
+//! [`results`] and [`trajectory`] write the results and frames.
 //! The `bundle-test` binary is the command-line front end.
 //!
 //! Units: Å, eV, fs inside; GPa, %, nN, K in reports.
@@ -19,13 +19,13 @@ pub mod folder;
 pub mod fork;
 pub mod interrupt;
 pub mod observables;
-pub mod observe;
-pub mod output;
+pub mod progress;
 pub mod provenance;
 pub mod pullout;
 pub mod ranks;
 pub mod records;
 pub mod registry;
+pub mod results;
 pub mod run;
 pub mod specimen;
 pub mod svg;

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use bundle_test::config::VdwChoice;
-use bundle_test::output::{summary_table, write_results};
+use bundle_test::results::{summary_table, write_results};
 use bundle_test::{RunConfig, RunError, TensileTest};
 use clap::{Args, Parser, Subcommand};
 use cnt_calib::ModelParams;

@@ -1,6 +1,9 @@
 //! Result files of a run, each written atomically: `summary.json`,
-//! `stress_strain.csv`, `energy.csv`, `slip.csv`, `stress_strain.svg`,
-//! `energy.svg`, and VTK files of elements and force chains for ParaView.
+//! `stress_strain.csv`, `energy.csv` and `relax.csv` (which also grow
+//! during the run, [`LiveCurves`]), `slip.csv`, `stress_strain.svg`,
+//! `energy.svg`; the summary table the terminal shows; and the bundle's
+//! slip map and force-chain picture. The VTK frames are
+//! [`crate::trajectory`]'s.
 
 use std::fmt::Write;
 use std::path::Path;

@@ -7,9 +7,9 @@ use std::time::Instant;
 
 use crate::error::RunError;
 use crate::folder::append;
-use crate::output::{summary_table, LiveCurves};
 use crate::provenance;
 use crate::records::Summary;
+use crate::results::{summary_table, LiveCurves};
 use crate::run::{Observer, TensileTest};
 use crate::trajectory::Trajectory;
 
