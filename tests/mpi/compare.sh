@@ -93,7 +93,7 @@ wait "$holder" 2> /dev/null || true
 # A failure during the run that only rank 0 meets (its output folder is
 # removed under it): every rank ends within seconds (MPI_Abort), not waiting
 # in its next collective.
-rm -rf "$out/removed"
+rm -rf "$out/removed" "$out/removed.gone"
 start=$SECONDS
 timeout 120 $mpi -np 2 "$bin" tension --preset small --config "$cfg" --out "$out/removed" --quiet > /dev/null 2> "$out/removed.err" &
 launcher=$!
@@ -101,9 +101,11 @@ for _ in $(seq 600); do
     [ -f "$out/removed/stress_strain.csv" ] && [ "$(wc -l < "$out/removed/stress_strain.csv")" -gt 10 ] && break
     sleep 0.05
 done
-rm -rf "$out/removed"
+# Moved away in one rename (removing it file by file races the run's writes).
+mv "$out/removed" "$out/removed.gone"
 code=0
 wait "$launcher" || code=$?
+rm -rf "$out/removed.gone"
 [ "$code" -ne 0 ] && [ "$code" -ne 124 ] || { echo "output removed on 2 ranks: exit $code"; cat "$out/removed.err"; exit 1; }
 grep -q "bundle-test: .*/removed/.*: No such file" "$out/removed.err" || { echo "output removed: no message naming the file"; cat "$out/removed.err"; exit 1; }
 for _ in $(seq 100); do

@@ -57,7 +57,7 @@ impl Trajectory {
         let step = t.sim.step;
         let vtk = dir.join("vtk");
         if self.last_written != Some(step) {
-            dem_core::io::create_dir_no_link(&vtk)
+            dem_core::io::create_subdir_no_link(&vtk)
                 .map_err(|source| RunError::Io { path: vtk.display().to_string(), source })?;
             write(&vtk.join(format!("elements_{step:09}.vtp")), &elements_vtp(t))?;
             write(&vtk.join(format!("chains_{step:09}.vtp")), &chains_vtp(t))?;

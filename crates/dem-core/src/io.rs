@@ -83,6 +83,19 @@ pub fn create_dir_no_link(path: &Path) -> std::io::Result<()> {
     fs::create_dir_all(path)
 }
 
+/// Creates the folder `path` inside an existing folder unless it is there;
+/// refuses a link or a non-folder at `path`, and fails when the parent is
+/// gone (an output folder removed under a run is an error, not made again).
+pub fn create_subdir_no_link(path: &Path) -> std::io::Result<()> {
+    if check_folder_or_absent(path)? {
+        return Ok(());
+    }
+    match fs::create_dir(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && path.is_dir() => Ok(()),
+        other => other,
+    }
+}
+
 /// Whether `path` is a folder (Ok(true)) or absent (Ok(false)); an error for
 /// anything else there, a link included (not followed).
 pub fn check_folder_or_absent(path: &Path) -> std::io::Result<bool> {
@@ -167,6 +180,18 @@ pub fn remove_stale_temporaries(dir: &Path) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_subfolder_is_made_only_inside_an_existing_folder() {
+        let dir = std::env::temp_dir().join(format!("dem-core-subdir-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        assert!(create_subdir_no_link(&dir.join("vtk")).is_err() && !dir.exists());
+        fs::create_dir(&dir).unwrap();
+        create_subdir_no_link(&dir.join("vtk")).unwrap();
+        create_subdir_no_link(&dir.join("vtk")).unwrap();
+        assert!(dir.join("vtk").is_dir());
+        fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn writes_refuse_anything_but_a_regular_file_and_stale_temporaries_go() {
