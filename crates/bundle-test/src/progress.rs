@@ -45,6 +45,9 @@ pub struct Progress {
     last_draw: Instant,
     last_percent: i64,
     log: Option<PathBuf>,
+    /// The expected end as last estimated, and the sample count it was
+    /// estimated at: it changes only when a sample is taken.
+    end: Option<(usize, (u64, bool))>,
 }
 
 impl Progress {
@@ -56,6 +59,7 @@ impl Progress {
             last_draw: Instant::now(),
             last_percent: -1,
             log: None,
+            end: None,
         }
     }
 
@@ -81,9 +85,15 @@ impl Progress {
     /// The fraction done, and the line that says so. Before the peak the
     /// total is the bound to the final strain, and the ETA says "≤"; past
     /// it, the stop rule's expected end, and the ETA says "~".
-    fn line(&self, t: &TensileTest, last: bool) -> (f64, String) {
+    fn line(&mut self, t: &TensileTest, last: bool) -> (f64, String) {
         let step = t.sim.step;
-        let (total, estimated) = if last { (step, true) } else { t.expected_end_step() };
+        let samples = t.state.samples.len();
+        let end = match self.end {
+            Some((n, end)) if n == samples => end,
+            _ => t.expected_end_step(),
+        };
+        self.end = Some((samples, end));
+        let (total, estimated) = if last { (step, true) } else { end };
         let total = total.max(step).max(1);
         let rate = self.clock.filter(|c| step > c.1).map(|(t0, s0)| t0.elapsed().as_secs_f64() / (step - s0) as f64);
         let eta = rate.map_or(f64::NAN, |r| r * (total - step) as f64);
