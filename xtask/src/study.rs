@@ -98,7 +98,7 @@ fn parse(text: &str, origin: &str) -> Result<Study, String> {
             return Err(format!("{origin}: case id '{}' is used twice", c.id));
         }
         let cfg = over(&base, &c.config, &format!("case {}", c.id))?;
-        cfg.validate().map_err(|e| format!("{origin}: case {}: {e}", c.id))?;
+        bundle_test::registry::validate(&cfg).map_err(|e| format!("{origin}: case {}: {e}", c.id))?;
         let mut groups = vec![c.group.unwrap_or_else(|| c.id.clone())];
         groups.extend(c.also_in);
         cases.push((Case { id: c.id, kind: Kind::Study, cfg }, groups));

@@ -656,6 +656,13 @@ impl Specimen for BundleSpecimen {
         Counts { tubes: self.layout.tubes, crosslinks: self.layout.crosslinks, link_sites: self.layout.n_face_to_face }
     }
 
+    /// Tube strain is the four bond modes' energy.
+    fn energies_ev(&self, sim: &Simulation) -> [f64; 5] {
+        let l = &sim.ledger;
+        let strain = [slot::STRETCH, slot::SHEAR, slot::BEND, slot::TWIST].iter().map(|s| l.potential_of(s)).sum();
+        [strain, l.potential_of(slot::CROSSLINK), l.potential_of(slot::VDW), l.potential_of(slot::END), l.kinetic()]
+    }
+
     fn as_any(&self) -> &dyn std::any::Any {
         self
     }

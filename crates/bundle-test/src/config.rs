@@ -359,10 +359,33 @@ impl ProtocolConfig {
     }
 }
 
+/// What is tested and how: names from [`crate::registry`], which also
+/// checks them and the options they take.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TestConfig {
+    /// The specimen.
+    pub specimen: String,
+    /// The loading mode.
+    pub loading: String,
+    /// Keys of a specimen or loading mode that has its own (each checks
+    /// the keys it takes; a key no one takes is refused).
+    #[serde(skip_serializing_if = "toml::Table::is_empty")]
+    pub options: toml::Table,
+}
+
+impl Default for TestConfig {
+    fn default() -> Self {
+        Self { specimen: "bundle".into(), loading: "tension".into(), options: toml::Table::new() }
+    }
+}
+
 /// Everything a run needs besides the model parameter file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct RunConfig {
+    /// The specimen and the loading mode.
+    pub test: TestConfig,
     /// Bundle geometry.
     pub bundle: BundleConfig,
     /// Cross-links.
@@ -761,12 +784,12 @@ pub fn config_choices() -> Vec<(&'static str, Vec<String>)> {
 }
 
 /// The markdown table of every key of a configuration: unit, the value in
-/// `cfg` and what is allowed, from [`CONFIG_LIMITS`] and [`config_choices`]
-/// (docs/bundle-test.md holds it for the paper preset; a test compares).
-pub fn key_table(cfg: &RunConfig) -> String {
+/// `cfg` and what is allowed, from [`CONFIG_LIMITS`] and `choices`
+/// ([`crate::registry::choices`]; docs/bundle-test.md holds it for the
+/// paper preset; a test compares).
+pub fn key_table(cfg: &RunConfig, choices: &[(&str, Vec<String>)]) -> String {
     let tree = toml::Value::try_from(cfg).expect("a config serialises");
     let mut rows = String::from("| key | unit | default | allowed |\n|---|---|---|---|\n");
-    let choices = config_choices();
     let toml::Value::Table(sections) = tree else { unreachable!("a config is a table") };
     for (section, t) in &sections {
         let toml::Value::Table(t) = t else { continue };
@@ -791,8 +814,9 @@ pub fn key_table(cfg: &RunConfig) -> String {
 }
 
 /// The whole configuration `cfg` as TOML, every key with a comment giving
-/// its unit and allowed range: a file `--config` reads back to `cfg`.
-pub fn commented_toml(cfg: &RunConfig) -> String {
+/// its unit and allowed range (`choices` as for [`key_table`]): a file
+/// `--config` reads back to `cfg`.
+pub fn commented_toml(cfg: &RunConfig, choices: &[(&str, Vec<String>)]) -> String {
     let tree = toml::Value::try_from(cfg).expect("a config serialises");
     let toml::Value::Table(sections) = tree else { unreachable!("a config is a table") };
     let mut out = String::from("# bundle-test run configuration (bundle-test tension --config FILE).\n# Every key is optional; a key left out keeps the preset's value.\n");
@@ -804,10 +828,11 @@ pub fn commented_toml(cfg: &RunConfig) -> String {
             let note = match CONFIG_LIMITS.iter().find(|l| l.key == key) {
                 Some(l) if l.unit.is_empty() => format!("allowed {}", l.range_text()),
                 Some(l) => format!("{}; allowed {}", l.unit, l.range_text()),
-                None => config_choices()
-                    .iter()
-                    .find(|c| c.0 == key)
-                    .map_or("true or false".into(), |c| format!("one of {}", c.1.join(", "))),
+                None => match (choices.iter().find(|c| c.0 == key), v) {
+                    (Some(c), _) => format!("one of {}", c.1.join(", ")),
+                    (None, toml::Value::Boolean(_)) => "true or false".into(),
+                    (None, _) => "the keys the specimen and the loading mode take".into(),
+                },
             };
             out += &format!("# {note}\n{k} = {v}\n");
         }
@@ -861,6 +886,11 @@ fn merge(base: &mut toml::Value, over: toml::Value, path: &str) -> Result<(), Co
         (toml::Value::Table(b), toml::Value::Table(o)) => {
             for (k, v) in o {
                 let key = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+                // Its keys belong to the specimen and the loading mode, which check them.
+                if key == "test.options" {
+                    b.insert(k, v);
+                    continue;
+                }
                 match b.get_mut(&k) {
                     Some(slot) if slot.is_table() => merge(slot, v, &key)?,
                     Some(slot) => {
@@ -940,11 +970,12 @@ mod tests {
     /// give for the paper preset, and every choice listed parses.
     #[test]
     fn the_documented_key_table_is_the_validators() {
-        let want = key_table(&RunConfig::paper());
+        let choices = crate::registry::choices();
+        let want = key_table(&RunConfig::paper(), &choices);
         assert!(!want.contains("| ? |"), "a key without a range or choice list:\n{want}");
         let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/bundle-test.md")).unwrap();
         assert!(doc.contains(&want), "docs/bundle-test.md must hold this table:\n{want}");
-        for (key, values) in config_choices() {
+        for (key, values) in choices {
             let (table, k) = key.split_once('.').unwrap();
             for v in &values {
                 RunConfig::from_toml_over(&RunConfig::default(), &format!("[{table}]\n{k} = \"{v}\"\n")).unwrap();
@@ -957,7 +988,7 @@ mod tests {
         for name in RunConfig::PRESETS {
             let cfg = RunConfig::preset(name).unwrap();
             cfg.validate().unwrap();
-            let text = commented_toml(&cfg);
+            let text = commented_toml(&cfg, &crate::registry::choices());
             assert!(text.contains("# Å; allowed 5 to 200\nspacing_a = 17.1\n"), "{text}");
             assert_eq!(RunConfig::from_toml_over(&RunConfig::default(), &text).unwrap(), cfg);
         }

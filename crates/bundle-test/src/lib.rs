@@ -13,11 +13,13 @@
 //! Units: Å, eV, fs inside; GPa, %, nN, K in reports.
 
 pub mod assembly;
+pub mod compression;
 pub mod config;
 pub mod error;
 pub mod folder;
 pub mod fork;
 pub mod interrupt;
+pub mod loading;
 pub mod observables;
 pub mod progress;
 pub mod provenance;
@@ -29,6 +31,7 @@ pub mod results;
 pub mod run;
 pub mod specimen;
 pub mod svg;
+pub mod tension;
 pub mod trajectory;
 
 pub use assembly::{build, Bundle, Layout};

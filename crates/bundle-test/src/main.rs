@@ -160,7 +160,7 @@ fn model(m: &ModelArgs, law: Option<VdwChoice>) -> Result<(RunConfig, ModelParam
     if let Some(path) = &m.config {
         text = std::fs::read_to_string(path).map_err(|e| format!("--config {}: {e}", path.display()))?;
         cfg = RunConfig::from_toml_over(&cfg, &text).map_err(|e| format!("{}: {e}", path.display()))?;
-        cfg.validate().map_err(|e| format!("{}: {e}", path.display()))?;
+        bundle_test::registry::validate(&cfg).map_err(|e| format!("{}: {e}", path.display()))?;
     }
     let params = match &m.params {
         Some(p) => ModelParams::read(p).map_err(|e| format!("--params: {e}"))?,
@@ -203,9 +203,10 @@ fn tension(a: &TensionArgs, lead: bool) -> Result<(RunConfig, ModelParams, PathB
     if let Some(s) = a.seed {
         cfg.crosslinks.seed = s;
     }
-    cfg.validate().map_err(|e| e.to_string())?;
+    bundle_test::registry::validate(&cfg).map_err(|e| e.to_string())?;
     let out = a.run.out.clone().unwrap_or_else(|| {
-        PathBuf::from(format!("runs/tension-{}-g{}-s{}", a.model.preset, cfg.crosslinks.gamma, cfg.crosslinks.seed))
+        let (loading, preset) = (&cfg.test.loading, &a.model.preset);
+        PathBuf::from(format!("runs/{loading}-{preset}-g{}-s{}", cfg.crosslinks.gamma, cfg.crosslinks.seed))
     });
     if lead {
         check_folder(&out, a.run.force)?;
@@ -362,7 +363,7 @@ fn main() -> ExitCode {
         Cmd::Config { preset } => {
             return match RunConfig::preset(preset) {
                 Ok(cfg) => {
-                    print!("{}", bundle_test::config::commented_toml(&cfg));
+                    print!("{}", bundle_test::config::commented_toml(&cfg, &bundle_test::registry::choices()));
                     ExitCode::SUCCESS
                 }
                 Err(e) => bad(e.to_string()),

@@ -102,8 +102,8 @@ pub struct RelaxReport {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub(crate) struct LoadStart {
     pub(crate) step: u64,
-    pub(crate) grip_left_x: f64,
-    pub(crate) grip_right_x: f64,
+    /// The grips' coordinates the loading measures from ([`crate::loading::Loading::grip_coordinates_a`]), Å.
+    pub(crate) grips_a: [f64; 2],
     pub(crate) length_a: f64,
     pub(crate) energies: [f64; 5], // tube strain, crosslink, vdw, end, kinetic
     pub(crate) slip: SlipReference,

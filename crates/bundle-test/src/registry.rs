@@ -1,16 +1,106 @@
-//! The one place specimens are made: a new specimen is its own file
-//! implementing [`Specimen`] plus its line here.
+//! The one place specimens and loading modes are named and made: a new
+//! one is its own file implementing [`Specimen`] or [`Loading`] plus its
+//! line in [`SPECIMENS`] or [`LOADINGS`] (docs/architecture.md shows it).
 
 use cnt_calib::ModelParams;
 use dem_core::Simulation;
 
-use crate::config::{ConfigError, RunConfig};
+use crate::config::{config_choices, ConfigError, RunConfig};
+use crate::loading::Loading;
 use crate::specimen::Specimen;
 
-/// Builds the specimen `cfg` describes with its simulation. A new specimen
-/// is its own file implementing [`Specimen`] plus its line here.
-pub fn build_specimen(cfg: &RunConfig, params: &ModelParams) -> Result<(Simulation, Box<dyn Specimen>), ConfigError> {
+/// Makes a specimen and its simulation from a run configuration.
+pub type MakeSpecimen = fn(&RunConfig, &ModelParams) -> Result<(Simulation, Box<dyn Specimen>), ConfigError>;
+
+/// A registered specimen: its `test.specimen` name, the `test.options`
+/// keys it takes and its maker.
+pub struct SpecimenEntry {
+    /// Name in `test.specimen`.
+    pub name: &'static str,
+    /// Keys of `test.options` it reads (it checks their values).
+    pub options: &'static [&'static str],
+    /// Builds it.
+    pub make: MakeSpecimen,
+}
+
+/// A registered loading mode: its `test.loading` name, the `test.options`
+/// keys it takes and its maker.
+pub struct LoadingEntry {
+    /// Name in `test.loading`.
+    pub name: &'static str,
+    /// Keys of `test.options` it reads (it checks their values).
+    pub options: &'static [&'static str],
+    /// Makes it from the run configuration.
+    pub make: fn(&RunConfig) -> Result<Box<dyn Loading>, ConfigError>,
+}
+
+/// Every specimen, the default first.
+pub const SPECIMENS: &[SpecimenEntry] = &[SpecimenEntry { name: "bundle", options: &[], make: bundle }];
+
+/// Every loading mode, the default first.
+pub const LOADINGS: &[LoadingEntry] = &[
+    LoadingEntry { name: "tension", options: &[], make: |_| Ok(Box::new(crate::tension::Tension)) },
+    LoadingEntry { name: "compression", options: &[], make: |_| Ok(Box::new(crate::compression::Compression)) },
+];
+
+fn bundle(cfg: &RunConfig, params: &ModelParams) -> Result<(Simulation, Box<dyn Specimen>), ConfigError> {
     let b = crate::assembly::build(cfg, params)?;
     let specimen = crate::assembly::BundleSpecimen { layout: b.layout, sets: b.sets, spacing_a: cfg.bundle.spacing_a };
     Ok((b.sim, Box::new(specimen)))
+}
+
+fn config_error(key: &str, msg: String) -> ConfigError {
+    ConfigError { key: key.into(), msg }
+}
+
+fn names<T>(entries: &[T], name: fn(&T) -> &'static str) -> Vec<String> {
+    entries.iter().map(|e| name(e).to_string()).collect()
+}
+
+fn specimen_entry(cfg: &RunConfig) -> Result<&'static SpecimenEntry, ConfigError> {
+    let want = &cfg.test.specimen;
+    SPECIMENS.iter().find(|e| e.name == want).ok_or_else(|| {
+        config_error("test.specimen", format!("'{want}' is not one of {}", names(SPECIMENS, |e| e.name).join(", ")))
+    })
+}
+
+fn loading_entry(cfg: &RunConfig) -> Result<&'static LoadingEntry, ConfigError> {
+    let want = &cfg.test.loading;
+    LOADINGS.iter().find(|e| e.name == want).ok_or_else(|| {
+        config_error("test.loading", format!("'{want}' is not one of {}", names(LOADINGS, |e| e.name).join(", ")))
+    })
+}
+
+/// Checks the configuration's values ([`RunConfig::validate`]), then that
+/// the specimen and the loading mode are registered and that each key of
+/// `test.options` is one of theirs.
+pub fn validate(cfg: &RunConfig) -> Result<(), ConfigError> {
+    cfg.validate()?;
+    let (s, l) = (specimen_entry(cfg)?, loading_entry(cfg)?);
+    let taken: Vec<&str> = s.options.iter().chain(l.options).copied().collect();
+    if let Some(k) = cfg.test.options.keys().find(|k| !taken.contains(&k.as_str())) {
+        let allowed = if taken.is_empty() { "none".to_string() } else { taken.join(", ") };
+        let msg = format!("not a key of specimen '{}' or loading '{}'; allowed {allowed}", s.name, l.name);
+        return Err(config_error(&format!("test.options.{k}"), msg));
+    }
+    Ok(())
+}
+
+/// Builds the specimen `cfg` describes with its simulation.
+pub fn build_specimen(cfg: &RunConfig, params: &ModelParams) -> Result<(Simulation, Box<dyn Specimen>), ConfigError> {
+    validate(cfg)?;
+    (specimen_entry(cfg)?.make)(cfg, params)
+}
+
+/// Makes the loading mode `cfg` names.
+pub fn build_loading(cfg: &RunConfig) -> Result<Box<dyn Loading>, ConfigError> {
+    (loading_entry(cfg)?.make)(cfg)
+}
+
+/// The allowed values of every choice in a run configuration, by key:
+/// the enums' ([`config_choices`]) and the registered names.
+pub fn choices() -> Vec<(&'static str, Vec<String>)> {
+    let mut all = vec![("test.specimen", names(SPECIMENS, |e| e.name)), ("test.loading", names(LOADINGS, |e| e.name))];
+    all.extend(config_choices());
+    all
 }

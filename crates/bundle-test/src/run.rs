@@ -10,17 +10,18 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use cnt_calib::ModelParams;
-use dem_core::units::{ev_per_a3_to_gpa, ev_per_mass_unit_to_kj_per_kg, EV_PER_A_IN_NN};
-use dem_core::{Dof, Simulation};
+use dem_core::units::{ev_per_mass_unit_to_kj_per_kg, EV_PER_A_IN_NN};
+use dem_core::Simulation;
 
-use crate::assembly::{slot, BundleSpecimen};
+use crate::assembly::BundleSpecimen;
 use crate::config::RunConfig;
 pub use crate::error::RunError;
+use crate::loading::Loading;
 use crate::observables::{modulus, peak, peak_reached, temperature_rise_k, SlipReference};
 use crate::provenance;
 use crate::records::LoadStart;
 pub use crate::records::{ProtocolState, RelaxReport, RelaxSample, Sample, Stage, Summary};
-use crate::registry::build_specimen;
+use crate::registry::{build_loading, build_specimen};
 use crate::specimen::Specimen;
 
 /// A change of the protocol's stage, made between steps.
@@ -57,6 +58,8 @@ pub struct TensileTest {
     pub sim: Simulation,
     /// What the protocol and the outputs read of the specimen.
     pub specimen: Box<dyn Specimen>,
+    /// How the grips load it.
+    pub loading: Box<dyn Loading>,
     /// Protocol state.
     pub state: ProtocolState,
     pub(crate) out_dir: Option<PathBuf>,
@@ -82,28 +85,17 @@ pub trait Observer {
     }
 }
 
-/// Mean x of a set of elements, Å.
-fn mean_x(sim: &Simulation, ids: &[usize]) -> f64 {
-    ids.iter().map(|&i| sim.elements.pos[i].x).sum::<f64>() / ids.len() as f64
-}
-
-/// The ledger's energies by the categories a sample reports, eV: tube
-/// strain (the four bond modes), cross-links, vdW, end contacts, kinetic.
-fn energies(sim: &Simulation) -> [f64; 5] {
-    let l = &sim.ledger;
-    let strain = [slot::STRETCH, slot::SHEAR, slot::BEND, slot::TWIST].iter().map(|s| l.potential_of(s)).sum();
-    [strain, l.potential_of(slot::CROSSLINK), l.potential_of(slot::VDW), l.potential_of(slot::END), l.kinetic()]
-}
-
 impl TensileTest {
     /// Assembles a new test.
     pub fn new(cfg: RunConfig, params: ModelParams) -> Result<Self, RunError> {
         let (sim, specimen) = build_specimen(&cfg, &params)?;
+        let loading = build_loading(&cfg)?;
         Ok(Self {
             cfg,
             params,
             sim,
             specimen,
+            loading,
             state: ProtocolState {
                 stage: Stage::Relax,
                 stage_step: 0,
@@ -125,26 +117,22 @@ impl TensileTest {
     }
 
     fn set_grip_speed(&mut self, v: f64) {
-        let el = &mut self.sim.elements;
-        let [left, right] = self.specimen.grips();
-        for &g in left {
-            el.trans_dof[g][0] = Dof::Driven(-v);
-        }
-        for &g in right {
-            el.trans_dof[g][0] = Dof::Driven(v);
-        }
+        self.loading.drive(&mut self.sim, self.specimen.grips(), v);
+    }
+
+    /// The specimen's energies by the categories a sample reports, eV.
+    fn energies(&self) -> [f64; 5] {
+        self.specimen.energies_ev(&self.sim)
     }
 
     fn begin_loading(&mut self) {
         self.sim.ledger.rebase();
         let (sim, sp) = (&self.sim, &self.specimen);
-        let [left, right] = sp.grips();
         self.state.load = Some(LoadStart {
             step: sim.step,
-            grip_left_x: mean_x(sim, left),
-            grip_right_x: mean_x(sim, right),
+            grips_a: self.loading.grip_coordinates_a(sim, sp.grips()),
             length_a: sp.gauge_length_a(&sim.elements.pos),
-            energies: energies(sim),
+            energies: self.energies(),
             slip: SlipReference::new(&sim.elements.pos, sp.slip_range_a()),
         });
     }
@@ -165,21 +153,17 @@ impl TensileTest {
     /// The current sample.
     pub fn sample(&self) -> Sample {
         let sim = &self.sim;
-        let [left, right] = self.specimen.grips();
         let ld = self.state.load.as_ref().expect("sampling during loading");
-        let u = (mean_x(sim, right) - ld.grip_right_x) + (ld.grip_left_x - mean_x(sim, left));
-        let el = &sim.elements;
-        let fr: f64 = right.iter().map(|&g| el.reaction_force[g].x).sum();
-        let fl: f64 = -left.iter().map(|&g| el.reaction_force[g].x).sum::<f64>();
-        let e = energies(sim);
+        let m = self.loading.measure(sim, self.specimen.as_ref(), ld.grips_a, ld.length_a);
+        let e = self.energies();
         let lg = &sim.ledger;
         let (links_intact, links_broken) = self.link_counts();
         Sample {
             step: sim.step,
-            strain_percent: 100.0 * u / ld.length_a,
-            stress_gpa: ev_per_a3_to_gpa(0.5 * (fr + fl) / self.specimen.section_area_a2()),
-            force_left_nn: nn(fl),
-            force_right_nn: nn(fr),
+            strain_percent: m.strain_percent,
+            stress_gpa: m.stress_gpa,
+            force_left_nn: nn(m.force_left_ev_per_a),
+            force_right_nn: nn(m.force_right_ev_per_a),
             links_intact,
             links_broken,
             tube_strain_ev: e[0] - ld.energies[0],
@@ -270,7 +254,7 @@ impl TensileTest {
         }
         let settling = matches!(self.state.stage, Stage::Relax | Stage::Equilibrate);
         if settling && self.sim.step.is_multiple_of(n.sample_every) {
-            let e = energies(&self.sim);
+            let e = self.energies();
             self.state.relax_samples.push(RelaxSample {
                 step: self.sim.step,
                 length_a: self.specimen.gauge_length_a(&self.sim.elements.pos),
@@ -324,7 +308,7 @@ impl TensileTest {
         match t {
             Transition::StartRelax => {
                 self.sim.refresh();
-                let e = energies(&self.sim);
+                let e = self.energies();
                 self.state.relax_start = Some((
                     self.specimen.gauge_length_a(&self.sim.elements.pos),
                     e[0],
@@ -354,7 +338,7 @@ impl TensileTest {
     /// What the relaxation changed, from its recorded start to now.
     fn relax_report(&self) -> RelaxReport {
         let (l0, s0, u0) = self.state.relax_start.expect("relax start recorded");
-        let e = energies(&self.sim);
+        let e = self.energies();
         let m = self.sim.elements.total_mass();
         let l1 = self.specimen.gauge_length_a(&self.sim.elements.pos);
         RelaxReport {

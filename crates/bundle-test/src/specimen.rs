@@ -58,6 +58,9 @@ pub trait Specimen: Send + Sync {
     fn chains(&self, sim: &Simulation) -> Vec<Chain>;
     /// Counts for the summary.
     fn counts(&self) -> Counts;
+    /// The ledger's energies of `sim` by the categories a sample reports,
+    /// eV: strain of the tubes' bonds, links, vdW, end contacts, kinetic.
+    fn energies_ev(&self, sim: &Simulation) -> [f64; 5];
     /// The concrete specimen, for outputs only it has.
     fn as_any(&self) -> &dyn Any;
 }

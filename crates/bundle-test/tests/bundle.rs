@@ -489,3 +489,51 @@ fn unloading_follows_the_plain_run_then_returns_to_a_residual_strain() {
     assert_eq!(began, b.state.samples[k - 1].strain_percent);
     assert!(s.eps_c_percent <= began && began < u, "peak {} began {began} turn {u}", s.eps_c_percent);
 }
+
+/// The registered compression mode drives the grips together. The rows'
+/// tubes then press on each other's ends, so the rows carry the load as
+/// columns: the modulus is the tubes' E·A over the section, stiffened by
+/// the rigid bonds inside the grips (a row of n segments has n − 1 bonds,
+/// 2(layers − 1) of them in the grips, and the gauge length is n T), with
+/// strain and stress counted positive in compression.
+#[test]
+fn compression_loads_the_rows_as_columns() {
+    let mut cfg = small(0.2);
+    cfg.protocol.final_strain_percent = 2.0;
+    cfg.test.loading = "compression".into();
+    let p = ModelParams::paper_defaults();
+    let mut t = TensileTest::new(cfg.clone(), p.clone()).unwrap();
+    let s = t.run_with(&mut []).unwrap();
+    let b = t.bundle().unwrap().layout.clone();
+    let n = b.per_row as f64;
+    let free_bonds = n - 1.0 - 2.0 * (cfg.protocol.grip_layers as f64 - 1.0);
+    let column =
+        p.moduli.young_gpa * p.parallel_bond.section.area_a2 * b.rows as f64 / b.stress_area_a2 * n / free_bonds;
+    let e = s.E_GPa.unwrap();
+    println!("compression E {e:.2} GPa, columns {column:.2} GPa, balance {:.2e}", s.energy_balance_max_rel_error);
+    assert!((e / column - 1.0).abs() < 0.02, "E {e} against {column} GPa");
+    let load = t.state.samples.iter().filter(|x| x.strain_percent > 0.5);
+    assert!(load.clone().count() > 10 && load.clone().all(|x| x.stress_gpa > 0.0 && x.end_contact_ev > 0.0));
+    let l = t.specimen.gauge_length_a(&t.sim.elements.pos);
+    assert!(l < b.nominal_length_a * 0.99, "the bundle shortened: {l} Å");
+    assert!(s.energy_balance_max_rel_error < 0.01);
+}
+
+/// A loading or specimen name that is not registered, or an option no one
+/// takes, is refused on its key.
+#[test]
+fn unregistered_names_and_options_are_refused_on_their_keys() {
+    for (text, key) in [
+        ("[test]\nloading = \"torsion\"\n", "test.loading"),
+        ("[test]\nspecimen = \"film\"\n", "test.specimen"),
+        ("[test.options]\nwidth_a = 3.0\n", "test.options.width_a"),
+    ] {
+        let cfg = RunConfig::from_toml_over(&RunConfig::small(), text).unwrap();
+        let e = bundle_test::registry::validate(&cfg).unwrap_err();
+        assert_eq!(e.key, key, "{text}");
+        let Err(bundle_test::RunError::Config(e)) = TensileTest::new(cfg, ModelParams::paper_defaults()) else {
+            panic!("{text}: not refused at build")
+        };
+        assert_eq!(e.key, key);
+    }
+}

@@ -38,7 +38,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     sim.refresh();
     println!("start: vdW {:.3} eV", sim.ledger.potential_of("vdw"));
     sim.run(160)?;
-
     let out = std::env::args().nth(1).map_or_else(|| std::env::temp_dir().join("cntdem-random-tubes"), Into::into);
     std::fs::create_dir_all(&out)?;
     let time_ps = sim.step as f64 * sim.params().dt_fs * 1e-3;
@@ -48,18 +47,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let el = &sim.elements;
     let momentum: Vec3 = (0..el.len()).map(|i| el.vel[i] * el.mass[i]).sum();
     let scale: f64 = (0..el.len()).map(|i| el.vel[i].norm() * el.mass[i]).sum();
-    let balance = sim.ledger.relative_balance_error();
-    println!(
-        "{} elements, {time_ps} ps: vdW {:.3} eV, dissipated {:.3e} eV",
-        el.len(),
-        sim.ledger.potential_of("vdw"),
-        sim.ledger.dissipated_total()
-    );
-    println!(
-        "|momentum| {:.2e} of Σ m|v|, energy balance {balance:.1e}; frames in {}",
-        momentum.norm() / scale,
-        out.display()
-    );
+    let (balance, vdw, lost) =
+        (sim.ledger.relative_balance_error(), sim.ledger.potential_of("vdw"), sim.ledger.dissipated_total());
+    println!("{} elements, {time_ps} ps: vdW {vdw:.3} eV, dissipated {lost:.3e} eV", el.len());
+    let (m, dir) = (momentum.norm() / scale, out.display());
+    println!("|momentum| {m:.2e} of Σ m|v|, energy balance {balance:.1e}; frames in {dir}");
     assert!(momentum.norm() < 1e-12 * scale && balance < 1e-3, "momentum {momentum:?}, balance {balance}");
     Ok(())
 }

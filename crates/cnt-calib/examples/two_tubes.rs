@@ -1,8 +1,7 @@
-//! Two (10,10) tubes of 12 segments under the published vdW set, built from
-//! the parameter file alone: side by side they settle at the distance of
-//! two infinite tubes under that set (checked to 1 %); crossed at 30° and
-//! free, the anisotropic law turns them nearly parallel (the published
-//! set's registry dependence leaves 2.2°), at the same distance and energy.
+//! Two (10,10) tubes of 12 segments under the published vdW set, from the
+//! parameter file alone: side by side they settle at the distance of two
+//! infinite tubes under that set (to 1 %); crossed at 30°, the law turns them
+//! to the same distance and energy, 2.2° apart (the set's registry dependence).
 use cnt_calib::model::{bond_chain, straight_tube};
 use cnt_calib::report::tube_tube_equilibrium;
 use cnt_calib::{ModelParams, VdwSet};
@@ -43,16 +42,16 @@ fn gap(sim: &Simulation) -> (f64, f64, f64) {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let p = ModelParams::paper_defaults();
     let want = tube_tube_equilibrium(&p.vdw_paper, p.segment.length_a, p.segment.radius_a).d_eq_a;
+    println!("two infinite tubes under this set: {want:.4} Å");
     let mut results = Vec::new();
     for angle in [0.0, 30.0] {
         let mut sim = pair(&p, angle, 18.0)?;
         let steps = statics::relax(&mut sim, 1e-5, p.segment.length_a, 400_000)?;
         let (d, e, turned) = gap(&sim);
-        println!("{angle:>4}°: centre distance {d:.4} Å, vdW energy {e:.3} eV, {turned:.3}° apart after {steps} steps");
+        println!("{angle:>4}°: centre distance {d:.4} Å, vdW energy {e:.3} eV, {turned:.3}° apart, {steps} steps");
         results.push((d, e, turned));
     }
     let (parallel, crossed) = (results[0], results[1]);
-    println!("two infinite tubes under this set: {want:.4} Å");
     assert!((parallel.0 - want).abs() < 0.01 * want, "parallel {:.4} Å against {want:.4} Å", parallel.0);
     let same = (crossed.0 - parallel.0).abs() < 1e-3 * want && (crossed.1 - parallel.1).abs() < 1e-3 * -parallel.1;
     assert!(crossed.2 < 5.0 && same, "crossed {crossed:?} against parallel {parallel:?}");
