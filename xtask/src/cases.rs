@@ -55,7 +55,7 @@ impl Change {
     pub(crate) fn what(self) -> &'static str {
         match self {
             Change::HalfSpeed => "grip speed ÷ 2",
-            Change::Viscous10x => "viscous c × 10",
+            Change::Viscous10x => "viscous c × 10 (at Δt = 12.5 fs)",
             Change::NvdwBasis => "γ counted on the paper's N_vdw basis",
             Change::NoStagger => "tube ends all in the same planes",
         }
@@ -64,7 +64,12 @@ impl Change {
     fn apply(self, c: &mut RunConfig) {
         match self {
             Change::HalfSpeed => c.protocol.grip_speed_a_per_fs *= 0.5,
-            Change::Viscous10x => c.model.viscous_c *= 10.0,
+            // Ten times the dashpot brings its stability limit, m/(cN), to
+            // about 38 fs on the paper bundle: the former 12.5 fs step.
+            Change::Viscous10x => {
+                c.model.viscous_c *= 10.0;
+                c.protocol.dt_fs = c.protocol.dt_fs.min(12.5);
+            }
             Change::NvdwBasis => c.crosslinks.basis = LinkBasis::PaperNvdw,
             Change::NoStagger => c.bundle.stagger = Stagger::None,
         }

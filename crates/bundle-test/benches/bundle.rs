@@ -1,5 +1,6 @@
 //! Benchmarks on the assembled paper bundle: each law over the
 //! bundle's real pair and bond lists, one full step with 1 and 2 threads,
+//! one simulated picosecond with and without multiple time stepping,
 //! two bundles stepping at once on one thread each (the suite's default),
 //! and the neighbour rebuild for the paper bundle and one 100 times larger.
 #![allow(missing_docs)] // criterion macros generate undocumented items
@@ -237,6 +238,31 @@ fn steps(c: &mut Criterion) {
     step_group(c, "bundle_step_x100", big, &default, 1);
 }
 
+/// One simulated picosecond of the paper bundle, before any link breaks,
+/// at the former default step (12.5 fs, 80 steps), at the default (40 fs,
+/// 25 steps), and with the pair law's conservative part every 4 steps of
+/// 12.5 fs, on 1 and 2 threads: the time per iteration is the machine time
+/// per simulated ps.
+fn simulated_ps(c: &mut Criterion) {
+    let mut g = c.benchmark_group("bundle_simulated_ps");
+    g.sample_size(10);
+    let default = RunConfig::paper().protocol.dt_fs;
+    for threads in [1usize, 2] {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let mut b = pool.install(|| paper(0.2));
+        for (name, dt_fs, pair_every) in
+            [("dt_12.5", 12.5, 1), ("default", default, 1), ("dt_12.5_pair_every_4", 12.5, 4)]
+        {
+            let p = dem_core::StepParams { dt_fs, pair_every, break_substeps: 1, ..b.sim.params().clone() };
+            b.sim.set_params(p).unwrap();
+            let steps = (1000.0 / dt_fs).round() as u64;
+            let id = BenchmarkId::new(name, format!("threads_{threads}"));
+            g.bench_function(id, |bch| bch.iter(|| pool.install(|| b.sim.run(steps).unwrap())));
+        }
+    }
+    g.finish();
+}
+
 fn rebuild(c: &mut Criterion) {
     let mut g = c.benchmark_group("neighbour_rebuild");
     g.sample_size(10);
@@ -255,5 +281,5 @@ fn rebuild(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, laws, steps, two_cases, rebuild);
+criterion_group!(benches, laws, steps, simulated_ps, two_cases, rebuild);
 criterion_main!(benches);

@@ -316,6 +316,9 @@ fn step_params(cfg: &RunConfig, params: &ModelParams, vdw: &VdwLaw) -> StepParam
     StepParams {
         dt_fs: cfg.protocol.dt_fs,
         local_damping: cfg.protocol.local_damping,
+        pair_every: cfg.protocol.pair_every,
+        break_substeps: cfg.protocol.break_substeps,
+        break_window_fs: 1e3 * cfg.protocol.break_window_ps,
         skin_a: cfg.model.skin_a,
         ..params.step_params(vdw)
     }
@@ -516,6 +519,37 @@ fn check_rows_within_reach(cfg: &RunConfig, params: &ModelParams, vdw: &VdwLaw) 
     })
 }
 
+/// Refuses a time step the dashpot cannot take. Stepped explicitly, the
+/// dashpots on an element damp its velocity relative to its N partners at
+/// a rate of up to 2cN/m (the largest eigenvalue of c times the partner
+/// graph's Laplacian over m is at most twice the largest degree), and the
+/// step is stable below 2 over that rate: Δt < m/(cN). N is counted from
+/// the rows' axes: a row at lateral distance d holds 2√(r_c² − d²)/T + 1
+/// segments within the cutoff r_c.
+fn check_dashpot_step(cfg: &RunConfig, params: &ModelParams, g: &Geometry, cutoff_a: f64) -> Result<(), ConfigError> {
+    let c = cfg.model.viscous_c;
+    if c == 0.0 {
+        return Ok(());
+    }
+    let t = params.segment.length_a;
+    let partners = |(y, z): (f64, f64)| -> f64 {
+        let lateral = g.hex.iter().map(|&(y2, z2, _)| (y2 - y).hypot(z2 - z)).filter(|&d| d > 1e-9 && d < cutoff_a);
+        lateral.map(|d| 2.0 * (cutoff_a * cutoff_a - d * d).sqrt() / t + 1.0).sum()
+    };
+    let n = g.hex.iter().map(|&(y, z, _)| partners((y, z))).fold(0.0, f64::max);
+    let limit = params.segment.mass / (c * n);
+    let dt = cfg.protocol.dt_fs;
+    if n == 0.0 || dt < limit {
+        return Ok(());
+    }
+    Err(ConfigError {
+        key: "protocol.dt_fs".into(),
+        msg: format!(
+            "{dt} fs is at or above the dashpot's stability limit, m/(cN) = {limit:.3} fs with model.viscous_c = {c} eV·fs/Å² and up to N = {n:.0} partners within the vdW cutoff; allowed < {limit:.3} fs"
+        ),
+    })
+}
+
 /// Assembles the bundle and its simulation.
 pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigError> {
     cfg.validate()?;
@@ -525,6 +559,7 @@ pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigErro
     let chosen = place_crosslinks(cfg, &g)?;
     let vdw = vdw_law(cfg, params)?;
     check_rows_within_reach(cfg, params, &vdw)?;
+    check_dashpot_step(cfg, params, &g, vdw.cutoff_a())?;
     let mut sim = Simulation::new(g.elements(params), step_params(cfg, params, &vdw));
     let slots = add_slots(&mut sim);
     let dashpot = ViscousParams { c_ev_fs_per_a2: cfg.model.viscous_c, c_rot_ev_fs: cfg.model.viscous_c_rot };

@@ -204,13 +204,26 @@ impl Default for ModelConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ProtocolConfig {
-    /// Time step, fs (default 12.5: the largest step of the convergence study
-    /// in docs/studies.md that keeps E, σ_c and ε_c within 0.5 % of 5 fs
-    /// and the energy balance within 1 % for every case type).
+    /// Time step, fs (default 40, with `break_substeps` = 4 after breaks:
+    /// the fastest combination of the studies in docs/studies.md that keeps
+    /// E, σ_c and ε_c within 0.5 % of 5 fs and the energy balance within
+    /// 1 % for every case type).
     pub dt_fs: f64,
     /// Local damping α (dimensionless; a force, so its effect per unit time
     /// does not depend on Δt: docs/studies.md).
     pub local_damping: f64,
+    /// Steps per evaluation of the van der Waals law and its dashpot (the
+    /// bonds, links, damping and grips act at every step; docs/studies.md,
+    /// "Multiple time stepping"). The protocol's durations and its sample
+    /// interval must be whole numbers of these cycles.
+    pub pair_every: u32,
+    /// Substeps per step after a cross-link broke (1 = never; docs/studies.md,
+    /// "Time step"): every force at each substep of dt_fs / break_substeps,
+    /// so the motion a snap releases is stepped finely.
+    pub break_substeps: u32,
+    /// How long after a step with a broken link the steps stay divided, ps
+    /// (default 1000: to the end of any run of the suite).
+    pub break_window_ps: f64,
     /// Relaxation (no grips), ps.
     pub relax_ps: f64,
     /// Equilibration with the grips' x fixed, ps.
@@ -247,6 +260,9 @@ impl Default for ProtocolConfig {
         Self {
             dt_fs: d.dt_fs,
             local_damping: d.local_damping,
+            pair_every: d.pair_every,
+            break_substeps: d.break_substeps,
+            break_window_ps: 1e-3 * d.break_window_fs,
             // The paper's 10,000 / 1000 / 5000 cycles at 10 fs: 0.1 / 0.01 / 0.05 ns.
             relax_ps: 100.0,
             equilibrate_ps: 10.0,
@@ -434,12 +450,27 @@ fn interval(key: &str, ps: f64, dt_fs: f64, zero_ok: bool) -> Result<(), ConfigE
 /// A duration the stress–strain curve depends on must be a whole number of
 /// steps: rounded, the samples would no longer fall on the end of the ramp
 /// (at Δt = 15 fs that moved the γ = 0 peak by 0.7 %, docs/studies.md).
-fn whole_steps(key: &str, ps: f64, dt_fs: f64) -> Result<(), ConfigError> {
+/// `ps` must be a whole number of cycles of `every` steps of `dt_fs`
+/// (`every` = `protocol.pair_every`), so that samples and stage changes
+/// fall where the pair law has just acted.
+fn whole_steps(key: &str, ps: f64, dt_fs: f64, every: u32) -> Result<(), ConfigError> {
     let steps = ps * 1e3 / dt_fs;
-    if (steps - steps.round()).abs() <= 1e-6 * steps.max(1.0) {
+    let whole = (steps - steps.round()).abs() <= 1e-6 * steps.max(1.0);
+    if whole && (steps.round() as u64).is_multiple_of(u64::from(every)) {
         return Ok(());
     }
-    Err(err(key, format!("{ps} ps is {steps:.3} steps of dt_fs = {dt_fs} fs; allowed: a whole number of steps")))
+    if every == 1 {
+        let msg = format!("{ps} ps is {steps:.3} steps of dt_fs = {dt_fs} fs; allowed: a whole number of steps");
+        return Err(err(key, msg));
+    }
+    let cycle_ps = dt_fs * f64::from(every) / 1000.0;
+    Err(err(
+        key,
+        format!(
+            "{ps} ps is {steps:.3} steps of dt_fs = {dt_fs} fs; with protocol.pair_every = {every} allowed: a whole number of {every}-step cycles ({} ps)",
+            dem_core::limits::number(cycle_ps)
+        ),
+    ))
 }
 
 /// Keys that counted steps of a fixed Δt, and the physical-time key that replaces each.
@@ -592,7 +623,16 @@ impl RunConfig {
             ("protocol.ramp_ps", p.ramp_ps),
             ("protocol.sample_every_ps", p.sample_every_ps),
         ] {
-            whole_steps(key, ps, p.dt_fs)?;
+            whole_steps(key, ps, p.dt_fs, p.pair_every)?;
+        }
+        if p.pair_every > 1 && p.break_substeps > 1 {
+            return Err(err(
+                "protocol.break_substeps",
+                format!(
+                    "{} substeps after breaks do not go together with protocol.pair_every = {}; allowed 1 when pair_every > 1",
+                    p.break_substeps, p.pair_every
+                ),
+            ));
         }
         interval("protocol.sample_every_ps", p.sample_every_ps, p.dt_fs, false)?;
         interval("protocol.vtk_every_ps", p.vtk_every_ps, p.dt_fs, true)?;
@@ -867,6 +907,9 @@ pub const CONFIG_LIMITS: &[Limit] = &[
     Limit::closed("model.skin_a", "Å", 0.1, 20.0),
     Limit::closed("protocol.dt_fs", "fs", 0.01, 40.0),
     Limit::closed("protocol.local_damping", "", 0.0, 0.99),
+    Limit::closed("protocol.pair_every", "", 1.0, dem_core::MAX_PAIR_EVERY as f64),
+    Limit::closed("protocol.break_substeps", "", 1.0, dem_core::MAX_PAIR_EVERY as f64),
+    Limit::closed("protocol.break_window_ps", "ps", 0.0, 1e6),
     Limit::closed("protocol.relax_ps", "ps", 0.0, 1e6),
     Limit::closed("protocol.equilibrate_ps", "ps", 0.0, 1e6),
     Limit::closed("protocol.ramp_ps", "ps", 0.0, 1e6),
@@ -994,9 +1037,26 @@ mod tests {
         }
     }
 
+    /// With the pair law every n steps, the durations and the sample
+    /// interval must be whole cycles, so samples fall at cycles' ends.
+    #[test]
+    fn durations_must_be_whole_cycles_of_the_pair_law() {
+        let mut c = RunConfig::default();
+        (c.protocol.dt_fs, c.protocol.break_substeps) = (12.5, 1);
+        c.protocol.pair_every = 3; // 100 ps = 8000 steps of 12.5 fs
+        let e = c.validate().unwrap_err();
+        assert_eq!(e.key, "protocol.relax_ps");
+        assert!(e.msg.contains("3-step cycles (0.0375 ps)"), "{}", e.msg);
+        c.protocol.pair_every = 5;
+        c.validate().unwrap();
+        c.protocol.sample_every_ps = 0.9; // 72 steps
+        assert_eq!(c.validate().unwrap_err().key, "protocol.sample_every_ps");
+    }
+
     #[test]
     fn an_interval_shorter_than_a_step_is_refused() {
         let mut c = RunConfig::default();
+        c.protocol.dt_fs = 12.5;
         c.protocol.checkpoint_every_ps = 0.005;
         let e = c.validate().unwrap_err();
         assert_eq!(e.key, "protocol.checkpoint_every_ps");

@@ -208,10 +208,13 @@ fn resumed_run_matches_uninterrupted() {
     let _ = std::fs::remove_dir_all(&dir);
     let full = fingerprint(&run(small(0.2)));
     let mut t = TensileTest::new(small(0.2), ModelParams::paper_defaults()).unwrap().with_output(&dir).unwrap();
-    // Interrupt in the middle of the ramp.
-    for _ in 0..2000 {
+    // Interrupt after the first link broke, while the steps are divided.
+    let links = t.specimen.links().expect("the bundle has links");
+    while t.sim.bond_set(links).broken().is_empty() {
         t.advance().unwrap();
     }
+    t.advance().unwrap();
+    assert!(t.sim.substeps() > 1, "the steps after a break are divided");
     t.checkpoint().unwrap();
     drop(t);
     let mut r = TensileTest::resume(&dir).unwrap();
@@ -387,15 +390,18 @@ fn series_link_stiffness_halves_the_slope_and_doubles_the_break_displacement() {
 
 /// The small cross-linked bundle without any damping, every element given
 /// a velocity and spin of thermal size (about 300 K, spread by a fixed
-/// sequence), run for 40 ps; returns the largest |E(t) − E(0)| over the
-/// initial kinetic energy, or None if the run diverged (the band passed ten
-/// times that energy: at 60 fs it stays at 4.6, at 65 fs it reaches 1e55).
-fn undamped_energy_band(dt_fs: f64) -> Option<f64> {
+/// sequence), run for 40 ps with the pair law every `pair_every` steps;
+/// returns the largest |E(t) − E(0)| at the ends of the pair law's cycles
+/// over the initial kinetic energy, or None if the run diverged (the band
+/// passed ten times that energy: at 60 fs it stays at 4.6, at 65 fs it
+/// reaches 1e55).
+fn undamped_energy_band(dt_fs: f64, pair_every: u32) -> Option<f64> {
     let mut cfg = small(0.2);
     cfg.protocol.local_damping = 0.0;
     cfg.model.viscous_c = 0.0;
     let mut b = build(&cfg, &ModelParams::paper_defaults()).unwrap();
-    b.sim.set_params(dem_core::StepParams { dt_fs, ..b.sim.params().clone() }).unwrap();
+    let p = dem_core::StepParams { dt_fs, pair_every, break_substeps: 1, ..b.sim.params().clone() };
+    b.sim.set_params(p).unwrap();
     let el = &mut b.sim.elements;
     let wobble = |k: usize| (k as f64 * 12.9898).sin() * 43_758.545 % 1.0; // in (−1, 1)
     for i in 0..el.len() {
@@ -405,23 +411,38 @@ fn undamped_energy_band(dt_fs: f64) -> Option<f64> {
     b.sim.refresh();
     let (e0, k0) = (b.sim.ledger.mechanical(), b.sim.ledger.kinetic());
     let mut band: f64 = 0.0;
-    for _ in 0..(40_000.0 / dt_fs) as usize {
-        b.sim.step().ok()?;
+    for _ in 0..(40_000.0 / dt_fs / f64::from(pair_every)) as usize {
+        b.sim.run(u64::from(pair_every)).ok()?;
         band = band.max((b.sim.ledger.mechanical() - e0).abs() / k0);
     }
     (band < 10.0).then_some(band)
 }
 
 /// Without damping, at the default Δt, the energy stays within a band that
-/// shrinks as Δt² (velocity Verlet resolving every mode; measured 1.1 % of
-/// the kinetic energy at 12.5 fs, 4.3 % at 25 fs).
+/// shrinks as Δt² (velocity Verlet resolving every mode; measured 1.6 % of
+/// the kinetic energy at 12.5 fs, 4.3 % at 20 fs, 18 % at 40 fs). The
+/// criterion: below 25 % at the default, and second order.
 #[test]
 fn undamped_bundle_conserves_energy_at_the_default_time_step() {
     let dt = RunConfig::small().protocol.dt_fs;
-    let (full, half) = (undamped_energy_band(dt).unwrap(), undamped_energy_band(0.5 * dt).unwrap());
+    let (full, half) = (undamped_energy_band(dt, 1).unwrap(), undamped_energy_band(0.5 * dt, 1).unwrap());
     println!("Δt = {dt} fs: |ΔE| ≤ {full:.3e} of the initial kinetic energy; at Δt/2 {half:.3e}");
-    assert!(full < 0.05, "energy band {full}");
-    assert!((full / half - 4.0).abs() < 0.5, "band ratio {} is not second order", full / half);
+    assert!(full < 0.25, "energy band {full}");
+    assert!((full / half - 4.0).abs() < 0.6, "band ratio {} is not second order", full / half);
+}
+
+/// With the pair law's conservative part every 4 steps of 12.5 fs, the
+/// undamped band at the cycles' ends stays below 5 % of the kinetic energy
+/// (2.7 % measured, against 1.6 % at every step); every 10 steps (125 fs,
+/// beyond half the axial bond mode's 200 fs period) the impulses resonate
+/// and the run diverges.
+#[test]
+fn undamped_bundle_under_multiple_time_stepping_is_stable_below_the_resonance() {
+    let band = undamped_energy_band(12.5, 4).unwrap();
+    let single = undamped_energy_band(12.5, 1).unwrap();
+    println!("pair law every 4 steps: |ΔE| ≤ {band:.3e} of K0 (every step: {single:.3e})");
+    assert!(band < 0.05, "energy band {band}");
+    assert!(undamped_energy_band(12.5, 10).is_none(), "the pair law every 10 steps stayed stable");
 }
 
 /// The stiffest mode is the axial bond's zone-boundary mode, ω = 2√(k/m):
@@ -433,8 +454,8 @@ fn stability_limit_is_the_axial_bond_mode() {
     let limit = (p.segment.mass / p.parallel_bond.k_axial_ev_per_a2).sqrt();
     println!("√(m/k_axial) = {limit:.2} fs");
     assert!((limit - 63.7).abs() < 0.1);
-    assert!(undamped_energy_band(0.9 * limit).is_some(), "diverged at {:.1} fs", 0.9 * limit);
-    assert!(undamped_energy_band(1.05 * limit).is_none(), "stable at {:.1} fs", 1.05 * limit);
+    assert!(undamped_energy_band(0.9 * limit, 1).is_some(), "diverged at {:.1} fs", 0.9 * limit);
+    assert!(undamped_energy_band(1.05 * limit, 1).is_none(), "stable at {:.1} fs", 1.05 * limit);
 }
 
 /// The grip force at the start of loading is what the relaxation left in
@@ -536,4 +557,26 @@ fn unregistered_names_and_options_are_refused_on_their_keys() {
         };
         assert_eq!(e.key, key);
     }
+}
+
+/// Stepped explicitly, the dashpots limit the time step to m/(cN): with
+/// c = 200 eV·fs/Å² the small bundle (up to 52 partners) is refused at the
+/// default 40 fs, limit 26.6 fs, and runs 10 ps at 25 fs; given 40 fs
+/// anyway, its relaxation diverges.
+#[test]
+fn the_dashpot_limits_the_time_step() {
+    let p = ModelParams::paper_defaults();
+    let mut cfg = small(0.0);
+    cfg.model.viscous_c = 200.0;
+    let Err(e) = build(&cfg, &p) else { panic!("40 fs with c = 200 was not refused") };
+    assert_eq!(e.key, "protocol.dt_fs");
+    assert!(e.msg.contains("m/(cN) = 26.562 fs"), "{}", e.msg);
+    cfg.protocol.dt_fs = 25.0;
+    let mut b = build(&cfg, &p).unwrap();
+    b.sim.run(400).unwrap();
+    let ke = b.sim.ledger.kinetic() / b.sim.elements.len() as f64;
+    assert!(ke < 0.01, "kinetic energy {ke} eV per element at 25 fs");
+    b.sim.set_params(dem_core::StepParams { dt_fs: 40.0, ..b.sim.params().clone() }).unwrap();
+    let diverged = b.sim.run(250).is_err() || b.sim.ledger.kinetic() / b.sim.elements.len() as f64 > 1.0;
+    assert!(diverged, "40 fs with c = 200 stayed stable");
 }

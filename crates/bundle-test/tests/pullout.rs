@@ -42,5 +42,5 @@ fn a_pull_longer_than_max_steps_is_refused_before_any_step() {
     let e = pullout(&cfg, &cnt_calib::ModelParams::paper_defaults(), VdwChoice::Paper, 20, 1e-3, 1000.0, false)
         .unwrap_err()
         .to_string();
-    assert!(e.starts_with("protocol.max_steps: the pull-out needs 83000 steps"), "{e}");
+    assert!(e.starts_with("protocol.max_steps: the pull-out needs 26625 steps"), "{e}");
 }

@@ -2,8 +2,8 @@
 //! of 50 Å cells, free under the published vdW set and its dashpot for 2 ps;
 //! written as VTK frames (cylinders and bonds) for ParaView. No outside
 //! force acts: the total momentum stays zero to round-off, and the energy
-//! ledger balances (K + U lost = dissipated) to 1e-3 of the energy that
-//! flowed (velocity Verlet's O(Δt²) error at the file's 12.5 fs).
+//! ledger balances (K + U lost = dissipated) to 5e-3 of the energy that
+//! flowed (velocity Verlet's O(Δt²) error at the file's 40 fs).
 //! `cargo run --release -p cnt-calib --example random_tubes -- [FOLDER]`
 use cnt_calib::model::{bond_chain, straight_tube};
 use cnt_calib::{ModelParams, VdwSet};
@@ -37,7 +37,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     sim.add_bond_set(bonds);
     sim.refresh();
     println!("start: vdW {:.3} eV", sim.ledger.potential_of("vdw"));
-    sim.run(160)?;
+    sim.run((2000.0 / sim.params().dt_fs).round() as u64)?; // 2 ps
     let out = std::env::args().nth(1).map_or_else(|| std::env::temp_dir().join("cntdem-random-tubes"), Into::into);
     std::fs::create_dir_all(&out)?;
     let time_ps = sim.step as f64 * sim.params().dt_fs * 1e-3;
@@ -52,6 +52,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("{} elements, {time_ps} ps: vdW {vdw:.3} eV, dissipated {lost:.3e} eV", el.len());
     let (m, dir) = (momentum.norm() / scale, out.display());
     println!("|momentum| {m:.2e} of Σ m|v|, energy balance {balance:.1e}; frames in {dir}");
-    assert!(momentum.norm() < 1e-12 * scale && balance < 1e-3, "momentum {momentum:?}, balance {balance}");
+    assert!(momentum.norm() < 1e-12 * scale && balance < 5e-3, "momentum {momentum:?}, balance {balance}");
     Ok(())
 }

@@ -24,9 +24,9 @@ pub enum VdwSet {
 }
 
 /// The largest time step [`ModelParams::time_step_fs`] gives, as a fraction
-/// of the velocity-Verlet stability limit: the time-step study's 12.5 fs
-/// is 0.196 of the (10,10) segment's 63.7 fs.
-pub const STABLE_FRACTION: f64 = 0.2;
+/// of the velocity-Verlet stability limit: the time-step study's 40 fs is
+/// 0.628 of the (10,10) segment's 63.7 fs.
+pub const STABLE_FRACTION: f64 = 0.63;
 
 impl ModelParams {
     /// The vdW law of `set`; refuses the published set for another tube
@@ -85,8 +85,8 @@ impl ModelParams {
     }
 
     /// Step settings for a simulation of this model under `law`: the time
-    /// step of [`ModelParams::time_step_fs`], the file's local damping and
-    /// skin, and the list cutoff at the law's.
+    /// step of [`ModelParams::time_step_fs`], the file's local damping,
+    /// skin and pair-law interval, and the list cutoff at the law's.
     pub fn step_params(&self, law: &VdwLaw) -> StepParams {
         StepParams {
             dt_fs: self.time_step_fs(),
@@ -96,6 +96,9 @@ impl ModelParams {
             rotation: RotationScheme::SplitRk4,
             // Bonds per work chunk of each bond list.
             chunk: 2048,
+            pair_every: self.dynamics.pair_every,
+            break_substeps: self.dynamics.break_substeps,
+            break_window_fs: self.dynamics.break_window_fs,
         }
     }
 

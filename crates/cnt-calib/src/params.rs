@@ -70,8 +70,8 @@ impl Default for Moduli {
 pub struct Dynamics {
     /// Time step, fs: the time-step study's default (E, σ_c and ε_c within
     /// 0.5 % of 5 fs and the energy balance within 1 % for every case type
-    /// of the paper bundle). [`ModelParams::time_step_fs`] caps it for a
-    /// stiffer or lighter segment.
+    /// of the paper bundle, with `break_substeps` after breaks).
+    /// [`ModelParams::time_step_fs`] caps it for a stiffer or lighter segment.
     pub dt_fs: f64,
     /// Local (Cundall) damping α, dimensionless.
     pub local_damping: f64,
@@ -83,11 +83,37 @@ pub struct Dynamics {
     pub viscous_c_ev_fs_per_a2: f64,
     /// Rotational viscous coefficient c_r, eV·fs/rad².
     pub viscous_c_rot_ev_fs: f64,
+    /// Steps per evaluation of the pair law (vdW and dashpot), the bonds
+    /// evaluated at every step ([`dem_core::StepParams::pair_every`]).
+    #[serde(default = "one")]
+    pub pair_every: u32,
+    /// Substeps per step after a link or bond broke
+    /// ([`dem_core::StepParams::break_substeps`]; 1 = never): the study's 4,
+    /// so that the motion after a snap is stepped at 10 fs.
+    #[serde(default = "one")]
+    pub break_substeps: u32,
+    /// How long after a break the steps stay divided, fs (the study's
+    /// 10⁶ fs: to the end of any run of the suite; 1 and 10 ps failed).
+    #[serde(default)]
+    pub break_window_fs: f64,
+}
+
+fn one() -> u32 {
+    1
 }
 
 impl Default for Dynamics {
     fn default() -> Self {
-        Self { dt_fs: 12.5, local_damping: 0.2, skin_a: 3.0, viscous_c_ev_fs_per_a2: 5.13, viscous_c_rot_ev_fs: 0.0 }
+        Self {
+            dt_fs: 40.0,
+            local_damping: 0.2,
+            skin_a: 3.0,
+            viscous_c_ev_fs_per_a2: 5.13,
+            viscous_c_rot_ev_fs: 0.0,
+            pair_every: 1,
+            break_substeps: 4,
+            break_window_fs: 1e6,
+        }
     }
 }
 
@@ -163,6 +189,9 @@ pub const PARAM_LIMITS: &[Limit] = &[
     Limit::closed("dynamics.skin_a", "Å", 0.0, 100.0),
     Limit::closed("dynamics.viscous_c_ev_fs_per_a2", "eV·fs/Å²", 0.0, 1e6),
     Limit::closed("dynamics.viscous_c_rot_ev_fs", "eV·fs/rad²", 0.0, 1e9),
+    Limit::closed("dynamics.pair_every", "", 1.0, dem_core::MAX_PAIR_EVERY as f64),
+    Limit::closed("dynamics.break_substeps", "", 1.0, dem_core::MAX_PAIR_EVERY as f64),
+    Limit::closed("dynamics.break_window_fs", "fs", 0.0, 1e9),
 ];
 
 /// The markdown table of [`PARAM_LIMITS`] (docs/calibration.md holds it; a

@@ -221,4 +221,32 @@ impl PairLaw for VdwDashpotLaw {
             flush(&x[cur], &ids[cur][..len], &lids[cur][..len], e, sink);
         }
     }
+
+    /// The dashpot alone, for the pairs within the cutoff, with the same
+    /// arithmetic as [`PairLaw::eval_listed`]'s.
+    fn eval_listed_dissipative(
+        &self,
+        el: &Elements,
+        pairs: &[(u32, u32)],
+        local: &[(u16, u16)],
+        cut2_a2: f64,
+        sink: &mut PairSink,
+    ) {
+        let (damped, rot_damped) = (self.viscous.c_ev_fs_per_a2 > 0.0, self.viscous.c_rot_ev_fs > 0.0);
+        if !damped && !rot_damped {
+            return;
+        }
+        for (&(i, j), &lij) in pairs.iter().zip(local) {
+            let (i, j) = (i as usize, j as usize);
+            if (el.pos[j] - el.pos[i]).norm_squared() >= cut2_a2 {
+                continue;
+            }
+            if rot_damped {
+                let diss = viscous_relative(&self.viscous, &(el.vel[i] - el.vel[j]), &(el.omega[i] - el.omega[j])).0;
+                sink.add(lij, &PairOut { cons: PairForces::ZERO, diss });
+            } else {
+                sink.add_diss_force(lij, &(-(el.vel[i] - el.vel[j]) * self.viscous.c_ev_fs_per_a2));
+            }
+        }
+    }
 }

@@ -324,6 +324,8 @@ pub(crate) fn pack_record(p: &mut Packer, el: &Elements, e: usize) {
         &el.torque_diss,
         &el.force_local,
         &el.torque_local,
+        &el.pair_force,
+        &el.pair_torque,
         &el.reaction_force,
         &el.reaction_torque,
     ] {
@@ -340,6 +342,8 @@ pub(crate) fn unpack_record(u: &mut Unpacker, el: &mut Elements, e: usize) {
         &mut el.torque_diss,
         &mut el.force_local,
         &mut el.torque_local,
+        &mut el.pair_force,
+        &mut el.pair_torque,
         &mut el.reaction_force,
         &mut el.reaction_torque,
     ] {

@@ -104,6 +104,12 @@ pub struct Elements {
     pub torque_diss: Vec<Vec3>,
     /// Local-damping force added to `force` at the last evaluation, eV/Å.
     pub force_local: Vec<Vec3>,
+    /// With the pair law's conservative part evaluated every n-th step
+    /// ([`crate::StepParams::pair_every`] > 1): its force at its last
+    /// evaluation, eV/Å (then not in `force`; its dissipative part is).
+    pub pair_force: Vec<Vec3>,
+    /// The pair law's conservative torque likewise (world frame), eV.
+    pub pair_torque: Vec<Vec3>,
     /// Local-damping torque added to `torque` at the last evaluation, eV.
     pub torque_local: Vec<Vec3>,
     /// Mass, eV·fs²/Å².
@@ -163,6 +169,8 @@ impl Elements {
             &mut self.torque_diss,
             &mut self.force_local,
             &mut self.torque_local,
+            &mut self.pair_force,
+            &mut self.pair_torque,
             &mut self.reaction_force,
             &mut self.reaction_torque,
             &mut self.applied_force,

@@ -148,6 +148,14 @@ impl<'a> PairSink<'a> {
         }
     }
 
+    /// Adds a dissipative force `diss_force_i` on i (eV/Å; its negative on
+    /// j) and nothing else.
+    #[inline]
+    pub fn add_diss_force(&mut self, local: (u16, u16), diss_force_i: &Vec3) {
+        self.sums[local.0 as usize].force_diss += diss_force_i;
+        self.sums[local.1 as usize].force_diss -= diss_force_i;
+    }
+
     /// Adds the forces of a run of pairs listed by i, in order. i's sum is
     /// held in registers over its run: the same additions in the same order
     /// as [`PairSink::add`], so the same bits (j never equals i).
@@ -268,6 +276,26 @@ pub trait PairLaw: Send + Sync {
         sink: &mut PairSink,
     ) {
         eval_listed_in_runs(self, elements, pairs, local, cut2_a2, energy, sink);
+    }
+
+    /// The dissipative forces and torques ([`PairOut::diss`]) of the pairs
+    /// [`PairLaw::eval_listed`] would evaluate, into `sink` (its other
+    /// parts are not read). With the conservative forces held between
+    /// evaluations ([`crate::StepParams::pair_every`] > 1) the step loop
+    /// calls this at every other step: velocity-dependent forces are as
+    /// stiff as the motion they damp, so they act at every step. The
+    /// default evaluates the whole law; a law overrides it with a pass that
+    /// computes only its dissipative part.
+    fn eval_listed_dissipative(
+        &self,
+        elements: &Elements,
+        pairs: &[(u32, u32)],
+        local: &[(u16, u16)],
+        cut2_a2: f64,
+        sink: &mut PairSink,
+    ) {
+        let mut energy = [0.0; MAX_ENERGY_SLOTS];
+        self.eval_listed(elements, pairs, local, cut2_a2, &mut energy, sink);
     }
 }
 

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{random_elements, Aligning, Spring};
+use common::{random_elements, Aligning, Fuse, Spring};
 use dem_core::{BondList, Dof, ElementInit, Elements, Quat, RotationScheme, Simulation, StepParams, Vec3};
 
 fn oscillator(dt: f64) -> Simulation {
@@ -123,7 +123,15 @@ fn many_body(n: usize, rotation: RotationScheme, c_visc: f64, alpha: f64) -> Sim
     let el = random_elements(n, 2.7, 5);
     let mut sim = Simulation::new(
         el,
-        StepParams { dt_fs: 0.025, local_damping: alpha, cutoff_a: 5.0, skin_a: 0.6, rotation, chunk: 64 },
+        StepParams {
+            dt_fs: 0.025,
+            local_damping: alpha,
+            cutoff_a: 5.0,
+            skin_a: 0.6,
+            rotation,
+            chunk: 64,
+            ..StepParams::new(0.025, 5.0)
+        },
     );
     let slot = sim.add_energy_category("aligning");
     sim.set_pair_law(Box::new(Aligning { eps: 0.5, kappa: 0.3, rc: 5.0, c_visc, slot })).unwrap();
@@ -274,4 +282,208 @@ fn checkpoint_resume_is_bit_identical() {
     let err = b.load_checkpoint(&path).unwrap_err().to_string();
     assert!(err.contains("truncated"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The many-body system with stiff springs between pairs of elements (the
+/// fast forces) and the aligning pair law evaluated every `n` steps.
+fn split(n: u32, c_visc: f64, alpha: f64) -> Simulation {
+    let mut sim = many_body(400, RotationScheme::SplitRk4, c_visc, alpha);
+    let slot = sim.add_energy_category("spring");
+    let mut b = BondList::new("springs", Spring { k: 20.0, slot });
+    for i in 0..100 {
+        let r0 = (sim.elements.pos[2 * i + 1] - sim.elements.pos[2 * i]).norm();
+        b.push(2 * i, 2 * i + 1, r0);
+    }
+    sim.add_bond_set(b);
+    sim.set_params(StepParams { pair_every: n, ..sim.params().clone() }).unwrap();
+    sim
+}
+
+/// Undamped, with the pair law every n steps: at the cycles' ends the
+/// energy stays within a band that grows as (n Δt)² (the pair impulses'
+/// error); momentum is conserved exactly, the impulses being equal and
+/// opposite.
+#[test]
+fn pair_law_every_n_steps_conserves_energy_and_momentum() {
+    let mut bands = Vec::new();
+    for n in [1, 2, 4] {
+        let mut sim = split(n, 0.0, 0.0);
+        sim.refresh();
+        let (e0, scale) = (sim.ledger.mechanical(), sim.ledger.potential_total().abs());
+        let p = |s: &Simulation| (0..s.elements.len()).map(|i| s.elements.vel[i] * s.elements.mass[i]).sum::<Vec3>();
+        let p0 = p(&sim);
+        let mut band: f64 = 0.0;
+        for _ in 0..4000 / n {
+            sim.run(u64::from(n)).unwrap();
+            band = band.max((sim.ledger.mechanical() - e0).abs() / scale);
+        }
+        println!("pair law every {n}: max |ΔE|/|U| {band:.3e}, |Δp| {:.2e}", (p(&sim) - p0).norm());
+        assert!((p(&sim) - p0).norm() < 1e-12);
+        bands.push(band);
+    }
+    assert!(bands[0] < 5e-4 && bands[2] < 20.0 * bands[0], "{bands:?}");
+    assert!(bands[1] >= bands[0] && bands[2] > bands[1], "{bands:?}");
+}
+
+/// With damping and the pair law every 3 steps, the ledger's balance
+/// error at the cycles' ends is the integration error, second order in the
+/// step (halving Δt quarters it): each force's work and dissipation is
+/// booked in the kicks it acts in, so nothing is left unbooked.
+#[test]
+fn pair_law_every_n_steps_keeps_the_energy_balance() {
+    let mut errs = Vec::new();
+    for (dt, steps) in [(0.025, 3000), (0.0125, 6000)] {
+        let mut sim = split(3, 0.05, 0.1);
+        sim.set_params(StepParams { dt_fs: dt, ..sim.params().clone() }).unwrap();
+        sim.run(steps).unwrap();
+        let l = &sim.ledger;
+        println!("Δt {dt}: balance error {:.3e} eV, rel {:.3e}", l.balance_error(), l.relative_balance_error());
+        assert!(l.dissipated_local > 0.0 && l.dissipated_interactions > 0.0);
+        errs.push(l.relative_balance_error());
+    }
+    let order = (errs[0] / errs[1]).log2();
+    println!("order {order:.2}");
+    assert!(errs[0] < 2e-3 && (order - 2.0).abs() < 0.3, "{errs:?}, order {order}");
+}
+
+/// The pair law every 3 steps gives the same bits on 1 and 2 threads, and a
+/// checkpoint taken inside a cycle resumes to the same bits.
+#[test]
+fn pair_law_every_n_steps_is_deterministic_and_resumes_inside_a_cycle() {
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut sim = split(3, 0.05, 0.1);
+            sim.run(301).unwrap();
+            fingerprint(&sim)
+        })
+    };
+    assert!(run(1) == run(2), "1-thread and 2-thread runs differ");
+    let path = std::env::temp_dir().join(format!("demcore-split-ck-{}", std::process::id()));
+    let mut a = split(3, 0.05, 0.1);
+    a.run(151).unwrap(); // 50 cycles and one step
+    a.save_checkpoint(&path, b"").unwrap();
+    a.run(150).unwrap();
+    let mut b = split(3, 0.05, 0.1);
+    b.load_checkpoint(&path).unwrap();
+    b.run(150).unwrap();
+    assert!(fingerprint(&a) == fingerprint(&b), "resumed inside a cycle, the run differs");
+    std::fs::remove_file(&path).ok();
+}
+
+/// `pair_every` out of range, with the held-torque rotation, or changed
+/// inside a cycle is refused, naming the setting.
+#[test]
+fn bad_pair_every_settings_are_refused() {
+    let mut sim = split(1, 0.0, 0.0);
+    for bad in [0, dem_core::MAX_PAIR_EVERY + 1] {
+        let e = sim.set_params(StepParams { pair_every: bad, ..sim.params().clone() }).unwrap_err().to_string();
+        assert!(e.contains("pair_every") && e.contains("allowed 1 to 64"), "{e}");
+        let e = sim.set_params(StepParams { break_substeps: bad, ..sim.params().clone() }).unwrap_err().to_string();
+        assert!(e.contains("break_substeps") && e.contains("allowed 1 to 64"), "{e}");
+    }
+    let both = StepParams { pair_every: 2, break_substeps: 2, ..sim.params().clone() };
+    assert!(sim.set_params(both).unwrap_err().to_string().contains("do not go together"));
+    let e = sim.set_params(StepParams { break_window_fs: f64::NAN, ..sim.params().clone() }).unwrap_err().to_string();
+    assert!(e.contains("break_window_fs"), "{e}");
+    let held = StepParams { pair_every: 2, rotation: RotationScheme::HeldTorqueRk4, ..sim.params().clone() };
+    assert!(sim.set_params(held).unwrap_err().to_string().contains("SplitRk4"));
+    let mut sim = split(4, 0.0, 0.0);
+    sim.run(5).unwrap();
+    let e = sim.set_params(StepParams { pair_every: 2, ..sim.params().clone() }).unwrap_err().to_string();
+    assert!(e.contains("1 of 4 steps"), "{e}");
+    sim.run(3).unwrap();
+    sim.set_params(StepParams { pair_every: 2, ..sim.params().clone() }).unwrap();
+}
+
+/// The damped many-body system with 20 fuses between pairs of elements,
+/// each pair sent apart at a speed that stretches its fuse past 0.5 Å
+/// (the later pairs faster, so they snap at different steps), stepping in
+/// `k` substeps for `window` steps after a break.
+fn fused(k: u32, window: f64) -> Simulation {
+    let mut sim = many_body(400, RotationScheme::SplitRk4, 0.05, 0.1);
+    let slot = sim.add_energy_category("fuses");
+    let (stiffness, snap) = (20.0, 0.5);
+    let mut b = BondList::new("fuses", Fuse { k: stiffness, snap, slot });
+    let el = &mut sim.elements;
+    for i in 0..20 {
+        let (p, q) = (2 * i, 2 * i + 1);
+        let d = el.pos[q] - el.pos[p];
+        b.push(p, q, d.norm());
+        // Relative kinetic energy 2 to 6 times the fuse's energy at the snap.
+        let mu = el.mass[p] * el.mass[q] / (el.mass[p] + el.mass[q]);
+        let v = (2.0 * (2.0 + 0.2 * i as f64) * 0.5 * stiffness * snap * snap / mu).sqrt();
+        el.vel[p] -= d.normalize() * (v * mu / el.mass[p]);
+        el.vel[q] += d.normalize() * (v * mu / el.mass[q]);
+    }
+    sim.add_bond_set(b);
+    let dt = sim.params().dt_fs;
+    sim.set_params(StepParams { break_substeps: k, break_window_fs: window * dt, ..sim.params().clone() }).unwrap();
+    sim
+}
+
+/// A step in which a bond broke divides the steps of the window after it
+/// into substeps, and that takes the energy error of the snaps' motion
+/// towards that of the finer step: the ledger's balance error is 1.4e-2
+/// undivided, 8.4e-3 with 4 substeps after each break and 3.5e-3 at a
+/// quarter of the step throughout (the pairs fly apart from the start, at
+/// the full step until the first snap).
+#[test]
+fn steps_after_a_break_are_divided_for_the_window() {
+    let mut sim = fused(4, 30.0);
+    let mut divided = 0;
+    let mut last_break = None;
+    for s in 0..600u64 {
+        let broken_before = sim.bond_set(0usize).broken().len();
+        let k = sim.substeps();
+        sim.step().unwrap();
+        if k > 1 {
+            divided += 1;
+            assert!(last_break.is_some_and(|b: u64| s - b <= 30), "divided at step {s}, last break {last_break:?}");
+        } else if let Some(b) = last_break {
+            assert!(s - b > 30, "not divided {} steps after a break", s - b);
+        }
+        if sim.bond_set(0usize).broken().len() > broken_before {
+            last_break = Some(s);
+        }
+    }
+    let divided_error = sim.ledger.relative_balance_error();
+    let mut whole = fused(1, 30.0);
+    whole.run(600).unwrap();
+    let whole_error = whole.ledger.relative_balance_error();
+    println!(
+        "{} fuses broke, {divided} of 600 steps divided; balance error {divided_error:.2e}, undivided {whole_error:.2e}",
+        sim.bond_set(0usize).broken().len()
+    );
+    assert!(sim.bond_set(0usize).broken().len() == 20 && divided > 30);
+    assert!(divided_error < 0.7 * whole_error, "{divided_error} against {whole_error}");
+}
+
+/// Divided steps give the same bits on 1 and 2 threads, and a checkpoint
+/// taken inside a window resumes to the same bits.
+#[test]
+fn divided_steps_are_deterministic_and_resume_inside_a_window() {
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut sim = fused(3, 30.0);
+            sim.run(300).unwrap();
+            fingerprint(&sim)
+        })
+    };
+    assert!(run(1) == run(2), "1-thread and 2-thread runs differ");
+    let path = std::env::temp_dir().join(format!("demcore-sub-ck-{}", std::process::id()));
+    let mut a = fused(3, 30.0);
+    while a.substeps() == 1 && a.step < 2000 {
+        a.step().unwrap();
+    }
+    a.run(5).unwrap();
+    assert!(a.substeps() > 1, "inside the window");
+    a.save_checkpoint(&path, b"").unwrap();
+    a.run(100).unwrap();
+    let mut b = fused(3, 30.0);
+    b.load_checkpoint(&path).unwrap();
+    b.run(100).unwrap();
+    assert!(fingerprint(&a) == fingerprint(&b), "resumed inside a window, the run differs");
+    std::fs::remove_file(&path).ok();
 }

@@ -76,14 +76,41 @@ pub struct StepParams {
     /// not depend on threads); used as 1..=[`MAX_CHUNK`]. The pair list is
     /// cut by blocks of [`BLOCK_ELEMENTS`] elements instead.
     pub chunk: usize,
+    /// Steps per evaluation of the pair law (multiple time stepping, 1 to
+    /// [`MAX_PAIR_EVERY`]): with n > 1 the pair law acts as impulses of
+    /// n·Δt/2 at the start and the end of each cycle of n steps, while the
+    /// bonds, the local damping and the constraints act at every step
+    /// (docs/integrator.md). 1 is plain velocity Verlet.
+    pub pair_every: u32,
+    /// Substeps per step after a bond broke (1 to [`MAX_PAIR_EVERY`]; 1 =
+    /// never): for [`StepParams::break_window_fs`] after a step in which a
+    /// bond broke, each step of `dt_fs` is taken as this many velocity
+    /// Verlet steps of `dt_fs / break_substeps`, every force at each, so the
+    /// motion a snap releases is resolved at the finer step.
+    pub break_substeps: u32,
+    /// How long after a step with a broken bond the steps are divided, fs.
+    pub break_window_fs: f64,
 }
+
+/// Largest [`StepParams::pair_every`] and [`StepParams::break_substeps`].
+pub const MAX_PAIR_EVERY: u32 = 64;
 
 impl StepParams {
     /// Time step `dt_fs` (fs) and list cutoff `cutoff_a` (Å, at least the
     /// pair law's [`PairLaw::cutoff_a`]), no local damping, a 3 Å skin, the
     /// split RK4 rotation and chunks of 2048 interactions.
     pub fn new(dt_fs: f64, cutoff_a: f64) -> Self {
-        Self { dt_fs, local_damping: 0.0, cutoff_a, skin_a: 3.0, rotation: RotationScheme::SplitRk4, chunk: 2048 }
+        Self {
+            dt_fs,
+            local_damping: 0.0,
+            cutoff_a,
+            skin_a: 3.0,
+            rotation: RotationScheme::SplitRk4,
+            chunk: 2048,
+            pair_every: 1,
+            break_substeps: 1,
+            break_window_fs: 0.0,
+        }
     }
 }
 
@@ -127,6 +154,31 @@ pub enum SimError {
         /// Cause.
         source: std::io::Error,
     },
+}
+
+/// Ok when `p.pair_every`, `p.break_substeps` and `p.break_window_fs` are
+/// in range and go together with each other and the rotation scheme.
+fn check_pair_every(p: &StepParams) -> Result<(), SimError> {
+    for (name, v) in [("pair_every", p.pair_every), ("break_substeps", p.break_substeps)] {
+        if !(1..=MAX_PAIR_EVERY).contains(&v) {
+            return Err(SimError::Setup(format!(
+                "StepParams::{name} = {v} is out of range; allowed 1 to {MAX_PAIR_EVERY}"
+            )));
+        }
+    }
+    if !(p.break_window_fs >= 0.0 && p.break_window_fs.is_finite()) {
+        return Err(SimError::Setup(format!(
+            "StepParams::break_window_fs = {} is out of range; allowed 0 fs or more, finite",
+            p.break_window_fs
+        )));
+    }
+    if p.pair_every > 1 && p.break_substeps > 1 {
+        return Err(SimError::Setup("StepParams::pair_every > 1 and break_substeps > 1 do not go together".into()));
+    }
+    if p.pair_every > 1 && p.rotation != RotationScheme::SplitRk4 {
+        return Err(SimError::Setup("StepParams::pair_every > 1 needs RotationScheme::SplitRk4".into()));
+    }
+    Ok(())
 }
 
 /// Ok when a list cutoff of `list_a` (Å) reaches a pair law's `reach_a` (Å).
@@ -186,6 +238,12 @@ pub struct Simulation {
     pub(crate) domain: Option<Box<Domain>>,
     plan: ReductionPlan,
     acc: Vec<Acc>,
+    /// Steps done in the present cycle of [`StepParams::pair_every`] steps.
+    phase: u32,
+    /// The pair law's energy at its last evaluation, summed over the ranks.
+    pair_energy: ExactEnergies,
+    /// The last step in which a bond broke (every rank holds the same).
+    last_break: Option<u64>,
     /// Instruction set of the multi-lane rotation kernels (detected once).
     isa: Isa,
 }
@@ -227,8 +285,10 @@ pub(crate) type ExactFlows = [ExactSum; 3];
 pub(crate) struct StepParts {
     /// Work and dissipation of the kicks and the drift, in order.
     pub(crate) flows: Vec<ExactFlows>,
-    /// Potential energy by slot.
+    /// Potential energy by slot of the bonds (of everything but the pair law).
     pub(crate) energy: ExactEnergies,
+    /// The pair law's potential energy by slot, when it was evaluated.
+    pub(crate) pair_energy: Option<ExactEnergies>,
     /// Translational and rotational kinetic energy.
     pub(crate) kinetic: [ExactSum; 2],
     /// Bonds breaking now: (set, index, energy eV), ascending.
@@ -252,6 +312,9 @@ impl Simulation {
             csr_dirty: true,
             plan: ReductionPlan::default(),
             acc: Vec::new(),
+            phase: 0,
+            pair_energy: ExactEnergies::default(),
+            last_break: None,
             isa: Isa::detect(),
             domain: None,
         }
@@ -295,6 +358,13 @@ impl Simulation {
     pub fn set_params(&mut self, params: StepParams) -> Result<(), SimError> {
         if let Some(law) = &self.pair_law {
             list_reaches(params.cutoff_a, law.cutoff_a())?;
+        }
+        check_pair_every(&params)?;
+        if params.pair_every != self.params.pair_every && self.phase != 0 {
+            return Err(SimError::Setup(format!(
+                "StepParams::pair_every can change only between cycles; this one is {} of {} steps in",
+                self.phase, self.params.pair_every
+            )));
         }
         let relist = (params.cutoff_a, params.skin_a, params.chunk)
             != (self.params.cutoff_a, self.params.skin_a, self.params.chunk);
@@ -352,8 +422,9 @@ impl Simulation {
         // step() then reports them.
         let _ = self.rebuild_if_needed();
         let mut parts = StepParts::default();
-        (parts.energy, parts.broken) = self.compute_forces();
-        self.apply_local_damping();
+        let eval = if self.params.pair_every > 1 { Eval::Split } else { Eval::All };
+        (parts.energy, parts.pair_energy, parts.broken) = self.compute_forces(eval);
+        self.damp(eval);
         parts.kinetic = self.update_kinetic();
         self.book(parts);
         for e in self.elements.reaction_force.iter_mut().chain(self.elements.reaction_torque.iter_mut()) {
@@ -374,31 +445,71 @@ impl Simulation {
         Ok(())
     }
 
-    /// Advances one step of `params.dt_fs` (order in the module docs).
+    /// Advances one step of `params.dt_fs` (order in the module docs), in
+    /// [`StepParams::break_substeps`] substeps while a recent break asks for them.
     pub fn step(&mut self) -> Result<(), SimError> {
+        check_pair_every(&self.params)?;
         if !self.initialized {
             self.refresh();
         }
-        let dt = self.params.dt_fs;
-        let mut parts = StepParts::default();
-        parts.flows.push(self.kick(0.5 * dt, true));
-        parts.flows.push(self.drift(dt));
-        if self.domain.is_some() {
-            self.exchange_ghosts();
+        let k = self.substeps();
+        for s in 0..k {
+            self.advance_by(self.params.dt_fs / f64::from(k), s == 0)?;
         }
-        self.rebuild_if_needed().map_err(|what| SimError::NonFinite { step: self.step + 1, what })?;
-        (parts.energy, parts.broken) = self.compute_forces();
-        self.apply_local_damping();
-        parts.flows.push(self.kick(0.5 * dt, false));
-        parts.kinetic = self.update_kinetic();
-        self.book(parts);
         self.step += 1;
+        let n = self.params.pair_every;
+        self.phase = if n > 1 { (self.phase + 1) % n } else { 0 };
         if !self.ledger.kinetic().is_finite() {
             return Err(SimError::NonFinite { step: self.step, what: "kinetic energy" });
         }
         if !self.ledger.potential_total().is_finite() {
             return Err(SimError::NonFinite { step: self.step, what: "potential energy" });
         }
+        Ok(())
+    }
+
+    /// Substeps the next step takes: [`StepParams::break_substeps`] within
+    /// [`StepParams::break_window_fs`] of the last step a bond broke in, else 1.
+    pub fn substeps(&self) -> u32 {
+        let p = &self.params;
+        match self.last_break {
+            Some(s) if p.break_substeps > 1 && (self.step - s) as f64 * p.dt_fs <= p.break_window_fs => {
+                p.break_substeps
+            }
+            _ => 1,
+        }
+    }
+
+    /// One velocity Verlet step of `dt` (fs): the whole step, or one of its
+    /// substeps (`first` for the first, which starts the reaction sums).
+    fn advance_by(&mut self, dt: f64, first: bool) -> Result<(), SimError> {
+        let n = self.params.pair_every;
+        // The pair law's impulses open and close each cycle of n steps.
+        let (opens, closes) = (n > 1 && self.phase == 0, n > 1 && self.phase + 1 == n);
+        let pair_half = 0.5 * dt * f64::from(n);
+        let mut parts = StepParts::default();
+        if opens {
+            parts.flows.push(self.kick(pair_half, first, Level::Pair));
+        }
+        parts.flows.push(self.kick(0.5 * dt, first && !opens, Level::Total));
+        parts.flows.push(self.drift(dt));
+        if self.domain.is_some() {
+            self.exchange_ghosts();
+        }
+        self.rebuild_if_needed().map_err(|what| SimError::NonFinite { step: self.step + 1, what })?;
+        let eval = match (n > 1, closes) {
+            (false, _) => Eval::All,
+            (true, true) => Eval::Split,
+            (true, false) => Eval::Held,
+        };
+        (parts.energy, parts.pair_energy, parts.broken) = self.compute_forces(eval);
+        self.damp(eval);
+        parts.flows.push(self.kick(0.5 * dt, false, Level::Total));
+        if closes {
+            parts.flows.push(self.kick(pair_half, false, Level::Pair));
+        }
+        parts.kinetic = self.update_kinetic();
+        self.book(parts);
         Ok(())
     }
 
@@ -458,7 +569,17 @@ impl Simulation {
             self.ledger.dissipated_local += f[1].value();
             self.ledger.dissipated_interactions += f[2].value();
         }
-        self.ledger.potential = energies_value(&parts.energy);
+        if let Some(e) = parts.pair_energy {
+            self.pair_energy = e;
+        }
+        let mut energy = parts.energy;
+        for (a, x) in energy.iter_mut().zip(&self.pair_energy) {
+            a.merge(x);
+        }
+        self.ledger.potential = energies_value(&energy);
+        if !parts.broken.is_empty() {
+            self.last_break = Some(self.step);
+        }
         let mut k = 0;
         while k < parts.broken.len() {
             let set = parts.broken[k].0;
@@ -482,10 +603,11 @@ impl Simulation {
     /// and small bond lists no longer run alone on one thread). A pair
     /// chunk's energy and each bond's are totalled exactly; when decomposed,
     /// a rank counts those whose first element is its own.
-    fn compute_forces(&mut self) -> (ExactEnergies, Vec<(u32, u32, f64)>) {
+    fn compute_forces(&mut self, eval: Eval) -> (ExactEnergies, Option<ExactEnergies>, Vec<(u32, u32, f64)>) {
         if self.csr_dirty {
             self.rebuild_plan();
         }
+        let held = eval == Eval::Held;
         if let Some(law) = self.pair_law.as_deref_mut() {
             match self.domain.as_deref() {
                 None => law.prepare(&self.elements),
@@ -531,28 +653,40 @@ impl Simulation {
                         let mut e = ExactEnergies::default();
                         if let Some(law) = law {
                             let chunk_pairs = &pairs[start..start + local.len()];
+                            if held {
+                                law.eval_listed_dissipative(el, chunk_pairs, local, cut2, &mut PairSink::new(acc));
+                                return (e, Vec::new(), true);
+                            }
                             let chunk_e = eval_pair_chunk(law, el, chunk_pairs, local, cut2, acc);
                             let mine = chunk_pairs.first().is_none_or(|p| owned.is_none_or(|o| o[p.0 as usize]));
                             if mine {
                                 add_energies_exact(&mut e, &chunk_e);
                             }
                         }
-                        (e, Vec::new())
+                        (e, Vec::new(), true)
                     }
-                    Some(c) => eval_bond_chunk(bonds[c.set].as_ref(), c, el, local, acc, owned),
+                    Some(c) => {
+                        let (e, b) = eval_bond_chunk(bonds[c.set].as_ref(), c, el, local, acc, owned);
+                        (e, b, false)
+                    }
                 }
             })
             .collect();
-        let mut energy = ExactEnergies::default();
+        let (mut energy, mut pair_energy) = (ExactEnergies::default(), ExactEnergies::default());
         let mut broken: Vec<(u32, u32, f64)> = Vec::new();
-        for (e, b) in partial {
-            for (a, x) in energy.iter_mut().zip(&e) {
+        for (e, b, is_pair) in partial {
+            let to = if is_pair { &mut pair_energy } else { &mut energy };
+            for (a, x) in to.iter_mut().zip(&e) {
                 a.merge(x);
             }
             broken.extend(b);
         }
-        self.gather();
-        (energy, broken)
+        match eval {
+            Eval::All => self.gather(),
+            Eval::Split => self.gather_split(true),
+            Eval::Held => self.gather_split(false),
+        }
+        (energy, (!held).then_some(pair_energy), broken)
     }
 
     /// This rank's elements as ascending runs of whole blocks (all
@@ -562,6 +696,16 @@ impl Simulation {
         match self.domain.as_deref() {
             Some(d) => d.owned_runs.clone(),
             None => std::iter::once(0..self.elements.len()).collect(),
+        }
+    }
+
+    /// Local damping of this rank's elements; with the pair law held
+    /// between evaluations, on the resultant with its held force, which
+    /// also goes into the constrained components of the force the kicks use.
+    fn damp(&mut self, eval: Eval) {
+        match eval {
+            Eval::All => self.apply_local_damping(),
+            Eval::Split | Eval::Held => self.apply_local_damping_held(),
         }
     }
 
@@ -586,14 +730,40 @@ impl Simulation {
         }
     }
 
-    /// Kicks this rank's blocks by `h`; returns their work and dissipation.
-    fn kick(&mut self, h: f64, first: bool) -> ExactFlows {
+    /// [`Simulation::apply_local_damping`] with the pair law's held
+    /// conservative force and torque: the damping takes the whole
+    /// resultant, the constrained components take the held part (so their
+    /// reaction and work include it at every step) and the pair kicks move
+    /// only the free ones.
+    fn apply_local_damping_held(&mut self) {
+        let alpha = self.params.local_damping;
+        let runs = self.own_runs();
+        let el = &mut self.elements;
+        for r in runs {
+            let resultant = (&mut el.force[r.clone()], &mut el.torque[r.clone()]);
+            let local = (&mut el.force_local[r.clone()], &mut el.torque_local[r.clone()]);
+            let held = (&el.pair_force[r.clone()], &el.pair_torque[r.clone()]);
+            let motion = (&el.vel[r.clone()], &el.omega[r.clone()], &el.trans_dof[r.clone()], &el.rot_dof[r]);
+            (resultant.0, resultant.1, local.0, local.1, held.0, held.1, motion.0, motion.1, motion.2, motion.3)
+                .into_par_iter()
+                .for_each(|(f, t, fl, tl, pf, pt, v, w, tdof, rdof)| {
+                    damp_held_one(alpha, f, fl, pf, v, tdof);
+                    damp_held_one(alpha, t, tl, pt, w, rdof);
+                });
+        }
+    }
+
+    /// Kicks this rank's blocks by `h` with the forces of `level`; returns
+    /// their work and dissipation.
+    fn kick(&mut self, h: f64, first: bool, level: Level) -> ExactFlows {
         let dt = self.params.dt_fs;
         let split = self.params.rotation == RotationScheme::SplitRk4;
         let chunk = BLOCK_ELEMENTS;
         let isa = self.isa;
         let runs = self.own_runs();
         let el = &mut self.elements;
+        let total = level == Level::Total;
+        let (force, torque) = if total { (&el.force, &el.torque) } else { (&el.pair_force, &el.pair_torque) };
         let mut flows: Vec<Flows> = Vec::new();
         for r in runs {
             let c0 = r.start / chunk;
@@ -614,20 +784,26 @@ impl Simulation {
                         block = free_block(&el.rot_dof, c * chunk + m, vs.len() - m).map(|ids| {
                             let mut x = RotLanes::<ROT_LANES>::default();
                             for (k, e) in ids.enumerate() {
-                                x.set(k, &el.orient[e], &ws[m + k], &el.inertia[e], &el.torque[e]);
+                                x.set(k, &el.orient[e], &ws[m + k], &el.inertia[e], &torque[e]);
                             }
                             simd::run(isa, || kick_free_rotation_lanes(&x, h))
                         });
                     }
                     let v0 = vs[m];
-                    let (v1, j) = kick_translation(v0, el.force[i], el.mass[i], h, &el.trans_dof[i]);
+                    let td = &el.trans_dof[i];
+                    let f = if total { force[i] } else { free_part(force[i], td) };
+                    let (v1, j) = kick_translation(v0, f, el.mass[i], h, td);
                     let vbar = 0.5 * (v0 + v1);
                     vs[m] = v1;
-                    let mut b = (
-                        (j + el.applied_force[i] * h).dot(&vbar),
-                        -el.force_local[i].dot(&vbar) * h,
-                        -el.force_diss[i].dot(&vbar) * h,
-                    );
+                    let mut b = if total {
+                        (
+                            (j + el.applied_force[i] * h).dot(&vbar),
+                            -el.force_local[i].dot(&vbar) * h,
+                            -el.force_diss[i].dot(&vbar) * h,
+                        )
+                    } else {
+                        (j.dot(&vbar), 0.0, 0.0)
+                    };
                     let mut jr = Vec3::zeros();
                     if split {
                         let w0 = ws[m];
@@ -637,18 +813,24 @@ impl Simulation {
                                 let k = m % ROT_LANES;
                                 (Vec3::new(b[0][k], b[1][k], b[2][k]), Vec3::zeros())
                             }
-                            None => kick_rotation(w0, el.torque[i], &el.orient[i], &el.inertia[i], h, &el.rot_dof[i]),
+                            None => {
+                                let rd = &el.rot_dof[i];
+                                let t = if total { torque[i] } else { free_part(torque[i], rd) };
+                                kick_rotation(w0, t, &el.orient[i], &el.inertia[i], h, rd)
+                            }
                         };
                         let wbar = 0.5 * (w0 + w1);
                         ws[m] = w1;
-                        b = add_flows(
-                            b,
+                        let r = if total {
                             (
                                 (l + el.applied_torque[i] * h).dot(&wbar),
                                 -el.torque_local[i].dot(&wbar) * h,
                                 -el.torque_diss[i].dot(&wbar) * h,
-                            ),
-                        );
+                            )
+                        } else {
+                            (l.dot(&wbar), 0.0, 0.0)
+                        };
+                        b = add_flows(b, r);
                         jr = l;
                     }
                     if first {
@@ -860,6 +1042,51 @@ fn damp_one(
     }
     *f += *fl;
     *t += *tl;
+}
+
+/// Which interactions a step evaluates and how their forces are gathered.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Eval {
+    /// Pair law and bonds into one resultant (`pair_every` = 1).
+    All,
+    /// The pair law's conservative part into the held pair force, its
+    /// dissipative part and the bonds into the resultant.
+    Split,
+    /// The bonds and the pair law's dissipative part into the resultant;
+    /// the held pair force stays.
+    Held,
+}
+
+/// Which forces a kick applies.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Level {
+    /// The resultant with damping, applied loads and constraints.
+    Total,
+    /// The held conservative pair force on the free components only.
+    Pair,
+}
+
+/// `v` with its constrained components set to zero.
+#[inline]
+fn free_part(v: Vec3, dofs: &[Dof; 3]) -> Vec3 {
+    Vec3::from_fn(|a, _| if dofs[a].target().is_some() { 0.0 } else { v[a] })
+}
+
+/// Local damping of one element's force (or torque) `f` with the pair
+/// law's held `pf` beside it: the damping `fl` takes the whole resultant on
+/// free components; a constrained one takes `pf`, whose kicks set its
+/// velocity anyway.
+#[inline]
+fn damp_held_one(alpha: f64, f: &mut Vec3, fl: &mut Vec3, pf: &Vec3, v: &Vec3, dofs: &[Dof; 3]) {
+    *fl = Vec3::zeros();
+    for a in 0..3 {
+        if dofs[a].target().is_some() {
+            f[a] += pf[a];
+        } else if alpha != 0.0 {
+            fl[a] = -alpha * (f[a] + pf[a]).abs() * sign(v[a]);
+        }
+    }
+    *f += *fl;
 }
 
 #[inline]

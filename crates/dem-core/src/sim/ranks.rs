@@ -18,6 +18,8 @@ pub(crate) fn combine(d: &Domain, parts: &StepParts) -> StepParts {
     p.u32(parts.flows.len() as u32);
     parts.flows.iter().flatten().for_each(|x| p.exact(x));
     parts.energy.iter().chain(&parts.kinetic).for_each(|x| p.exact(x));
+    p.u32(u32::from(parts.pair_energy.is_some()));
+    parts.pair_energy.iter().flatten().for_each(|x| p.exact(x));
     p.u32(parts.broken.len() as u32);
     for &(set, k, e) in &parts.broken {
         p.u32(set);
@@ -32,6 +34,9 @@ pub(crate) fn combine(d: &Domain, parts: &StepParts) -> StepParts {
             f.iter_mut().for_each(|x| x.merge(&u.exact()));
         }
         out.energy.iter_mut().chain(out.kinetic.iter_mut()).for_each(|x| x.merge(&u.exact()));
+        if u.u32() == 1 {
+            out.pair_energy.get_or_insert_with(Default::default).iter_mut().for_each(|x| x.merge(&u.exact()));
+        }
         for _ in 0..u.u32() {
             out.broken.push((u.u32(), u.u32(), u.f64()));
         }

@@ -200,3 +200,53 @@ impl Simulation {
         }
     }
 }
+
+impl Simulation {
+    /// [`Simulation::gather`] with the pair law's conservative sums apart:
+    /// the bonds' sums, every dissipative sum and the applied loads into
+    /// the resultant, and, when `with_pairs`, the pair law's conservative
+    /// sums into the held pair force and torque. An element's pair-law
+    /// slots come first (the pair chunks' blocks precede the bond lists'),
+    /// so each sum keeps a fixed order.
+    pub(super) fn gather_split(&mut self, with_pairs: bool) {
+        let acc = &self.acc;
+        let start = &self.plan.slot_start;
+        let slots = &self.plan.slots;
+        let pair_end = self.plan.block_start[self.plan.pair_starts.len() - 1];
+        let runs = self.own_runs();
+        let el = &mut self.elements;
+        let (fa, ta) = (&el.applied_force, &el.applied_torque);
+        for r in runs {
+            let i0 = r.start;
+            let resultant = (&mut el.force[r.clone()], &mut el.torque[r.clone()]);
+            let diss = (&mut el.force_diss[r.clone()], &mut el.torque_diss[r.clone()]);
+            let pair = (&mut el.pair_force[r.clone()], &mut el.pair_torque[r]);
+            (resultant.0, resultant.1, diss.0, diss.1, pair.0, pair.1).into_par_iter().enumerate().for_each(
+                |(k, (f, t, fd, td, pf, pt))| {
+                    let i = i0 + k;
+                    let (mut fast, mut pairs) = (Acc::default(), Acc::default());
+                    for &s in &slots[start[i] as usize..start[i + 1] as usize] {
+                        let a = &acc[s as usize];
+                        if s >= pair_end {
+                            fast.force += a.force;
+                            fast.torque += a.torque;
+                        } else if with_pairs {
+                            pairs.force += a.force;
+                            pairs.torque += a.torque;
+                        }
+                        fast.force_diss += a.force_diss;
+                        fast.torque_diss += a.torque_diss;
+                    }
+                    *f = fa[i] + fast.force + fast.force_diss;
+                    *t = ta[i] + fast.torque + fast.torque_diss;
+                    *fd = fast.force_diss;
+                    *td = fast.torque_diss;
+                    if with_pairs {
+                        *pf = pairs.force;
+                        *pt = pairs.torque;
+                    }
+                },
+            );
+        }
+    }
+}

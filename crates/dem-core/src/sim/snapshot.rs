@@ -13,6 +13,9 @@ struct Snapshot {
     neighbours: VerletList,
     ledger: Ledger,
     step: u64,
+    phase: u32,
+    pair_energy: crate::exact::ExactEnergies,
+    last_break: Option<u64>,
     initialized: bool,
     ledger_started: bool,
     bond_states: Vec<Vec<u8>>,
@@ -37,6 +40,9 @@ impl Simulation {
             },
             ledger: self.ledger.clone(),
             step: self.step,
+            phase: self.phase,
+            pair_energy: self.pair_energy,
+            last_break: self.last_break,
             initialized: self.initialized,
             ledger_started: self.ledger_started,
             bond_states,
@@ -64,6 +70,9 @@ impl Simulation {
         self.neighbours = snap.neighbours;
         self.ledger = snap.ledger;
         self.step = snap.step;
+        self.phase = snap.phase;
+        self.pair_energy = snap.pair_energy;
+        self.last_break = snap.last_break;
         self.initialized = snap.initialized;
         self.ledger_started = snap.ledger_started;
         self.domain = None;

@@ -23,6 +23,22 @@ impl BondLaw for Spring {
     }
 }
 
+/// A spring like [`Spring`] that breaks once stretched beyond its rest
+/// length by more than `snap` Å.
+pub struct Fuse {
+    pub k: f64,
+    pub snap: f64,
+    pub slot: usize,
+}
+
+impl BondLaw for Fuse {
+    type State = f64; // rest length, Å
+    fn eval(&self, el: &Elements, i: usize, j: usize, r0: &f64, e: &mut Energies) -> (PairOut, bool) {
+        let (out, _) = Spring { k: self.k, slot: self.slot }.eval(el, i, j, r0, e);
+        (out, (el.pos[j] - el.pos[i]).norm() - r0 > self.snap)
+    }
+}
+
 /// Smooth orientation-dependent pair law with torques:
 /// U = w(r)[ε((a/r)⁸ − 2(a/r)⁴) − κ (b_i·b_j)²], w = (1 − r²/rc²)², a = 2.7,
 /// plus viscous c(v_j − v_i) on centre velocities.
