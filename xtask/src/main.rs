@@ -21,6 +21,12 @@ fn main() -> ExitCode {
     if task == "study" {
         return study(&args[1..]);
     }
+    if args[1..].iter().any(|a| a == "--help" || a == "-h") {
+        println!(
+            "usage: cargo xtask reproduce [--quick] [--resume] [--report-only] [--jobs N] [--no-share] [--out DIR]"
+        );
+        return ExitCode::SUCCESS;
+    }
     if task != "reproduce" {
         eprintln!("cargo xtask: unknown task '{task}' (tasks: reproduce, study)");
         return ExitCode::from(2);
@@ -64,6 +70,10 @@ fn main() -> ExitCode {
 /// `cargo xtask study FILE [--out DIR] [--resume] [--jobs N]`.
 fn study(args: &[String]) -> ExitCode {
     const USAGE: &str = "usage: cargo xtask study FILE [--out DIR] [--resume] [--jobs N]";
+    if args.iter().any(|a| a == "--help" || a == "-h") {
+        println!("{USAGE}\n\nFILE: a TOML study file (data/studies/*.toml are examples; docs/studies.md).");
+        return ExitCode::SUCCESS;
+    }
     let mut opts = xtask::StudyOptions::default();
     let mut it = args.iter();
     while let Some(a) = it.next() {

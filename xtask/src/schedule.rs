@@ -11,7 +11,7 @@ use bundle_test::results::{chains_projection, energy_plot, slip_map, write_resul
 use bundle_test::{Fork, RunConfig, Summary, TensileTest};
 use cnt_calib::ModelParams;
 
-use crate::cases::Case;
+use crate::cases::{Case, Kind};
 use crate::write;
 
 /// A finished case.
@@ -59,6 +59,15 @@ pub(crate) const FORK_EVERY: u64 = 500;
 /// ([`fork_bases`]) go first; a case with a pending base waits for it.
 /// Returns each case's result by index; Err only for an output that could
 /// not be written.
+/// The task a case belongs to, for its progress lines.
+fn task_of(case: &Case) -> &'static str {
+    if matches!(case.kind, Kind::Study) {
+        "study"
+    } else {
+        "reproduce"
+    }
+}
+
 pub(crate) fn run_cases(
     list: &[Case],
     bases: &[Option<usize>],
@@ -189,9 +198,10 @@ impl Queue<'_> {
                     return self.stop(e);
                 }
             };
+            let task = task_of(case);
             match &r {
                 Ok(d) => eprintln!(
-                    "reproduce: [{n}/{of}] {:<26} E {:>7} GPa  σ_c {:6.3} GPa  ε_c {:5.2} %  ({:.0} s, {:.2} ms/step{})",
+                    "{task}: [{n}/{of}] {:<26} E {:>7} GPa  σ_c {:6.3} GPa  ε_c {:5.2} %  ({:.0} s, {:.2} ms/step{})",
                     case.id,
                     d.summary.E_GPa.map_or("n/a".into(), |e| format!("{e:.1}")),
                     d.summary.sigma_c_GPa,
@@ -207,12 +217,12 @@ impl Queue<'_> {
                     }
                 ),
                 // One failed case is reported, not allowed to sink the suite.
-                Err(e) => eprintln!("reproduce: [{n}/{of}] {:<26} FAILED: {e}", case.id),
+                Err(e) => eprintln!("{task}: [{n}/{of}] {:<26} FAILED: {e}", case.id),
             }
             if is_base {
                 let steps: Vec<u64> = forks.iter().map(|f| f.step).collect();
                 eprintln!(
-                    "reproduce: {} kept its saved states at steps {steps:?} for the cases that continue from it",
+                    "{task}: {} kept its saved states at steps {steps:?} for the cases that continue from it",
                     case.id
                 );
             }
