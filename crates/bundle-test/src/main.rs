@@ -253,7 +253,7 @@ fn pullout(a: &PulloutArgs) -> Result<(), String> {
         dem_core::io::atomic_write(&path, text.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
     }
     println!(
-        "bundle-test pullout ({} vdW, {}-segment tube, {distance} Å at {speed} Å/fs): mean drag {:.3} nN, peak-to-peak {:.3} nN over the second half\n  results in {}",
+        "bundle-test pullout ({} vdW, {}-segment tube, {distance:.2} Å at {speed} Å/fs): mean drag {:.3} nN, peak-to-peak {:.3} nN over the second half\n  results in {}",
         a.law,
         a.segments,
         p.mean_force_nn,

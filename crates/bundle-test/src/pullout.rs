@@ -60,6 +60,8 @@ pub fn pullout(
     cfg.bundle.tubes_per_row = 1;
     cfg.bundle.segments_per_tube = segments;
     cfg.bundle.stagger = Stagger::None;
+    // The pull-out holds every x itself; one grip layer fits any tube of 4 segments or more.
+    cfg.protocol.grip_layers = 1;
     cfg.crosslinks.gamma = 0.0;
     cfg.model.vdw = law;
     let mut b = build(&cfg, params)?;

@@ -301,3 +301,26 @@ fn a_forced_restart_keeps_nothing_of_the_earlier_run() {
     std::fs::remove_dir_all(&out).ok();
     std::fs::remove_file(&cfg).ok();
 }
+
+/// A short pull-out writes its curve and figure and prints the distance
+/// rounded, with the mean drag.
+#[test]
+fn pullout_prints_its_distance_rounded_and_writes_its_curve() {
+    let dir = tmp("pullout");
+    let out = bt(&[
+        "pullout",
+        "--preset",
+        "small",
+        "--segments",
+        "4",
+        "--distance",
+        "5.123456",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(text.contains("4-segment tube, 5.12 Å at 0.0005 Å/fs): mean drag"), "{text}");
+    assert!(dir.join("pullout.csv").is_file() && dir.join("pullout.svg").is_file());
+    let _ = std::fs::remove_dir_all(&dir);
+}
