@@ -49,26 +49,29 @@ fn bundle(cfg: &RunConfig, params: &ModelParams) -> Result<(Simulation, Box<dyn 
     Ok((b.sim, Box::new(specimen)))
 }
 
-fn config_error(key: &str, msg: String) -> ConfigError {
-    ConfigError { key: key.into(), msg }
-}
-
 fn names<T>(entries: &[T], name: fn(&T) -> &'static str) -> Vec<String> {
     entries.iter().map(|e| name(e).to_string()).collect()
 }
 
-fn specimen_entry(cfg: &RunConfig) -> Result<&'static SpecimenEntry, ConfigError> {
-    let want = &cfg.test.specimen;
-    SPECIMENS.iter().find(|e| e.name == want).ok_or_else(|| {
-        config_error("test.specimen", format!("'{want}' is not one of {}", names(SPECIMENS, |e| e.name).join(", ")))
+/// The entry of `entries` named `want`, or the error on `key` listing the names.
+fn entry<T>(
+    entries: &'static [T],
+    name: fn(&T) -> &'static str,
+    key: &str,
+    want: &str,
+) -> Result<&'static T, ConfigError> {
+    entries.iter().find(|e| name(e) == want).ok_or_else(|| ConfigError {
+        key: key.into(),
+        msg: format!("'{want}' is not one of {}", names(entries, name).join(", ")),
     })
 }
 
+fn specimen_entry(cfg: &RunConfig) -> Result<&'static SpecimenEntry, ConfigError> {
+    entry(SPECIMENS, |e| e.name, "test.specimen", &cfg.test.specimen)
+}
+
 fn loading_entry(cfg: &RunConfig) -> Result<&'static LoadingEntry, ConfigError> {
-    let want = &cfg.test.loading;
-    LOADINGS.iter().find(|e| e.name == want).ok_or_else(|| {
-        config_error("test.loading", format!("'{want}' is not one of {}", names(LOADINGS, |e| e.name).join(", ")))
-    })
+    entry(LOADINGS, |e| e.name, "test.loading", &cfg.test.loading)
 }
 
 /// Checks the configuration's values ([`RunConfig::validate`]), then that
@@ -81,7 +84,7 @@ pub fn validate(cfg: &RunConfig) -> Result<(), ConfigError> {
     if let Some(k) = cfg.test.options.keys().find(|k| !taken.contains(&k.as_str())) {
         let allowed = if taken.is_empty() { "none".to_string() } else { taken.join(", ") };
         let msg = format!("not a key of specimen '{}' or loading '{}'; allowed {allowed}", s.name, l.name);
-        return Err(config_error(&format!("test.options.{k}"), msg));
+        return Err(ConfigError { key: format!("test.options.{k}"), msg });
     }
     Ok(())
 }

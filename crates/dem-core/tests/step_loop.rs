@@ -451,9 +451,13 @@ fn steps_after_a_break_are_divided_for_the_window() {
     let mut whole = fused(1, 30.0);
     whole.run(600).unwrap();
     let whole_error = whole.ledger.relative_balance_error();
+    let mut fine = fused(1, 30.0);
+    fine.set_params(StepParams { dt_fs: 0.25 * fine.params().dt_fs, ..fine.params().clone() }).unwrap();
+    fine.run(2400).unwrap();
     println!(
-        "{} fuses broke, {divided} of 600 steps divided; balance error {divided_error:.2e}, undivided {whole_error:.2e}",
-        sim.bond_set(0usize).broken().len()
+        "{} fuses broke, {divided} of 600 steps divided; balance error {divided_error:.2e}, undivided {whole_error:.2e}, at a quarter of the step throughout {:.2e}",
+        sim.bond_set(0usize).broken().len(),
+        fine.ledger.relative_balance_error()
     );
     assert!(sim.bond_set(0usize).broken().len() == 20 && divided > 30);
     assert!(divided_error < 0.7 * whole_error, "{divided_error} against {whole_error}");

@@ -158,7 +158,7 @@ pub enum SimError {
 
 /// Ok when `p.pair_every`, `p.break_substeps` and `p.break_window_fs` are
 /// in range and go together with each other and the rotation scheme.
-fn check_pair_every(p: &StepParams) -> Result<(), SimError> {
+fn check_stepping(p: &StepParams) -> Result<(), SimError> {
     for (name, v) in [("pair_every", p.pair_every), ("break_substeps", p.break_substeps)] {
         if !(1..=MAX_PAIR_EVERY).contains(&v) {
             return Err(SimError::Setup(format!(
@@ -359,7 +359,7 @@ impl Simulation {
         if let Some(law) = &self.pair_law {
             list_reaches(params.cutoff_a, law.cutoff_a())?;
         }
-        check_pair_every(&params)?;
+        check_stepping(&params)?;
         if params.pair_every != self.params.pair_every && self.phase != 0 {
             return Err(SimError::Setup(format!(
                 "StepParams::pair_every can change only between cycles; this one is {} of {} steps in",
@@ -448,7 +448,7 @@ impl Simulation {
     /// Advances one step of `params.dt_fs` (order in the module docs), in
     /// [`StepParams::break_substeps`] substeps while a recent break asks for them.
     pub fn step(&mut self) -> Result<(), SimError> {
-        check_pair_every(&self.params)?;
+        check_stepping(&self.params)?;
         if !self.initialized {
             self.refresh();
         }
