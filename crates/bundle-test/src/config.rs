@@ -242,7 +242,7 @@ pub struct ProtocolConfig {
     pub sample_every_ps: f64,
     /// Interval between trajectory frames from the first step on, ps (0 = only the last).
     pub vtk_every_ps: f64,
-    /// Also write the frames as a LAMMPS `dump custom` file (`dump.lammpstrj`, for OVITO).
+    /// Also write the frames as a LAMMPS `dump custom` file (`dump.lammpstrj`).
     pub lammps_dump: bool,
     /// Interval between checkpoints, ps.
     pub checkpoint_every_ps: f64,

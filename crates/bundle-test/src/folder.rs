@@ -181,10 +181,11 @@ pub(crate) fn append(path: &Path, text: &str) -> Result<(), RunError> {
 }
 
 /// Bytes one frame takes per element, measured on the small bundle: the
-/// two VTK files (330) and the LAMMPS dump's frame (130), rounded up.
-const FRAME_BYTES_PER_ELEMENT: u64 = 460;
+/// three VTK files (500), the GSD frame (195) and the LAMMPS dump's frame
+/// (211), rounded up.
+const FRAME_BYTES_PER_ELEMENT: u64 = 910;
 
-/// Most frames a run may write (4 files each): more than a viewer plays
+/// Most frames a run may write (3 to 5 files each): more than a viewer plays
 /// through usefully, and a bound on the files a typo can create.
 pub const MAX_FRAMES: u64 = 2_000;
 
@@ -233,13 +234,13 @@ pub fn remove_previous_run(dir: &Path) -> Result<(), RunError> {
         }
         _ => Ok(()),
     };
-    for name in ["dump.lammpstrj", "checkpoint.bin", "summary.json"] {
+    for name in ["dump.lammpstrj", "trajectory.gsd", "checkpoint.bin", "summary.json"] {
         gone(&dir.join(name))?;
     }
     let Ok(entries) = std::fs::read_dir(&vtk) else { return Ok(()) };
     for e in entries.flatten() {
         let name = e.file_name().to_string_lossy().into_owned();
-        let frame = (name.starts_with("elements") || name.starts_with("chains"))
+        let frame = ["elements", "chains", "tubes"].iter().any(|k| name.starts_with(k))
             && (name.ends_with(".vtp") || name.ends_with(".pvd"));
         if frame {
             gone(&e.path())?;

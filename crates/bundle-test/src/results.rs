@@ -25,7 +25,7 @@ fn stress_strain_line(s: &Sample, load0: u64, dt_fs: f64, stage: &str) -> String
     format!(
         "{},{:.3},{:.6},{:.6},{:.6},{:.6},{},{},{stage}\n",
         s.step,
-        (s.step - load0) as f64 * dt_fs * 1e-3,
+        (s.step as f64 - load0 as f64) * dt_fs * 1e-3,
         s.strain_percent,
         s.stress_gpa,
         s.force_left_nn,
@@ -37,12 +37,13 @@ fn stress_strain_line(s: &Sample, load0: u64, dt_fs: f64, stage: &str) -> String
 
 const RELAX_HEADER: &str = "step,time_ps,length_A,tube_strain_eV,vdw_eV,potential_eV,kinetic_eV\n";
 
-/// One line of `relax.csv`: a sample before loading, time from the first step.
-fn relax_line(s: &RelaxSample, dt_fs: f64) -> String {
+/// One line of `relax.csv`: a sample before loading, its time from the
+/// start of loading (negative).
+fn relax_line(s: &RelaxSample, load0: u64, dt_fs: f64) -> String {
     format!(
         "{},{:.3},{:.6},{:.6},{:.6},{:.6},{:.6}\n",
         s.step,
-        s.step as f64 * dt_fs * 1e-3,
+        (s.step as f64 - load0 as f64) * dt_fs * 1e-3,
         s.length_a,
         s.tube_strain_ev,
         s.vdw_ev,
@@ -56,7 +57,7 @@ fn energy_line(s: &Sample, load0: u64, dt_fs: f64) -> String {
     format!(
         "{},{:.3},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6e}\n",
         s.step,
-        (s.step - load0) as f64 * dt_fs * 1e-3,
+        (s.step as f64 - load0 as f64) * dt_fs * 1e-3,
         s.strain_percent,
         s.tube_strain_ev,
         s.crosslink_ev,
@@ -77,7 +78,7 @@ const CURVES: [&str; 3] = ["stress_strain.csv", "energy.csv", "relax.csv"];
 
 fn curve_lines(t: &TensileTest, file: usize, from: usize) -> String {
     let dt = t.cfg.protocol.dt_fs;
-    let load0 = t.state.samples.first().map_or(0, |s| s.step);
+    let load0 = t.load_start_step();
     let samples = &t.state.samples;
     match file {
         0 => (from.min(samples.len())..samples.len())
@@ -86,7 +87,7 @@ fn curve_lines(t: &TensileTest, file: usize, from: usize) -> String {
         1 => samples[from.min(samples.len())..].iter().map(|s| energy_line(s, load0, dt)).collect(),
         _ => {
             let r = &t.state.relax_samples;
-            r[from.min(r.len())..].iter().map(|s| relax_line(s, dt)).collect()
+            r[from.min(r.len())..].iter().map(|s| relax_line(s, load0, dt)).collect()
         }
     }
 }
@@ -96,7 +97,7 @@ fn curve_lines(t: &TensileTest, file: usize, from: usize) -> String {
 fn sample_stage(t: &TensileTest, i: usize, load0: u64) -> &'static str {
     if t.state.unload_from.is_some_and(|k| i >= k) {
         "unload"
-    } else if t.state.samples[i].step - load0 <= t.cfg.protocol.steps().ramp {
+    } else if t.state.samples[i].step.saturating_sub(load0) <= t.cfg.protocol.steps().ramp {
         "ramp"
     } else {
         "pull"

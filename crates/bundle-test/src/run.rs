@@ -553,6 +553,18 @@ impl TensileTest {
         self.state.load.as_ref().map(|l| l.slip.slip(&self.sim.elements.pos))
     }
 
+    /// The step loading starts at (after relaxation and equilibration):
+    /// the time origin of every output — curves, frames, logs.
+    pub fn load_start_step(&self) -> u64 {
+        let n = self.cfg.protocol.steps();
+        n.relax + n.equilibrate
+    }
+
+    /// Time of `step` since loading started, ps (negative before).
+    pub fn time_ps_at(&self, step: u64) -> f64 {
+        (step as f64 - self.load_start_step() as f64) * self.cfg.protocol.dt_fs * 1e-3
+    }
+
     /// True while the grips move (ramp and pull).
     pub fn loading(&self) -> bool {
         matches!(self.state.stage, Stage::Ramp | Stage::Pull | Stage::Unload)

@@ -1,13 +1,17 @@
 //! Trajectories for the viewers: VTK XML PolyData frames (`.vtp`, arrays
 //! base64-encoded) with `.pvd` collections carrying each frame's time, so
-//! ParaView plays the run; and an optional LAMMPS `dump custom` text file
-//! that OVITO reads. Frames every `protocol.vtk_every_ps` from the first
-//! step on, and always one of the final state.
+//! ParaView plays the run; `trajectory.gsd`, which OVITO shows as
+//! oriented cylinders with bonds and cross-links; and an optional LAMMPS
+//! `dump custom` text file. Frames at the first step (step 0), at the
+//! start of loading, every `protocol.vtk_every_ps`, and of the final
+//! state; every frame's time is from the start of loading, as in the
+//! curves (negative while relaxing).
 
 use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
+use dem_core::gsd::{Gsd, Topology};
 use dem_core::vtk::PolyData;
 use dem_core::Vec3;
 
@@ -18,7 +22,9 @@ use crate::run::{nn, Observer, TensileTest};
 /// Writes the frames of a run into `vtk/` of its output folder.
 pub struct Trajectory {
     every_steps: u64,
+    load_start: u64,
     dump: bool,
+    gsd: Option<Gsd>,
     last_written: Option<u64>,
     /// When the `.pvd` lists were last rewritten (None: not yet).
     lists_written: Option<Instant>,
@@ -37,17 +43,33 @@ impl Trajectory {
     /// have died between saving the checkpoint and writing that frame).
     pub fn new(t: &TensileTest) -> Result<Self, RunError> {
         let p = &t.cfg.protocol;
-        let mut me =
-            Self { every_steps: p.steps().vtk_every, dump: p.lammps_dump, last_written: None, lists_written: None };
+        let mut me = Self {
+            every_steps: p.steps().vtk_every,
+            load_start: t.load_start_step(),
+            dump: p.lammps_dump,
+            gsd: None,
+            last_written: None,
+            lists_written: None,
+        };
         let step = t.sim.step;
-        let frame_due = step > 0 && me.every_steps > 0 && step.is_multiple_of(me.every_steps);
-        if let (true, Some(dir)) = (p.lammps_dump, t.out_dir()) {
-            trim_dump(&dir.join("dump.lammpstrj"), if frame_due { step - 1 } else { step })?;
+        let frame_due = me.due(step);
+        let kept = if frame_due && step > 0 { step - 1 } else { step };
+        if let (true, Some(dir)) = (me.every_steps > 0, t.out_dir()) {
+            if p.lammps_dump {
+                trim_dump(&dir.join("dump.lammpstrj"), kept)?;
+            }
+            me.gsd = Some(open_gsd(&dir.join("trajectory.gsd"), step, kept)?);
         }
         if frame_due {
             me.frame(t, false)?;
         }
         Ok(me)
+    }
+
+    /// True if the state after `step` is due a frame: step 0, the start of
+    /// loading, and every `every_steps` (frames on).
+    fn due(&self, step: u64) -> bool {
+        self.every_steps > 0 && (step == 0 || step == self.load_start || step.is_multiple_of(self.every_steps))
     }
 
     /// Writes the frame of the present step (once), and the `.pvd` lists
@@ -61,14 +83,22 @@ impl Trajectory {
                 .map_err(|source| RunError::Io { path: vtk.display().to_string(), source })?;
             write(&vtk.join(format!("elements_{step:09}.vtp")), &elements_vtp(t))?;
             write(&vtk.join(format!("chains_{step:09}.vtp")), &chains_vtp(t))?;
+            if let Some(tubes) = tubes_vtp(t) {
+                write(&vtk.join(format!("tubes_{step:09}.vtp")), &tubes)?;
+            }
             if self.dump {
                 append(&dir.join("dump.lammpstrj"), &lammps_frame(t))?;
+            }
+            if let Some(g) = self.gsd.as_mut() {
+                let path = dir.join("trajectory.gsd");
+                g.append(&gsd_frame(t)).map_err(|source| RunError::Io { path: path.display().to_string(), source })?;
             }
             self.last_written = Some(step);
         }
         if last || self.lists_written.is_none_or(|w| w.elapsed().as_secs_f64() >= LIST_EVERY_S) {
-            for kind in ["elements", "chains"] {
-                write(&vtk.join(format!("{kind}.pvd")), &collection(&vtk, kind, t.cfg.protocol.dt_fs)?)?;
+            let tubes = t.specimen.labels().iter().any(|l| l.0 == "tube");
+            for kind in ["elements", "chains", "tubes"].into_iter().take(if tubes { 3 } else { 2 }) {
+                write(&vtk.join(format!("{kind}.pvd")), &collection(&vtk, kind, t)?)?;
             }
             self.lists_written = Some(Instant::now());
         }
@@ -78,7 +108,7 @@ impl Trajectory {
 
 impl Observer for Trajectory {
     fn after_step(&mut self, t: &TensileTest, _last: bool) -> Result<(), RunError> {
-        if self.every_steps > 0 && t.sim.step.is_multiple_of(self.every_steps) {
+        if self.due(t.sim.step) {
             self.frame(t, false)?;
         }
         Ok(())
@@ -89,9 +119,19 @@ impl Observer for Trajectory {
     }
 }
 
-/// Time of the present state since the start of the run, ps.
+/// Time of the present state since the start of loading, ps.
 fn time_ps(t: &TensileTest) -> f64 {
-    t.sim.step as f64 * t.cfg.protocol.dt_fs * 1e-3
+    t.time_ps_at(t.sim.step)
+}
+
+/// `trajectory.gsd` for a run at `step`: created new at step 0, else
+/// opened and cut back to the frames through `kept` (a resumed run).
+fn open_gsd(path: &Path, step: u64, kept: u64) -> Result<Gsd, RunError> {
+    let io = |source| RunError::Io { path: path.display().to_string(), source };
+    if step == 0 || !path.exists() {
+        return Gsd::create(path, "cnt-dem").map_err(io);
+    }
+    Gsd::open_through_step(path, kept).map_err(io)
 }
 
 /// Strain of the last sample, % (0 before loading).
@@ -104,7 +144,7 @@ fn strain_percent(t: &TensileTest) -> f64 {
 }
 
 /// The `.pvd` collection of every `KIND_STEP.vtp` frame in `vtk`, by step.
-fn collection(vtk: &Path, kind: &str, dt_fs: f64) -> Result<String, RunError> {
+fn collection(vtk: &Path, kind: &str, t: &TensileTest) -> Result<String, RunError> {
     let io = |source| RunError::Io { path: vtk.display().to_string(), source };
     let mut steps: Vec<u64> = std::fs::read_dir(vtk)
         .map_err(io)?
@@ -116,7 +156,7 @@ fn collection(vtk: &Path, kind: &str, dt_fs: f64) -> Result<String, RunError> {
         .collect();
     steps.sort_unstable();
     let files: Vec<(f64, String)> =
-        steps.iter().map(|&step| (step as f64 * dt_fs * 1e-3, format!("{kind}_{step:09}.vtp"))).collect();
+        steps.iter().map(|&step| (t.time_ps_at(step), format!("{kind}_{step:09}.vtp"))).collect();
     Ok(dem_core::vtk::collection(files.iter().map(|(time, f)| (*time, f.as_str()))))
 }
 
@@ -127,51 +167,176 @@ fn with_strain(mut f: PolyData, t: &TensileTest) -> PolyData {
     f
 }
 
-/// The elements as [`dem_core::vtk::elements_frame`] gives them (points
-/// with axis, length and radius for a cylinder glyph, velocities, tags),
-/// with slip, intact cross-links, the specimen's labels (for the bundle:
-/// tube, row, index along the tube) and the grip flag.
-fn elements_vtp(t: &TensileTest) -> String {
+/// Particle roles, the types of the GSD and LAMMPS frames (ids from 0).
+const ROLES: [&str; 3] = ["free", "grip", "row_end"];
+
+/// Role of each element: 1 grip, 2 a gauge end of a row (not a grip), else 0.
+fn roles(t: &TensileTest) -> Vec<u32> {
+    let el = &t.sim.elements;
+    let grip = el.tag_id("grip");
+    let mut role: Vec<u32> = el.tag.iter().map(|&g| u32::from(Some(g) == grip)).collect();
+    for e in t.specimen.probes() {
+        if role[e] == 0 {
+            role[e] = 2;
+        }
+    }
+    role
+}
+
+/// What every element frame carries beyond position and orientation.
+struct PerElement {
+    slip: Vec<Vec3>,
+    links: Vec<i32>,
+    /// Interaction force (bonds, links, vdW with its dashpot, end
+    /// contacts; not the local damping or the grips' reactions), eV/Å.
+    force: Vec<Vec3>,
+    role: Vec<u32>,
+}
+
+fn per_element(t: &TensileTest) -> PerElement {
     let el = &t.sim.elements;
     let n = el.len();
-    let slip = t.slip().unwrap_or_else(|| vec![Vec3::zeros(); n]);
     let mut links = vec![0i32; n];
     for &(i, j) in t.specimen.links().map_or(&[][..], |k| t.sim.bond_set(k).pairs()) {
         links[i as usize] += 1;
         links[j as usize] += 1;
     }
-    let grip = el.tag_id("grip");
+    let force = (0..n).map(|i| el.force[i] - el.force_local[i] + el.pair_force[i]).collect();
+    let slip = t.slip().unwrap_or_else(|| vec![Vec3::zeros(); n]);
+    PerElement { slip, links, force, role: roles(t) }
+}
+
+/// The elements as [`dem_core::vtk::elements_frame`] gives them (points
+/// with axis, length and radius for a cylinder glyph, velocities, tags),
+/// with slip, intact cross-links, interaction force, the specimen's labels
+/// (for the bundle: tube, row, index along the tube), the grip flag and
+/// the role (0 free, 1 grip, 2 row end).
+fn elements_vtp(t: &TensileTest) -> String {
+    let el = &t.sim.elements;
+    let e = per_element(t);
     let (length, radius) = t.specimen.element_shape();
     let mut f = with_strain(dem_core::vtk::elements_frame(&t.sim, length, radius, time_ps(t)), t);
-    f.point_vec3s("slip_A", slip.iter())
-        .point_f64s("slip_magnitude_A", 1, slip.iter().map(|d| d.norm()))
-        .point_i32s("crosslinks", links.into_iter());
+    f.point_vec3s("slip_A", e.slip.iter())
+        .point_f64s("slip_magnitude_A", 1, e.slip.iter().map(|d| d.norm()))
+        .point_i32s("crosslinks", e.links.into_iter())
+        .point_f64s("force_nN", 3, e.force.iter().flat_map(|v| [v.x, v.y, v.z]).map(nn));
     for (name, values) in t.specimen.labels() {
         f.point_i32s(name, values.into_iter());
     }
-    f.point_i32s("grip", el.tag.iter().map(|&g| i32::from(Some(g) == grip)));
+    let grip = el.tag_id("grip");
+    f.point_i32s("grip", el.tag.iter().map(|&g| i32::from(Some(g) == grip)))
+        .point_i32s("role", e.role.iter().map(|&r| r as i32));
     f.to_vtp()
 }
 
 /// The specimen's force chains ([`crate::specimen::Specimen::chains`]) as
-/// lines between their elements, with `force_nN` and `kind` (0 bond, 1
-/// cross-link, 2 broken cross-link).
+/// lines between their elements, with `kind` (0 bond, 1 cross-link, 2
+/// broken cross-link) and two force arrays, each NaN on the other kinds:
+/// `bond_axial_force_nN` (tension > 0) and `link_shear_force_nN`.
 fn chains_vtp(t: &TensileTest) -> String {
     let lines = t.specimen.chains(&t.sim);
     let cells = lines.iter().map(|c| (c.i as u32, c.j as u32)).collect();
     let mut f = PolyData::lines(&t.sim.elements.pos, cells);
     f.field_f64("TimeValue", time_ps(t)).field_i64("step", t.sim.step as i64);
     let mut f = with_strain(f, t);
-    f.cell_f64s("force_nN", lines.iter().map(|c| nn(c.force_ev_per_a))).cell_i32s("kind", lines.iter().map(|c| c.kind));
+    let of_kind = |k: i32| move |c: &crate::specimen::Chain| if c.kind == k { nn(c.force_ev_per_a) } else { f64::NAN };
+    f.cell_i32s("kind", lines.iter().map(|c| c.kind))
+        .cell_f64s("bond_axial_force_nN", lines.iter().map(of_kind(0)))
+        .cell_f64s("link_shear_force_nN", lines.iter().map(of_kind(1)));
     f.to_vtp()
 }
 
-/// One frame of a LAMMPS `dump custom` file: id, type (1 free, 2 grip),
-/// position (Å), orientation quaternion, velocity (Å/fs), radius (Å).
+/// The tubes (the specimen's `tube` and `index` labels) as polylines
+/// from the first element's outer end through every element's centre to
+/// the last one's, with point arrays `radius_A` and `tube`: ParaView's
+/// Tube filter (radius by the absolute scalar `radius_A`) draws them as
+/// tubes. None for a specimen without tube labels.
+fn tubes_vtp(t: &TensileTest) -> Option<String> {
+    let labels = t.specimen.labels();
+    let label = |name: &str| labels.iter().find(|l| l.0 == name).map(|l| &l.1);
+    let (tube, index) = (label("tube")?, label("index")?);
+    let el = &t.sim.elements;
+    let mut order: Vec<usize> = (0..el.len()).collect();
+    order.sort_by_key(|&i| (tube[i], index[i]));
+    let (length, radius) = t.specimen.element_shape();
+    let (mut points, mut lines, mut ids) = (Vec::new(), Vec::new(), Vec::new());
+    for members in order.chunk_by(|&a, &b| tube[a] == tube[b]) {
+        // The outer end of `i`: half a length along its axis, away from
+        // `inner` (for a one-element tube, `sign` picks the end).
+        let end = |i: usize, inner: Option<&usize>, sign: f64| {
+            let a = dem_core::body_x_axis(&el.orient[i]);
+            let s = inner.map_or(sign, |&k| -a.dot(&(el.pos[k] - el.pos[i])).signum());
+            el.pos[i] + 0.5 * length * s * a
+        };
+        let m = members.len();
+        let first = points.len() as u32;
+        points.push(end(members[0], members.get(1), -1.0));
+        points.extend(members.iter().map(|&i| el.pos[i]));
+        points.push(end(members[m - 1], m.checked_sub(2).map(|k| &members[k]), 1.0));
+        lines.push((first..points.len() as u32).collect());
+        ids.extend(std::iter::repeat_n(tube[members[0]], members.len() + 2));
+    }
+    let mut f = PolyData::polylines(points, lines);
+    f.field_f64("TimeValue", time_ps(t)).field_i64("step", t.sim.step as i64);
+    let mut f = with_strain(f, t);
+    f.point_f64s("radius_A", 1, std::iter::repeat_n(radius, ids.len())).point_i32s("tube", ids.into_iter());
+    Some(f.to_vtp())
+}
+
+/// A frame of `trajectory.gsd`: the elements as cylinders along their axes
+/// with a type per role, the intact bonds and cross-links as bonds (types
+/// `tube_bond`, `crosslink`), and logged arrays: per particle the labels,
+/// slip (Å), cross-link count and interaction force (nN); per bond the
+/// axial force of a tube bond and the shear force of a link (nN, NaN on
+/// the other type); and the time (ps, from the start of loading) and strain (%).
+fn gsd_frame(t: &TensileTest) -> dem_core::gsd::Frame {
+    let e = per_element(t);
+    let (length_a, radius_a) = t.specimen.element_shape();
+    let chains: Vec<_> = t.specimen.chains(&t.sim).into_iter().filter(|c| c.kind < 2).collect();
+    let top = Topology {
+        types: ROLES.iter().map(|r| r.to_string()).collect(),
+        typeid: e.role.clone(),
+        length_a,
+        radius_a,
+        bond_types: vec!["tube_bond".into(), "crosslink".into()],
+        bond_typeid: chains.iter().map(|c| c.kind as u32).collect(),
+        bonds: chains.iter().map(|c| (c.i as u32, c.j as u32)).collect(),
+    };
+    let mut f = dem_core::gsd::elements_frame(&t.sim, &top);
+    for (name, values) in t.specimen.labels() {
+        f.i32s(&format!("log/particles/{name}"), 1, values);
+    }
+    let force_of = |k: i32| move |c: &crate::specimen::Chain| if c.kind == k { nn(c.force_ev_per_a) } else { f64::NAN };
+    f.f64s("log/particles/slip_A", 3, e.slip.iter().flat_map(|d| [d.x, d.y, d.z]))
+        .i32s("log/particles/crosslinks", 1, e.links)
+        .f64s("log/particles/force_nN", 3, e.force.iter().flat_map(|v| [v.x, v.y, v.z]).map(nn))
+        .f64s("log/bonds/axial_force_nN", 1, chains.iter().map(force_of(0)))
+        .f64s("log/bonds/shear_force_nN", 1, chains.iter().map(force_of(1)))
+        .f64s("log/time_ps", 1, [time_ps(t)])
+        .f64s("log/strain_percent", 1, [strain_percent(t)]);
+    f
+}
+
+/// A quarter turn about body y: takes OVITO's cylinder axis (body z) to
+/// the element axis (body x).
+fn z_to_x() -> dem_core::Quat {
+    dem_core::Quat::from_axis_angle(&Vec3::y_axis(), std::f64::consts::FRAC_PI_2)
+}
+
+/// One frame of a LAMMPS `dump custom` file: id, mol (tube), type (1 free,
+/// 2 grip, 3 row end), position (Å), orientation quaternion with the
+/// element axis along its body z (the axis OVITO's cylinder shape uses),
+/// shape (the extents along body x, y, z: diameter, diameter, length, Å,
+/// as LAMMPS gives ellipsoids; OVITO draws ellipsoids of the element's
+/// size from them, and `trajectory.gsd` has the cylinders),
+/// velocity (Å/fs), interaction force (eV/Å), slip (Å), cross-links.
 fn lammps_frame(t: &TensileTest) -> String {
     let el = &t.sim.elements;
+    let e = per_element(t);
     let (length, radius) = t.specimen.element_shape();
-    let grip = el.tag_id("grip");
+    let diameter = 2.0 * radius;
+    let labels = t.specimen.labels();
+    let tube = labels.iter().find(|l| l.0 == "tube").map(|l| l.1.clone()).unwrap_or_else(|| vec![0; el.len()]);
     let (mut lo, mut hi) = (el.pos[0], el.pos[0]);
     for p in &el.pos {
         lo = lo.inf(p);
@@ -183,25 +348,17 @@ fn lammps_frame(t: &TensileTest) -> String {
     for a in 0..3 {
         let _ = writeln!(s, "{:.6} {:.6}", lo[a] - pad, hi[a] + pad);
     }
-    s += "ITEM: ATOMS id type x y z quatw quati quatj quatk vx vy vz radius\n";
-    for i in 0..el.len() {
-        let (p, q, v) = (el.pos[i], el.orient[i], el.vel[i]);
-        let kind = if Some(el.tag[i]) == grip { 2 } else { 1 };
+    s += "ITEM: ATOMS id mol type x y z quatw quati quatj quatk shapex shapey shapez vx vy vz fx fy fz slipx slipy slipz crosslinks\n";
+    for (i, mol) in tube.iter().enumerate() {
+        let (p, v, f, d) = (el.pos[i], el.vel[i], e.force[i], e.slip[i]);
+        let q = (el.orient[i] * z_to_x()).into_inner();
         let _ = writeln!(
             s,
-            "{} {kind} {:.6} {:.6} {:.6} {:.9} {:.9} {:.9} {:.9} {:.6e} {:.6e} {:.6e} {}",
+            "{} {} {} {:.6} {:.6} {:.6} {:.9} {:.9} {:.9} {:.9} {diameter} {diameter} {length} {:.6e} {:.6e} {:.6e} {:.6e} {:.6e} {:.6e} {:.6} {:.6} {:.6} {}",
             i + 1,
-            p.x,
-            p.y,
-            p.z,
-            q.w,
-            q.i,
-            q.j,
-            q.k,
-            v.x,
-            v.y,
-            v.z,
-            radius
+            mol + 1,
+            e.role[i] + 1,
+            p.x, p.y, p.z, q.w, q.i, q.j, q.k, v.x, v.y, v.z, f.x, f.y, f.z, d.x, d.y, d.z, e.links[i]
         );
     }
     s

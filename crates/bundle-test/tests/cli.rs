@@ -292,12 +292,12 @@ fn a_forced_restart_keeps_nothing_of_the_earlier_run() {
     assert!(o(&["--config", cfg.to_str().unwrap()]).status.success());
     let frames = |dir: &Path| std::fs::read_dir(dir.join("vtk")).unwrap().count();
     assert!(frames(&out) > 4, "{} files in vtk/", frames(&out));
-    // Again without frames along the way: only the final state's two files and the two collections.
+    // Again without frames along the way: only the final state's three files and their collections.
     assert!(o(&["--force"]).status.success());
-    assert_eq!(frames(&out), 4);
+    assert_eq!(frames(&out), 6);
     let pvd = std::fs::read_to_string(out.join("vtk/elements.pvd")).unwrap();
     assert_eq!(pvd.matches("<DataSet").count(), 1, "{pvd}");
-    assert!(!out.join("dump.lammpstrj").exists());
+    assert!(!out.join("dump.lammpstrj").exists() && !out.join("trajectory.gsd").exists());
     std::fs::remove_dir_all(&out).ok();
     std::fs::remove_file(&cfg).ok();
 }

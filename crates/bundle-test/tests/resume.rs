@@ -93,7 +93,15 @@ fn sigterm_and_sigint_stop_with_a_checkpoint_that_resumes_to_the_same_bytes() {
     let cfg = config(&base);
     let whole = base.join("whole");
     assert!(tension(&cfg, &whole, &[]).status().unwrap().success());
-    let files = ["stress_strain.csv", "energy.csv", "relax.csv", "slip.csv", "dump.lammpstrj", "vtk/elements.pvd"];
+    let files = [
+        "stress_strain.csv",
+        "energy.csv",
+        "relax.csv",
+        "slip.csv",
+        "dump.lammpstrj",
+        "trajectory.gsd",
+        "vtk/elements.pvd",
+    ];
     let mut stopped = 0;
     for (signal, code, name) in [(libc::SIGTERM, 143, "SIGTERM"), (libc::SIGINT, 130, "SIGINT")] {
         let out = base.join(name);
@@ -119,7 +127,15 @@ fn killed_runs_resume_to_the_same_bytes_and_folders_take_only_their_run() {
     let cfg = config(&base);
     let whole = base.join("whole");
     assert!(tension(&cfg, &whole, &[]).status().unwrap().success());
-    let files = ["stress_strain.csv", "energy.csv", "relax.csv", "slip.csv", "dump.lammpstrj", "vtk/elements.pvd"];
+    let files = [
+        "stress_strain.csv",
+        "energy.csv",
+        "relax.csv",
+        "slip.csv",
+        "dump.lammpstrj",
+        "trajectory.gsd",
+        "vtk/elements.pvd",
+    ];
     let kills: [(&str, &Ready); 3] = [
         ("relaxation", &|o: &Path| o.join("checkpoint.bin").exists()),
         ("early loading", &|o: &Path| lines(&o.join("stress_strain.csv")) >= 3),

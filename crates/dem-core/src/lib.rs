@@ -14,6 +14,7 @@ pub mod checkpoint;
 pub mod domain;
 pub mod elements;
 pub mod exact;
+pub mod gsd;
 pub mod integrate;
 pub mod interaction;
 pub mod io;

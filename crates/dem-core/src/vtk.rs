@@ -13,7 +13,7 @@ use crate::{body_x_axis, Simulation, Vec3};
 pub struct PolyData {
     points: Vec<Vec3>,
     verts: bool,
-    lines: Vec<(u32, u32)>,
+    lines: Vec<Vec<u32>>,
     field: String,
     point: String,
     cell: String,
@@ -29,7 +29,13 @@ impl PolyData {
 
     /// A piece whose cells are the lines `lines` between `points` (Å).
     pub fn lines(points: &[Vec3], lines: Vec<(u32, u32)>) -> Self {
-        Self { points: points.to_vec(), lines, ..Self::default() }
+        Self { points: points.to_vec(), lines: lines.into_iter().map(|(i, j)| vec![i, j]).collect(), ..Self::default() }
+    }
+
+    /// A piece whose cells are polylines through `points` (Å), each given
+    /// by its point indices in order.
+    pub fn polylines(points: Vec<Vec3>, lines: Vec<Vec<u32>>) -> Self {
+        Self { points, lines, ..Self::default() }
     }
 
     /// Adds a one-value field array (VTK wants its tuple count).
@@ -102,8 +108,14 @@ impl PolyData {
             let _ = write!(
                 s,
                 "<Lines>\n{}{}</Lines>\n",
-                i64s("connectivity", self.lines.iter().flat_map(|&(i, j)| [i64::from(i), i64::from(j)])),
-                i64s("offsets", (1..=m as i64).map(|k| 2 * k))
+                i64s("connectivity", self.lines.iter().flatten().map(|&i| i64::from(i))),
+                i64s(
+                    "offsets",
+                    self.lines.iter().scan(0i64, |end, l| {
+                        *end += l.len() as i64;
+                        Some(*end)
+                    })
+                )
             );
         }
         if !self.point.is_empty() {
