@@ -4,6 +4,7 @@
 
 use bundle_test::config::{LinkBasis, Stagger, VdwChoice};
 use bundle_test::RunConfig;
+use cnt_calib::params::ModelParams;
 
 /// Cross-link seeds of Table I.
 pub(crate) const SEEDS: [u64; 3] = [1, 2, 3];
@@ -142,11 +143,13 @@ pub(crate) struct Case {
     pub(crate) id: String,
     pub(crate) kind: Kind,
     pub(crate) cfg: RunConfig,
+    /// Its own parameter file's contents (None: the suite's).
+    pub(crate) params: Option<ModelParams>,
 }
 
 impl Case {
     fn of(kind: Kind, base: &RunConfig) -> Self {
-        Case { id: kind.id(), kind, cfg: kind.config(base) }
+        Case { id: kind.id(), kind, cfg: kind.config(base), params: None }
     }
 }
 

@@ -71,7 +71,10 @@ fn main() -> ExitCode {
 fn study(args: &[String]) -> ExitCode {
     const USAGE: &str = "usage: cargo xtask study FILE [--out DIR] [--resume] [--jobs N]";
     if args.iter().any(|a| a == "--help" || a == "-h") {
-        println!("{USAGE}\n\nFILE: a TOML study file (data/studies/*.toml are examples; docs/studies.md).");
+        println!(
+            "{USAGE}\n\n  --out DIR   output folder (default target/studies/<file stem>)\n  --resume    keep the cases already finished in it\n  --jobs N    cases at a time (default: one per thread)\n\n{}\n\nExamples: data/studies/*.toml; docs/studies.md.",
+            xtask::study::FORMAT
+        );
         return ExitCode::SUCCESS;
     }
     let mut opts = xtask::StudyOptions::default();

@@ -34,7 +34,9 @@ pub(crate) type CaseResult = Result<Done, String>;
 /// would have passed through themselves, so the relaxation and early
 /// loading they share is computed once, with the same bits.
 pub(crate) fn fork_bases(list: &[Case]) -> Vec<Option<usize>> {
-    let key: Vec<RunConfig> = list.iter().map(|c| comparable(&c.cfg, true)).collect();
+    // Cases fork from one another only on the same parameters.
+    let key: Vec<(RunConfig, Option<&ModelParams>)> =
+        list.iter().map(|c| (comparable(&c.cfg, true), c.params.as_ref())).collect();
     (0..list.len())
         .map(|k| {
             let group = (0..list.len()).filter(|&j| key[j] == key[k]);
@@ -245,6 +247,7 @@ pub(crate) fn run_case(
     record: Option<Vec<RunConfig>>,
 ) -> Result<(CaseResult, Vec<Fork>), String> {
     let dir = out.join("runs").join(&case.id);
+    let params = case.params.as_ref().unwrap_or(params);
     let fork = forks.and_then(|f| latest_admitted(f, &case.cfg, params));
     let result = match fork {
         Some(f) => TensileTest::from_fork(case.cfg.clone(), params.clone(), f),

@@ -2,26 +2,20 @@
 //! run like the reproduction suite's cases (side by side, sharing their
 //! common first steps), with one table of results.
 //!
-//! The file:
-//! ```toml
-//! title = "what the study asks"
-//! preset = "paper"                      # or "small"
-//! base = { protocol = { dt_fs = 20 } }  # optional, applied to every case
-//! [[case]]
-//! id = "dt5-g0"
-//! group = "dt5"                         # optional (default: the id)
-//! also_in = ["other"]                   # optional: further groups it counts in
-//! config = { protocol = { dt_fs = 5 }, crosslinks = { gamma = 0 } }
-//! ```
-//! `config` and `base` take any key of the run configuration
-//! (docs/bundle-test.md, "Configuration keys"). Cases of one group that cover Table I's γ values
-//! are scored against the paper: the rms of ln(ours/paper) over E, σ_c
-//! and ε_c, each the mean over the group's seeds at that γ.
+//! The file (the format is [`FORMAT`], which `--help` prints):
+//! a title, a preset, an optional `base` configuration and `params` file
+//! for every case, then cases written one by one (`[[case]]`) or as
+//! sweeps (`[[sweep]]`: every combination of listed values and params
+//! files, each a case named by its values). Groups of cases on the
+//! paper's bundle and tube that cover Table I's γ values are scored
+//! against the paper: the rms of ln(ours/paper) over E, σ_c and ε_c,
+//! each the mean over the group's seeds at that γ.
 
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
 use bundle_test::RunConfig;
+use cnt_calib::params::ModelParams;
 use serde::Deserialize;
 
 use crate::cases::{Case, Kind};
@@ -42,6 +36,38 @@ pub struct StudyOptions {
     pub jobs: usize,
 }
 
+/// The study file's format, as `cargo xtask study --help` prints it.
+pub const FORMAT: &str = r#"A study file (TOML):
+
+  title = "what the study asks"        # required
+  preset = "paper"                     # or "small", "fibre" (default "paper")
+  base = { protocol = { dt_fs = 20 } } # optional: configuration for every case
+  params = "calib/params.toml"         # optional: parameter file for every case
+                                       # (cnt-calib --out; default: the suite's)
+
+  [[case]]                             # one case
+  id = "dt5-g0"                        # its folder under runs/: letters, digits, - _ .
+  group = "dt5"                        # optional (default: the id)
+  also_in = ["other"]                  # optional: further groups it counts in
+  params = "other/params.toml"         # optional: replaces the study's
+  config = { protocol = { dt_fs = 5 }, crosslinks = { gamma = 0 } }
+
+  [[sweep]]                            # a case per combination
+  id = "tubes"                         # prefix of the case ids
+  params = ["a/params.toml", "b/params.toml"]   # optional: one case each
+  values = { "crosslinks.gamma" = [0.0, 0.2], "crosslinks.seed" = [1, 2] }
+  config = { protocol = { final_strain_percent = 8 } }   # optional
+  group = "g"                          # optional (default: the prefix and the
+                                       # params file's folder)
+
+A sweep's case ids are the prefix, then the params file's folder name,
+then each key's last part and value in key order:
+"tubes-a-gamma0.2-seed1". Paths are relative to the study file. config,
+base and values take any key of the run configuration (bundle-test config;
+docs/bundle-test.md, "Configuration keys"). Groups covering Table I's γ
+values are scored against Table I only when every case in them runs the
+paper's bundle and a (10,10) tube."#;
+
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct StudyFile {
@@ -50,7 +76,26 @@ struct StudyFile {
     preset: String,
     #[serde(default)]
     base: Option<toml::Table>,
+    #[serde(default)]
+    params: Option<PathBuf>,
+    #[serde(default)]
     case: Vec<CaseEntry>,
+    #[serde(default)]
+    sweep: Vec<SweepEntry>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SweepEntry {
+    id: String,
+    #[serde(default)]
+    group: Option<String>,
+    #[serde(default)]
+    params: Vec<PathBuf>,
+    #[serde(default)]
+    values: toml::Table,
+    #[serde(default)]
+    config: Option<toml::Table>,
 }
 
 fn paper() -> String {
@@ -66,6 +111,8 @@ struct CaseEntry {
     #[serde(default)]
     also_in: Vec<String>,
     #[serde(default)]
+    params: Option<PathBuf>,
+    #[serde(default)]
     config: Option<toml::Table>,
 }
 
@@ -75,16 +122,95 @@ struct Study {
     cases: Vec<(Case, Vec<String>)>,
 }
 
-fn parse(text: &str, origin: &str) -> Result<Study, String> {
-    let f: StudyFile = toml::from_str(text).map_err(|e| format!("{origin}: {e}"))?;
-    let preset = RunConfig::preset(&f.preset).map_err(|e| format!("{origin}: {e}"))?;
-    let over = |cfg: &RunConfig, t: &Option<toml::Table>, what: &str| -> Result<RunConfig, String> {
-        match t {
-            None => Ok(cfg.clone()),
-            Some(t) => RunConfig::from_toml_over(cfg, &t.to_string()).map_err(|e| format!("{origin}: {what}: {e}")),
+/// `over` laid over `base`, table by table.
+fn merged(mut base: toml::Table, over: &toml::Table) -> toml::Table {
+    for (k, v) in over {
+        match (base.get_mut(k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => *b = merged(b.clone(), o),
+            _ => {
+                base.insert(k.clone(), v.clone());
+            }
         }
-    };
-    let base = over(&preset, &f.base, "base")?;
+    }
+    base
+}
+
+/// `key = value` (a dotted key) as a nested table.
+fn dotted(key: &str, value: &toml::Value) -> toml::Table {
+    let mut t = toml::Table::new();
+    let (head, rest) = key.split_once('.').map_or((key, None), |(h, r)| (h, Some(r)));
+    let v = rest.map_or_else(|| value.clone(), |r| toml::Value::Table(dotted(r, value)));
+    t.insert(head.to_string(), v);
+    t
+}
+
+/// A value as it appears in a case id: numbers as written, text as is.
+fn id_part(v: &toml::Value) -> String {
+    match v {
+        toml::Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+/// One case entry per combination of the sweep's params files and values.
+fn expand(sw: SweepEntry, origin: &str) -> Result<Vec<CaseEntry>, String> {
+    let mut combos: Vec<(String, toml::Table)> = vec![(sw.id.clone(), sw.config.clone().unwrap_or_default())];
+    for (key, list) in &sw.values {
+        let Some(list) = list.as_array().filter(|l| !l.is_empty()) else {
+            return Err(format!("{origin}: sweep {}: values.\"{key}\" must be a non-empty list", sw.id));
+        };
+        let short = key.rsplit('.').next().unwrap_or(key);
+        combos = combos
+            .iter()
+            .flat_map(|(id, cfg)| {
+                list.iter().map(move |v| (format!("{id}-{short}{}", id_part(v)), merged(cfg.clone(), &dotted(key, v))))
+            })
+            .collect();
+    }
+    let params: Vec<Option<PathBuf>> =
+        if sw.params.is_empty() { vec![None] } else { sw.params.iter().cloned().map(Some).collect() };
+    let mut out = Vec::new();
+    for p in &params {
+        let tag = p.as_ref().map(|p| params_tag(p));
+        for (id, cfg) in &combos {
+            let id = match &tag {
+                Some(t) => id.replacen(&sw.id, &format!("{}-{t}", sw.id), 1),
+                None => id.clone(),
+            };
+            let group =
+                sw.group.clone().unwrap_or_else(|| tag.as_ref().map_or(sw.id.clone(), |t| format!("{}-{t}", sw.id)));
+            out.push(CaseEntry {
+                id,
+                group: Some(group),
+                also_in: Vec::new(),
+                params: p.clone(),
+                config: Some(cfg.clone()),
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// A params file's name in case ids: its folder's name (cnt-calib writes
+/// `params.toml` into a folder per tube), else its stem.
+fn params_tag(p: &Path) -> String {
+    let stem = p.file_stem().and_then(|s| s.to_str()).unwrap_or("params");
+    let folder = p.parent().and_then(|d| d.file_name()).and_then(|s| s.to_str());
+    let name = if stem == "params" { folder.unwrap_or(stem) } else { stem };
+    name.chars().map(|c| if c.is_ascii_alphanumeric() || "-_.".contains(c) { c } else { '_' }).collect()
+}
+
+/// Reads the study in `text`; `dir` is the folder its paths are relative to.
+fn parse(text: &str, origin: &str, dir: &Path) -> Result<Study, String> {
+    let mut f: StudyFile = toml::from_str(text).map_err(|e| format!("{origin}: {e}"))?;
+    let preset = RunConfig::preset(&f.preset).map_err(|e| format!("{origin}: {e}"))?;
+    let base_table = f.base.clone().unwrap_or_default();
+    let read_params =
+        |p: &Path| ModelParams::read(&dir.join(p)).map_err(|e| format!("{origin}: params {}: {e}", p.display()));
+    let study_params = f.params.as_deref().map(read_params).transpose()?;
+    for sw in std::mem::take(&mut f.sweep) {
+        f.case.extend(expand(sw, origin)?);
+    }
     let mut cases = Vec::new();
     for c in f.case {
         // The id names the case's folder under runs/: never "." or "..".
@@ -97,14 +223,25 @@ fn parse(text: &str, origin: &str) -> Result<Study, String> {
         if cases.iter().any(|(k, _): &(Case, Vec<String>)| k.id == c.id) {
             return Err(format!("{origin}: case id '{}' is used twice", c.id));
         }
-        let cfg = over(&base, &c.config, &format!("case {}", c.id))?;
-        bundle_test::registry::validate(&cfg).map_err(|e| format!("{origin}: case {}: {e}", c.id))?;
+        let what = format!("case {}", c.id);
+        let text = merged(base_table.clone(), &c.config.clone().unwrap_or_default()).to_string();
+        let mut cfg = RunConfig::from_toml_over(&preset, &text).map_err(|e| format!("{origin}: {what}: {e}"))?;
+        let params = match &c.params {
+            Some(p) => Some(read_params(p)?),
+            None => study_params.clone(),
+        };
+        if let Some(p) = &params {
+            // As `bundle-test --params`: the tube's fitted vdW set and spacing
+            // unless the configuration sets them.
+            let _notes = cfg.adopt_from_params(p, &text, false);
+        }
+        bundle_test::registry::validate(&cfg).map_err(|e| format!("{origin}: {what}: {e}"))?;
         let mut groups = vec![c.group.unwrap_or_else(|| c.id.clone())];
         groups.extend(c.also_in);
-        cases.push((Case { id: c.id, kind: Kind::Study, cfg }, groups));
+        cases.push((Case { id: c.id, kind: Kind::Study, cfg, params }, groups));
     }
     if cases.is_empty() {
-        return Err(format!("{origin}: no [[case]]"));
+        return Err(format!("{origin}: no [[case]] or [[sweep]]"));
     }
     Ok(Study { title: f.title, cases })
 }
@@ -140,7 +277,8 @@ impl StudyError {
 pub fn study(opts: &StudyOptions) -> Result<PathBuf, StudyError> {
     let origin = opts.file.display().to_string();
     let text = std::fs::read_to_string(&opts.file).map_err(|e| StudyError::Input(format!("{origin}: {e}")))?;
-    let s = parse(&text, &origin).map_err(StudyError::Input)?;
+    let dir = opts.file.parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+    let s = parse(&text, &origin, &dir).map_err(StudyError::Input)?;
     let stem = opts.file.file_stem().and_then(|x| x.to_str()).unwrap_or("study");
     let out = opts.out.clone().unwrap_or_else(|| workspace_root().join("target/studies").join(stem));
     dem_core::io::create_dir_no_link(&out.join("runs"))
@@ -289,8 +427,15 @@ fn scores(rows: &[Row], paper: &[[f64; 4]]) -> Vec<Score> {
             groups.push(g);
         }
     }
+    let paper_bundle = RunConfig::default().bundle;
+    let on_paper_bundle =
+        |c: &Case| c.cfg.bundle == paper_bundle && c.params.as_ref().is_none_or(|p| p.paper_vdw_fits_tube());
     let mut out = Vec::new();
     for g in groups {
+        // Table I is for the paper's bundle of (10,10) tubes only.
+        if !rows.iter().filter(|((_, gg), _)| gg.contains(g)).all(|((c, _), _)| on_paper_bundle(c)) {
+            continue;
+        }
         let mut score = Table1Score::default();
         for row in paper {
             let at: Vec<&Done> = rows
@@ -334,6 +479,7 @@ mod tests {
         let s = parse(
             "title = \"t\"\npreset = \"small\"\nbase = { protocol = { dt_fs = 20 } }\n[[case]]\nid = \"a\"\nconfig = { crosslinks = { gamma = 0.5 } }\n[[case]]\nid = \"b\"\ngroup = \"g\"\nalso_in = [\"h\"]\nconfig = { protocol = { dt_fs = 5 } }\n",
             "x",
+            Path::new("."),
         )
         .unwrap();
         let (a, ga) = &s.cases[0];
@@ -345,21 +491,74 @@ mod tests {
 
     #[test]
     fn study_file_errors_name_the_case_and_key() {
-        let e = parse("title = \"t\"\n[[case]]\nid = \"a\"\nconfig = { protocol = { ramp_steps = 5 } }\n", "f.toml")
-            .err()
-            .unwrap();
+        let e = parse(
+            "title = \"t\"\n[[case]]\nid = \"a\"\nconfig = { protocol = { ramp_steps = 5 } }\n",
+            "f.toml",
+            Path::new("."),
+        )
+        .err()
+        .unwrap();
         assert!(e.contains("case a") && e.contains("protocol.ramp_ps"), "{e}");
-        let e = parse("title = \"t\"\n[[case]]\nid = \"a\"\n[[case]]\nid = \"a\"\n", "f").err().unwrap();
-        assert!(e.contains("used twice"), "{e}");
-        let e = parse("title = \"t\"\n[[case]]\nid = \"a/b\"\n", "f").err().unwrap();
-        assert!(e.contains("case id"), "{e}");
         let e =
-            parse("title = \"t\"\n[[case]]\nid = \"a\"\nconfig = { crosslinks = { gamma = 2 } }\n", "f").err().unwrap();
+            parse("title = \"t\"\n[[case]]\nid = \"a\"\n[[case]]\nid = \"a\"\n", "f", Path::new(".")).err().unwrap();
+        assert!(e.contains("used twice"), "{e}");
+        let e = parse("title = \"t\"\n[[case]]\nid = \"a/b\"\n", "f", Path::new(".")).err().unwrap();
+        assert!(e.contains("case id"), "{e}");
+        let e = parse(
+            "title = \"t\"\n[[case]]\nid = \"a\"\nconfig = { crosslinks = { gamma = 2 } }\n",
+            "f",
+            Path::new("."),
+        )
+        .err()
+        .unwrap();
         assert!(e.contains("crosslinks.gamma"), "{e}");
         for id in [".", ".."] {
-            let e = parse(&format!("title = \"t\"\n[[case]]\nid = \"{id}\"\n"), "f").err().unwrap();
+            let e = parse(&format!("title = \"t\"\n[[case]]\nid = \"{id}\"\n"), "f", Path::new(".")).err().unwrap();
             assert!(e.contains("not only dots"), "{e}");
         }
+    }
+
+    /// A study file over two tubes' parameter files with γ swept: one case
+    /// per combination, each run on its own tube, not scored against Table I.
+    #[test]
+    fn a_sweep_over_two_params_files_and_gamma_runs_from_one_short_file() {
+        let dir = std::env::temp_dir().join(format!("xtask-study-sweep-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        for (n, name) in [(10, "t1010"), (12, "t1212")] {
+            let inputs = cnt_calib::CalibInputs {
+                chirality: cnt_calib::geometry::Chirality { n, m: n },
+                ..cnt_calib::CalibInputs::default()
+            };
+            std::fs::create_dir_all(dir.join(name)).unwrap();
+            cnt_calib::run(&inputs).unwrap().model.write(&dir.join(name).join("params.toml")).unwrap();
+        }
+        let file = dir.join("two-tubes.toml");
+        std::fs::write(
+            &file,
+            "title = \"two tubes, swept gamma\"\npreset = \"small\"\n[[sweep]]\nid = \"tubes\"\nparams = [\"t1010/params.toml\", \"t1212/params.toml\"]\nvalues = { \"crosslinks.gamma\" = [0.0, 0.2] }\nconfig = { protocol = { final_strain_percent = 1.5 } }\n",
+        )
+        .unwrap();
+        let s = parse(&std::fs::read_to_string(&file).unwrap(), "f", &dir).unwrap();
+        let ids: Vec<&str> = s.cases.iter().map(|(c, _)| c.id.as_str()).collect();
+        assert_eq!(
+            ids,
+            ["tubes-t1010-gamma0.0", "tubes-t1010-gamma0.2", "tubes-t1212-gamma0.0", "tubes-t1212-gamma0.2"]
+        );
+        assert_eq!(s.cases[3].1, ["tubes-t1212"]);
+        let opts = StudyOptions { file: file.clone(), out: Some(dir.join("out")), jobs: 2, ..StudyOptions::default() };
+        let out = study(&opts).unwrap();
+        let radius = |id: &str| {
+            let p = ModelParams::read(&out.join("runs").join(id).join("params.toml")).unwrap();
+            p.segment.radius_a
+        };
+        assert!((radius("tubes-t1010-gamma0.2") - 6.78).abs() < 0.01, "{}", radius("tubes-t1010-gamma0.2"));
+        assert!((radius("tubes-t1212-gamma0.2") - 8.14).abs() < 0.01, "{}", radius("tubes-t1212-gamma0.2"));
+        let table = std::fs::read_to_string(out.join("study.csv")).unwrap();
+        assert_eq!(table.lines().count(), 5, "{table}");
+        assert!(table.lines().skip(1).all(|l| l.ends_with(',')), "a case failed: {table}");
+        let md = std::fs::read_to_string(out.join("study.md")).unwrap();
+        assert!(!md.contains("Against Table I"), "a small-preset study was scored against Table I");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

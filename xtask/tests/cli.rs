@@ -16,6 +16,8 @@ fn each_task_prints_its_usage_on_help() {
             assert!(stdout.starts_with(usage), "{task} {flag}: {stdout}");
         }
     }
+    let (_, stdout, _) = xtask(&["study", "--help"]);
+    assert!(stdout.contains("[[sweep]]") && stdout.contains("params = ") && stdout.contains("--resume"), "{stdout}");
     let (code, _, stderr) = xtask(&["reproduce", "--colour"]);
     assert_eq!(code, Some(2));
     assert!(stderr.contains("unknown flag '--colour'"), "{stderr}");
