@@ -7,12 +7,11 @@ use std::sync::{Arc, Condvar, Mutex};
 use std::time::Instant;
 
 use bundle_test::fork::{comparable, latest_admitted, ForkRecorder};
-use bundle_test::results::{chains_projection, energy_plot, slip_map, write_results};
+use bundle_test::results::{chains_by_row, energy_plot, slip_map, write_results};
 use bundle_test::{Fork, RunConfig, Summary, TensileTest};
 use cnt_calib::ModelParams;
 
 use crate::cases::{Case, Kind};
-use crate::write;
 
 /// A finished case.
 pub(crate) struct Done {
@@ -275,12 +274,9 @@ pub(crate) fn run_case(
         curve: t.state.samples.iter().map(|s| (s.strain_percent, s.stress_gpa)).collect(),
         energy_svg: energy_plot(&t),
         slip_svg: slip_map(&t),
-        chains_svg: chains_projection(&t),
+        chains_svg: chains_by_row(&t),
         summary,
     };
-    for (name, svg) in [("energy.svg", &d.energy_svg), ("slip.svg", &d.slip_svg), ("chains.svg", &d.chains_svg)] {
-        write(&dir, name, svg)?;
-    }
     let _ = std::fs::remove_file(dir.join("checkpoint.bin"));
     Ok((Ok(d), forks))
 }

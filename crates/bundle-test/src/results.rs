@@ -224,16 +224,42 @@ pub fn write_results(t: &TensileTest, dir: &Path, summary: &Summary) -> Result<(
         }
         write_in(dir, "slip.csv", &sl)?;
     }
-    let curve: Vec<(f64, f64)> = t.state.samples.iter().map(|s| (s.strain_percent, s.stress_gpa)).collect();
-    let label = format!("γ = {}", t.cfg.crosslinks.gamma);
-    write_in(
-        dir,
-        "stress_strain.svg",
-        &line_plot("Stress–strain", "strain (%)", "stress (GPa)", &[Series { label: &label, points: &curve }]),
-    )?;
+    write_in(dir, "stress_strain.svg", &stress_strain_plot(t, summary))?;
     write_in(dir, "energy.svg", &energy_plot(t))?;
+    for (name, svg) in [("slip.svg", slip_map(t)), ("chains.svg", chains_by_row(t))] {
+        if !svg.is_empty() {
+            write_in(dir, name, &svg)?;
+        }
+    }
     write_in(dir, "summary.json", &serde_json::to_string_pretty(summary).expect("summary serialises"))?;
     Ok(())
+}
+
+/// Stress against strain, with the window E was fitted over (shaded), the
+/// peak (circled) or a note that none was reached, γ and the seed in the
+/// legend, and arrows along the path when it unloads.
+pub fn stress_strain_plot(t: &TensileTest, summary: &Summary) -> String {
+    let curve: Vec<(f64, f64)> = t.state.samples.iter().map(|s| (s.strain_percent, s.stress_gpa)).collect();
+    let label = format!("γ = {}, seed {}", t.cfg.crosslinks.gamma, t.cfg.crosslinks.seed);
+    let band = match (summary.E_GPa, summary.E_window_percent) {
+        (Some(e), Some((lo, hi))) => Some((lo, hi, format!("E = {e:.1} GPa, fitted over {lo:.2}–{hi:.2} % (shaded)"))),
+        _ => None,
+    };
+    let (eps, sigma) = (summary.eps_c_percent, summary.sigma_c_GPa);
+    let reached = summary.peak_reached != Some(false);
+    let a = crate::svg::Annotations {
+        band,
+        point: reached.then(|| ((eps, sigma), format!("peak {sigma:.3} GPa at {eps:.2} %"))),
+        note: (!reached).then(|| {
+            format!("no peak reached: the stress still rose where loading ended ({sigma:.3} GPa at {eps:.2} %)")
+        }),
+        arrows: t.state.unload_from.is_some(),
+    };
+    crate::svg::line_plot_annotated(
+        ("Stress–strain", "strain (%)", "stress (GPa)"),
+        &[Series { label: &label, points: &curve }],
+        &a,
+    )
 }
 
 /// Energy components against strain (the paper's Fig. 3, below).
@@ -278,8 +304,8 @@ pub fn slip_map(t: &TensileTest) -> String {
     s.push_str(&crate::svg::svg_open(w, h));
     let _ = writeln!(
         s,
-        r#"<text x="{}" y="20" text-anchor="start">slip magnitude |δ| per element, γ = {} (max {:.2} Å)</text>"#,
-        ml, t.cfg.crosslinks.gamma, max
+        r#"<text x="{}" y="20" text-anchor="start">slip magnitude |δ| per element, γ = {}, seed {} (max {:.2} Å)</text>"#,
+        ml, t.cfg.crosslinks.gamma, t.cfg.crosslinks.seed, max
     );
     let cw = (w - ml - 20.0) / l.per_row as f64;
     for r in 0..l.rows {
@@ -349,19 +375,24 @@ fn colour_bar(s: &mut String, x: f64, y: f64, max_a: f64) {
     );
 }
 
-/// Force chains projected on the x–y plane (the paper's Fig. 2): bonds blue
-/// in tension and green in compression, width by force; intact cross-links
-/// grey, broken ones black. Empty for a specimen other than the bundle.
-pub fn chains_projection(t: &TensileTest) -> String {
+/// Force chains row by row (the paper's Fig. 2, with each row in its own
+/// strip so rows never overlap): along x, each bond as a segment in its
+/// row's strip, blue in tension and green in compression, its width by
+/// the force; each cross-link as a dot at its x in the strips of both rows
+/// it joins, grey intact and black broken. Empty for a specimen other than
+/// the bundle.
+pub fn chains_by_row(t: &TensileTest) -> String {
     let Some(b) = t.bundle() else { return String::new() };
     let sim = &t.sim;
     let el = &sim.elements;
     let l = &b.layout;
-    let (w, h) = (1000.0, 300.0);
-    let ymax = l.row_yz.iter().map(|p| p.0.abs()).fold(1.0, f64::max) + 10.0;
-    let xmax = l.nominal_length_a * 1.05;
-    let sx = |x: f64| 20.0 + x / xmax * (w - 40.0);
-    let sy = |y: f64| h / 2.0 - 15.0 - y / ymax * (h / 2.0 - 55.0);
+    let (w, rh, ml, mt) = (1000.0, 14.0, 60.0, 44.0);
+    let h = mt + rh * l.rows as f64 + 52.0;
+    // x from the leftmost element (the grips move below 0) to the rightmost.
+    let lo = el.pos.iter().map(|p| p.x).fold(0.0, f64::min) - l.segment_length_a;
+    let xmax = el.pos.iter().map(|p| p.x).fold(l.nominal_length_a, f64::max) + l.segment_length_a;
+    let sx = |x: f64| ml + (x - lo) / (xmax - lo) * (w - ml - 20.0);
+    let row_y = |i: usize| mt + rh * (l.row_of(i) as f64 + 0.5);
     let forces: Vec<(usize, usize, f64)> =
         bond_axial_forces(sim, b.sets.bonds).into_iter().filter_map(|(i, j, f)| f.map(|f| (i, j, f))).collect();
     let fmax = forces.iter().map(|f| f.2.abs()).fold(1e-12, f64::max);
@@ -369,51 +400,48 @@ pub fn chains_projection(t: &TensileTest) -> String {
     s.push_str(&crate::svg::svg_open(w, h));
     let _ = writeln!(
         s,
-        r#"<text x="{}" y="16" text-anchor="middle">force chains (x–y projection), γ = {}, strain {:.2} %: bonds blue = tension, green = compression (max {:.2} nN); links grey = intact, black = broken</text>"#,
-        w / 2.0,
+        r#"<text x="{ml}" y="16">force chains by row, γ = {}, seed {}, strain {:.2} %</text><text x="{ml}" y="32" font-size="10">bonds: blue tension, green compression, width ∝ |axial force| (max {:.2} nN); cross-links: a dot in each row they join, grey intact, black broken</text>"#,
         t.cfg.crosslinks.gamma,
+        t.cfg.crosslinks.seed,
         t.state.samples.last().map_or(0.0, |s| s.strain_percent),
         nn(fmax)
     );
+    for r in 0..l.rows {
+        let y = mt + rh * r as f64;
+        let shade = if r % 2 == 0 { "#f4f4f4" } else { "#ffffff" };
+        let _ = writeln!(
+            s,
+            r#"<rect x="{ml}" y="{y}" width="{}" height="{rh}" fill="{shade}"/><text x="{}" y="{:.1}" text-anchor="end" font-size="9">row {r}</text>"#,
+            w - ml - 20.0,
+            ml - 4.0,
+            y + rh * 0.75
+        );
+    }
     for (i, j, f) in &forces {
-        let (a, b) = (el.pos[*i], el.pos[*j]);
         let col = if *f >= 0.0 { "#1f4fd0" } else { "#1a9a3a" };
         let _ = writeln!(
             s,
             r#"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{col}" stroke-width="{:.2}"/>"#,
-            sx(a.x),
-            sy(a.y),
-            sx(b.x),
-            sy(b.y),
-            0.3 + 3.0 * f.abs() / fmax
+            sx(el.pos[*i].x),
+            row_y(*i),
+            sx(el.pos[*j].x),
+            row_y(*j),
+            0.4 + 0.5 * (rh - 2.0) * f.abs() / fmax
         );
     }
     let links = sim.bond_set(b.sets.links);
-    for &(i, j) in links.pairs() {
-        let m = 0.5 * (el.pos[i as usize] + el.pos[j as usize]);
-        let _ = writeln!(s, r##"<circle cx="{:.1}" cy="{:.1}" r="1.2" fill="#999"/>"##, sx(m.x), sy(m.y));
+    let ends = links
+        .pairs()
+        .iter()
+        .map(|&(i, j)| (i, j, "#999", 1.3))
+        .chain(links.broken().iter().map(|x| (x.i, x.j, "black", 1.7)));
+    for (i, j, fill, r) in ends {
+        let x = sx(0.5 * (el.pos[i as usize].x + el.pos[j as usize].x));
+        for e in [i as usize, j as usize] {
+            let _ = writeln!(s, r#"<circle cx="{x:.1}" cy="{:.1}" r="{r}" fill="{fill}"/>"#, row_y(e));
+        }
     }
-    for b in links.broken() {
-        let m = 0.5 * (el.pos[b.i as usize] + el.pos[b.j as usize]);
-        let _ = writeln!(s, r##"<circle cx="{:.1}" cy="{:.1}" r="1.6" fill="black"/>"##, sx(m.x), sy(m.y));
-    }
-    x_axis_nm(&mut s, sx(0.0), sx(xmax), h - 48.0, xmax);
-    // A 2 nm bar in y, and the aspect ratio of the drawing.
-    let (per_a_y, per_a_x) = ((h / 2.0 - 55.0) / ymax, (w - 40.0) / xmax);
-    let bar = 20.0 * per_a_y;
-    let _ = writeln!(
-        s,
-        r##"<line x1="{}" y1="{:.1}" x2="{}" y2="{:.1}" stroke="#333" stroke-width="2"/><text x="{}" y="{:.1}" font-size="10" text-anchor="end">2 nm in y</text><text x="{}" y="{}" font-size="10" text-anchor="end">y drawn {:.1} times larger than x</text>"##,
-        w - 14.0,
-        sy(0.0) + bar / 2.0,
-        w - 14.0,
-        sy(0.0) - bar / 2.0,
-        w - 18.0,
-        sy(0.0) - bar / 2.0 - 4.0,
-        w - 20.0,
-        h - 6.0,
-        per_a_y / per_a_x
-    );
+    x_axis_nm(&mut s, sx(0.0), sx(xmax), mt + rh * l.rows as f64 + 2.0, xmax);
     s.push_str("</svg>\n");
     s
 }

@@ -247,3 +247,103 @@ fn fmt_tick(v: f64) -> String {
 fn esc(t: &str) -> String {
     t.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
+
+/// What [`line_plot_annotated`] marks on a curve.
+#[derive(Clone, Debug, Default)]
+pub struct Annotations {
+    /// A shaded x range with its label (for example a fit window).
+    pub band: Option<(f64, f64, String)>,
+    /// A marked point with its label (for example the peak).
+    pub point: Option<((f64, f64), String)>,
+    /// A line of text under the legend (for example "no peak reached").
+    pub note: Option<String>,
+    /// Arrowheads along the first series, in the order of its points (for
+    /// a path that turns back, such as an unloading loop).
+    pub arrows: bool,
+}
+
+/// [`line_plot`] with a shaded band, a marked point, a note and direction
+/// arrows on the first series.
+pub fn line_plot_annotated((title, xlabel, ylabel): (&str, &str, &str), series: &[Series], a: &Annotations) -> String {
+    let f = Frame::around(series.iter().flat_map(|s| s.points.iter()));
+    let mut s = svg_open(f.w, f.h);
+    if let Some((lo, hi, _)) = &a.band {
+        let (x0, x1) = (f.sx(lo.max(f.x0)), f.sx(hi.min(f.x1)));
+        let _ = writeln!(
+            s,
+            r##"<rect x="{x0:.1}" y="{}" width="{:.1}" height="{}" fill="#fde9b8"/>"##,
+            f.mt,
+            (x1 - x0).max(0.5),
+            f.h - f.mt - f.mb
+        );
+    }
+    f.draw_axes(&mut s, title, xlabel, ylabel);
+    f.draw_series(&mut s, series);
+    if let (true, Some(first)) = (a.arrows, series.first()) {
+        f.draw_arrows(&mut s, first.points, COLORS[0]);
+    }
+    if let Some(((x, y), label)) = &a.point {
+        let (px, py) = (f.sx(*x), f.sy(*y));
+        let _ = writeln!(
+            s,
+            r##"<circle cx="{px:.1}" cy="{py:.1}" r="5" fill="none" stroke="#000" stroke-width="1.5"/><text x="{:.1}" y="{:.1}" font-size="11" text-anchor="middle">{}</text>"##,
+            px,
+            (py - 10.0).max(f.mt + 12.0),
+            esc(label)
+        );
+    }
+    let legend_below = f.mt + 14.0 + 18.0 * series.len() as f64;
+    let mut notes: Vec<String> = Vec::new();
+    if let Some((_, _, label)) = &a.band {
+        notes.push(label.clone());
+    }
+    notes.extend(a.note.iter().cloned());
+    let mut y = legend_below + 6.0;
+    for note in notes {
+        let _ = writeln!(s, r#"<text x="{}" y="{y:.1}" font-size="10">"#, f.w - f.mr + 10.0);
+        // Wrapped by word to the legend's width.
+        let mut line = String::new();
+        for word in note.split(' ') {
+            if line.len() + word.len() > 26 && !line.is_empty() {
+                let _ = writeln!(s, r#"<tspan x="{}" dy="13">{}</tspan>"#, f.w - f.mr + 10.0, esc(&line));
+                y += 13.0;
+                line.clear();
+            }
+            line = if line.is_empty() { word.to_string() } else { format!("{line} {word}") };
+        }
+        let _ = writeln!(s, r#"<tspan x="{}" dy="13">{}</tspan></text>"#, f.w - f.mr + 10.0, esc(&line));
+        y += 13.0 + 8.0;
+    }
+    s.push_str("</svg>\n");
+    s
+}
+
+impl Frame {
+    /// Six arrowheads spread along `points`, each pointing the way the
+    /// points go there.
+    fn draw_arrows(&self, s: &mut String, points: &[(f64, f64)], colour: &str) {
+        let n = points.len();
+        if n < 8 {
+            return;
+        }
+        for k in 1..=6 {
+            let i = k * (n - 1) / 7;
+            let (a, b) = (points[i], points[(i + 2).min(n - 1)]);
+            let (ax, ay, bx, by) = (self.sx(a.0), self.sy(a.1), self.sx(b.0), self.sy(b.1));
+            let (dx, dy) = (bx - ax, by - ay);
+            let len = (dx * dx + dy * dy).sqrt();
+            if len < 1e-9 {
+                continue;
+            }
+            let (ux, uy) = (dx / len, dy / len);
+            let tip = (ax + 6.0 * ux, ay + 6.0 * uy);
+            let left = (ax - 4.0 * uy - 3.0 * ux, ay + 4.0 * ux - 3.0 * uy);
+            let right = (ax + 4.0 * uy - 3.0 * ux, ay - 4.0 * ux - 3.0 * uy);
+            let _ = writeln!(
+                s,
+                r#"<polygon points="{:.1},{:.1} {:.1},{:.1} {:.1},{:.1}" fill="{colour}"/>"#,
+                tip.0, tip.1, left.0, left.1, right.0, right.1
+            );
+        }
+    }
+}

@@ -42,12 +42,16 @@ fn small_run_writes_every_output() {
         "slip.csv",
         "stress_strain.svg",
         "energy.svg",
+        "slip.svg",
+        "chains.svg",
+        "trajectory.gsd",
         "checkpoint.bin",
         "config.toml",
         "params.toml",
         "log.txt",
         "vtk/elements.pvd",
         "vtk/chains.pvd",
+        "vtk/tubes.pvd",
     ] {
         assert!(out.join(f).exists(), "{f} missing");
     }
@@ -69,6 +73,11 @@ fn small_run_writes_every_output() {
     assert_unit_style(&v, "");
     assert!(v["final_energy"]["force_left_nN"].as_f64().unwrap() > 0.0);
     assert_eq!(v["peak_reached"].as_bool(), Some(true), "{v}");
+    // The figure marks the E window, the peak and the seed.
+    let svg = std::fs::read_to_string(out.join("stress_strain.svg")).unwrap();
+    let (lo, hi) = (v["E_window_percent"][0].as_f64().unwrap(), v["E_window_percent"][1].as_f64().unwrap());
+    assert!(svg.contains("fitted over") && svg.contains(&format!("{lo:.2}–{hi:.2} %")), "{svg}");
+    assert!(svg.contains(&format!("peak {:.3} GPa", v["sigma_c_GPa"].as_f64().unwrap())) && svg.contains("seed 1"));
     // The preset's own final strain reaches the peak too; a shorter one says it did not.
     for (strain, reached) in [(None, true), (Some(3.0), false)] {
         let dir = tmp(&format!("peak-{reached}"));
@@ -84,6 +93,8 @@ fn small_run_writes_every_output() {
             serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
         assert_eq!(s["peak_reached"].as_bool(), Some(reached), "final strain {strain:?}: {s}");
         assert_eq!(String::from_utf8_lossy(&o.stdout).contains("PEAK NOT REACHED"), !reached);
+        let svg = std::fs::read_to_string(dir.join("stress_strain.svg")).unwrap();
+        assert_eq!(svg.contains("no peak reached"), !reached);
         std::fs::remove_dir_all(&dir).ok();
         std::fs::remove_file(&c).ok();
     }
