@@ -211,7 +211,7 @@ fn pullouts(out: &Path, base: &RunConfig, params: &ModelParams, opts: &Options) 
     let pull_speed = base.protocol.grip_speed_a_per_fs;
     let pulls: Vec<Pullout> = [VdwChoice::Paper, VdwChoice::Isotropic]
         .iter()
-        .map(|&law| pullout(base, params, law, if opts.quick { 12 } else { 20 }, pull_speed, 3.0 * 13.56, false))
+        .map(|&law| pullout(base, params, law, if opts.quick { 12 } else { 20 }, pull_speed, 3.0 * 13.56, &mut |_| {}))
         .collect::<Result<_, _>>()
         .map_err(|e| e.to_string())?;
     write(out, "pullout.json", &serde_json::to_string(&pulls).expect("pull-outs serialise"))?;

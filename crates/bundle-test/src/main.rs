@@ -111,6 +111,15 @@ struct PulloutArgs {
     /// Output folder [default: runs/pullout-<law>].
     #[arg(long, value_name = "DIR", value_parser = folder, help_heading = "Run")]
     out: Option<PathBuf>,
+    /// Worker threads, 1 to 4 per core [default: all cores].
+    #[arg(long, value_name = "N", value_parser = threads, help_heading = "Run")]
+    threads: Option<usize>,
+    /// No progress on stderr (log.txt still gets it).
+    #[arg(long, help_heading = "Run")]
+    quiet: bool,
+    /// Start over in a folder that holds a pull-out.
+    #[arg(long, help_heading = "Run")]
+    force: bool,
 }
 
 fn gamma(v: &str) -> Result<f64, String> {
@@ -230,34 +239,31 @@ fn finish(mut test: TensileTest, quiet: bool) -> Result<(), RunError> {
     Ok(())
 }
 
-/// `pullout`: runs it and writes `pullout.csv` and `pullout.svg`.
-fn pullout(a: &PulloutArgs) -> Result<(), String> {
-    let law: VdwChoice = toml::Value::String(a.law.clone()).try_into().map_err(|e| format!("--law: {e}"))?;
-    let (cfg, params) = model(&a.model, Some(law))?;
+/// `pullout`: runs it into its folder (bundle_test::pullout::run_in).
+fn pullout(a: &PulloutArgs) -> Result<(), (String, u8)> {
+    let input = |e: String| (e, 2);
+    let law: VdwChoice = toml::Value::String(a.law.clone()).try_into().map_err(|e| input(format!("--law: {e}")))?;
+    let (cfg, params) = model(&a.model, Some(law)).map_err(input)?;
     let distance = a.distance.unwrap_or(3.0 * params.segment.length_a);
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/pullout-{}", a.law)));
     let speed = cfg.protocol.grip_speed_a_per_fs;
-    // The folder before the pull, so that a bad --out costs nothing.
-    dem_core::io::create_dir_no_link(&out).map_err(|e| format!("--out {}: {e}", out.display()))?;
-    let p = bundle_test::pullout::pullout(&cfg, &params, law, a.segments, speed, distance, true)
-        .map_err(|e| e.to_string())?;
-    let curve: Vec<(f64, f64)> = p.samples.iter().map(|s| (s.displacement_a, s.force_nn)).collect();
-    let csv: String = std::iter::once("displacement_A,force_nN\n".to_string())
-        .chain(curve.iter().map(|(u, f)| format!("{u:.4},{f:.6}\n")))
-        .collect();
-    let title = format!("Pulling one tube through a 7-tube bundle ({} vdW)", a.law);
-    let series = [bundle_test::svg::Series { label: &a.law, points: &curve }];
-    let svg = bundle_test::svg::line_plot(&title, "displacement (Å)", "drag force (nN)", &series);
-    for (name, text) in [("pullout.csv", csv), ("pullout.svg", svg)] {
-        let path = out.join(name);
-        dem_core::io::atomic_write(&path, text.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
+    if !a.force && out.join("summary.json").exists() {
+        return Err(input(format!("{} holds a finished pull-out; --force overwrites it", out.display())));
     }
+    let run_cfg = bundle_test::pullout::pullout_config(&cfg, law, a.segments);
+    bundle_test::pullout::check(&run_cfg, &params, a.segments, speed, distance).map_err(|e| input(e.to_string()))?;
+    set_threads(a.threads);
+    // The folder before the pull, so that a bad --out costs nothing.
+    dem_core::io::create_dir_no_link(&out).map_err(|e| input(format!("--out {}: {e}", out.display())))?;
+    let _lock = dem_core::io::lock_folder(&out).map_err(|e| input(format!("--out {}: {e}", out.display())))?;
+    let _ = std::fs::remove_file(out.join("summary.json"));
+    let (_, s) = bundle_test::pullout::run_in(&out, &cfg, &params, law, a.segments, speed, distance, a.quiet)
+        .map_err(|e| (e.to_string(), e.exit_code()))?;
     println!(
-        "bundle-test pullout ({} vdW, {}-segment tube, {distance:.2} Å at {speed} Å/fs): mean drag {:.3} nN, peak-to-peak {:.3} nN over the second half\n  results in {}",
+        "bundle-test pullout ({} vdW, {}-segment tube, {distance:.2} Å at {speed} Å/fs): {}\n  results in {}",
         a.law,
         a.segments,
-        p.mean_force_nn,
-        p.force_span_nn,
+        bundle_test::pullout::summary_line(&s),
         out.display()
     );
     Ok(())
@@ -372,7 +378,10 @@ fn main() -> ExitCode {
         Cmd::Pullout(a) => {
             return match pullout(a) {
                 Ok(()) => ExitCode::SUCCESS,
-                Err(e) => bad(e),
+                Err((e, code)) => {
+                    eprintln!("bundle-test: {e}");
+                    ExitCode::from(code)
+                }
             };
         }
     };

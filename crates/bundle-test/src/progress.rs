@@ -76,7 +76,7 @@ impl Progress {
             provenance::machine(),
             rayon::current_num_threads(),
             t.sim.rank().1,
-            utc_now()
+            provenance::utc_now()
         );
         append(&path, &header)?;
         Ok(Some(Self { tty: false, log: Some(path), ..Self::new(t) }))
@@ -145,23 +145,6 @@ impl Observer for Progress {
             }
         }
     }
-}
-
-/// The present time, UTC, as "YYYY-MM-DD hh:mm:ss".
-fn utc_now() -> String {
-    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
-    let (days, rem) = (secs / 86_400, secs % 86_400);
-    // Civil date from days since 1970-01-01 (H. Hinnant's algorithm).
-    let z = days as i64 + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    format!("{y:04}-{m:02}-{d:02} {:02}:{:02}:{:02}", rem / 3600, (rem % 3600) / 60, rem % 60)
 }
 
 fn fmt_eta(s: f64) -> String {

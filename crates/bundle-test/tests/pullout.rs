@@ -16,7 +16,7 @@ fn swing(n: u32, law: VdwChoice) -> (f64, f64) {
     cfg.model.vdw = law;
     cfg.adopt_from_params(&model, "", true);
     let speed = cfg.protocol.grip_speed_a_per_fs;
-    let p = pullout(&cfg, &model, law, 20, speed, 3.0 * model.segment.length_a, false).unwrap();
+    let p = pullout(&cfg, &model, law, 20, speed, 3.0 * model.segment.length_a, &mut |_| {}).unwrap();
     println!("({n},{n}) {law:?}: mean {:.3} nN, peak-to-peak {:.3} nN", p.mean_force_nn, p.force_span_nn);
     (p.mean_force_nn, p.force_span_nn / p.mean_force_nn.abs())
 }
@@ -38,9 +38,11 @@ fn the_fitted_set_drags_as_steadily_as_the_published_one() {
 #[test]
 fn a_pull_longer_than_max_steps_is_refused_before_any_step() {
     let mut cfg = RunConfig::paper();
-    cfg.protocol.max_steps = 20_000;
-    let e = pullout(&cfg, &cnt_calib::ModelParams::paper_defaults(), VdwChoice::Paper, 20, 1e-3, 1000.0, false)
-        .unwrap_err()
-        .to_string();
-    assert!(e.starts_with("protocol.max_steps: the pull-out needs 26625 steps"), "{e}");
+    cfg.protocol.max_steps = 5_000;
+    let params = cnt_calib::ModelParams::paper_defaults();
+    let e = pullout(&cfg, &params, VdwChoice::Paper, 20, 1e-3, 250.0, &mut |_| {}).unwrap_err().to_string();
+    assert!(e.starts_with("protocol.max_steps: the pull-out needs 7875 steps"), "{e}");
+    // Past the tube's length the tube would have left the bundle.
+    let e = pullout(&cfg, &params, VdwChoice::Paper, 20, 1e-3, 280.0, &mut |_| {}).unwrap_err().to_string();
+    assert!(e.contains("271.20 Å long (20 segments)"), "{e}");
 }
