@@ -829,7 +829,7 @@ pub fn config_choices() -> Vec<(&'static str, Vec<String>)> {
 /// paper preset; a test compares).
 pub fn key_table(cfg: &RunConfig, choices: &[(&str, Vec<String>)]) -> String {
     let tree = toml::Value::try_from(cfg).expect("a config serialises");
-    let mut rows = String::from("| key | unit | default | allowed |\n|---|---|---|---|\n");
+    let mut rows = String::from("| key | meaning | unit | default | allowed |\n|---|---|---|---|---|\n");
     let toml::Value::Table(sections) = tree else { unreachable!("a config is a table") };
     for (section, t) in &sections {
         let toml::Value::Table(t) = t else { continue };
@@ -847,14 +847,65 @@ pub fn key_table(cfg: &RunConfig, choices: &[(&str, Vec<String>)]) -> String {
                 toml::Value::String(s) => s.clone(),
                 other => other.to_string(),
             };
-            rows += &format!("| `{key}` | {unit} | {value} | {allowed} |\n");
+            rows += &format!("| `{key}` | {} | {unit} | {value} | {allowed} |\n", key_meaning(&key));
         }
     }
     rows
 }
 
+/// What each configuration key means, in a line: the comments of
+/// `bundle-test config` and the meaning column of the documented key
+/// table (a test checks that every key has one).
+pub const KEY_MEANINGS: &[(&str, &str)] = &[
+    ("bundle.segments_per_tube", "segments (rigid cylinders) per tube"),
+    ("bundle.spacing_a", "centre-to-centre distance of neighbouring rows as built"),
+    ("bundle.stagger", "how the tube ends of neighbouring rows are offset along x"),
+    ("bundle.tubes_per_row", "tubes laid end to end in each row"),
+    ("bundle.tubes_per_side", "rows along each side of the hexagonal cross-section (2: 7 rows, 3: 19)"),
+    ("crosslinks.alpha", "strength multiplier α on the link's critical force f_c"),
+    ("crosslinks.basis", "what γ counts links against: face-to-face segment pairs, or the paper's vdW pairs"),
+    ("crosslinks.beta", "stiffness multiplier β on the link's springs"),
+    ("crosslinks.bond_weakening", "factor on the tube-bond stiffnesses of linked segments (1 = no damage)"),
+    ("crosslinks.gamma", "cross-link density γ: links over the counting basis"),
+    ("crosslinks.profile", "where links may go: anywhere, or within shell_depth_a of the surface"),
+    ("crosslinks.seed", "seed of the random link placement"),
+    ("crosslinks.shell_depth_a", "depth of the linked shell for profile = \"shell\""),
+    ("crosslinks.stiffness", "whose stiffness k_s is: the contact's, or each element's in series"),
+    ("model.bond", "intra-tube bond law: parallel bond or EVM"),
+    ("model.skin_a", "Verlet-list skin beyond the vdW cutoff"),
+    ("model.vdw", "vdW law between tubes: the published set, the fitted set, or isotropic"),
+    ("model.viscous_c", "dashpot coefficient c on every vdW pair's relative velocity"),
+    ("model.viscous_c_rot", "rotational dashpot coefficient c_r on every vdW pair"),
+    ("protocol.break_substeps", "substeps per step after a cross-link breaks (1 = none)"),
+    ("protocol.break_window_ps", "how long steps stay divided after a break"),
+    ("protocol.checkpoint_every_ps", "interval between checkpoints (resume points)"),
+    ("protocol.dt_fs", "time step"),
+    ("protocol.equilibrate_ps", "equilibration with the grips' x held, after relaxation"),
+    ("protocol.final_strain_percent", "strain at which loading stops"),
+    ("protocol.grip_layers", "segment layers each grip holds at each end of every row"),
+    ("protocol.grip_speed_a_per_fs", "speed v of each grip (they part at 2v)"),
+    ("protocol.lammps_dump", "also write the frames as a LAMMPS dump (dump.lammpstrj)"),
+    ("protocol.local_damping", "local (non-viscous) damping α on every free element"),
+    ("protocol.max_steps", "most steps a run may take; a longer protocol is refused"),
+    ("protocol.pair_every", "steps per evaluation of the vdW law's conservative part (multiple time stepping)"),
+    ("protocol.ramp_ps", "ramp of the grip speed from 0 to v"),
+    ("protocol.relax_ps", "relaxation with no grips, before loading"),
+    ("protocol.sample_every_ps", "interval between stress-strain samples while loading"),
+    ("protocol.stop_fraction", "stop once past the peak with the stress below this fraction of it"),
+    ("protocol.unload_at_strain_percent", "strain at which the grips turn back and unload (0 = no unloading)"),
+    ("protocol.vtk_every_ps", "interval between trajectory frames (0 = the final state only)"),
+    ("test.loading", "how the specimen is loaded"),
+    ("test.options", "keys of the specimen and the loading mode"),
+    ("test.specimen", "what is tested"),
+];
+
+/// The meaning of `key` ([`KEY_MEANINGS`]; empty if it has none).
+pub fn key_meaning(key: &str) -> &'static str {
+    KEY_MEANINGS.iter().find(|m| m.0 == key).map_or("", |m| m.1)
+}
+
 /// The whole configuration `cfg` as TOML, every key with a comment giving
-/// its unit and allowed range (`choices` as for [`key_table`]): a file
+/// its meaning, unit and allowed range (`choices` as for [`key_table`]): a file
 /// `--config` reads back to `cfg`.
 pub fn commented_toml(cfg: &RunConfig, choices: &[(&str, Vec<String>)]) -> String {
     let tree = toml::Value::try_from(cfg).expect("a config serialises");
@@ -874,7 +925,7 @@ pub fn commented_toml(cfg: &RunConfig, choices: &[(&str, Vec<String>)]) -> Strin
                     (None, _) => "the keys the specimen and the loading mode take".into(),
                 },
             };
-            out += &format!("# {note}\n{k} = {v}\n");
+            out += &format!("# {} ({note})\n{k} = {v}\n", key_meaning(&key));
         }
     }
     out
@@ -1016,6 +1067,10 @@ mod tests {
         let choices = crate::registry::choices();
         let want = key_table(&RunConfig::paper(), &choices);
         assert!(!want.contains("| ? |"), "a key without a range or choice list:\n{want}");
+        for line in want.lines().skip(2) {
+            let key = line.split('`').nth(1).unwrap();
+            assert!(!key_meaning(key).is_empty(), "{key} has no meaning in KEY_MEANINGS");
+        }
         let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/bundle-test.md")).unwrap();
         assert!(doc.contains(&want), "docs/bundle-test.md must hold this table:\n{want}");
         for (key, values) in choices {
@@ -1032,7 +1087,9 @@ mod tests {
             let cfg = RunConfig::preset(name).unwrap();
             cfg.validate().unwrap();
             let text = commented_toml(&cfg, &crate::registry::choices());
-            assert!(text.contains("# Å; allowed 5 to 200\nspacing_a = 17.1\n"), "{text}");
+            let spacing =
+                "# centre-to-centre distance of neighbouring rows as built (Å; allowed 5 to 200)\nspacing_a = 17.1\n";
+            assert!(text.contains(spacing), "{text}");
             assert_eq!(RunConfig::from_toml_over(&RunConfig::default(), &text).unwrap(), cfg);
         }
     }

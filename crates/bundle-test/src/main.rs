@@ -39,7 +39,11 @@ enum Cmd {
 /// Where the model comes from.
 #[derive(Args)]
 struct ModelArgs {
-    /// Preset: paper (19 tubes x 4 x 50 segments), small (7 tubes x 2 x 10) or fibre (271 tubes x 8 x 50).
+    /// Preset: paper (19 rows of 4 tubes of 50 segments, 3800 elements), small (7 rows of 2 tubes of 10
+    /// segments, 140 elements, with its own damping c = 20 eV·fs/Å², grip speed 5e-4 Å/fs, relaxation
+    /// 10 ps and final strain 15 %) or fibre (271 rows of 8 tubes of 50 segments, 108,400 elements).
+    /// The stagger cuts rows into more tube pieces than rows × tubes (20 on small); `bundle-test config
+    /// --preset P` prints every value.
     #[arg(long, value_name = "P", value_parser = RunConfig::PRESETS, default_value = "paper", help_heading = "Model")]
     preset: String,
     /// TOML overriding any key of the preset (`bundle-test config` prints them all).

@@ -213,9 +213,14 @@ pub struct Summary {
     pub gamma: f64,
     /// Link seed.
     pub seed: u64,
+    /// The tubes' chirality (n, m), from the parameter file (None in
+    /// summaries written before this field existed).
+    #[serde(default)]
+    pub chirality: Option<[u32; 2]>,
     /// Elements.
     pub elements: usize,
-    /// Tubes.
+    /// Tubes: pieces of rows, which the stagger cuts, so more than rows ×
+    /// tubes per row.
     pub tubes: usize,
     /// Face-to-face pairs N_ff.
     pub n_face_to_face: usize,

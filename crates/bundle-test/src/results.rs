@@ -166,7 +166,9 @@ impl Observer for LiveCurves {
 pub fn summary_table(s: &Summary, dir: &Path) -> String {
     let f = |v: Option<f64>| v.map_or("n/a".to_string(), |x| format!("{x:.2}"));
     let mut t = String::new();
-    t += &format!("bundle-test: γ = {}, seed {}, {} elements, {} tubes\n", s.gamma, s.seed, s.elements, s.tubes);
+    let tube = s.chirality.map_or(String::new(), |[n, m]| format!("({n},{m}) "));
+    t +=
+        &format!("bundle-test: γ = {}, seed {}, {} elements in {} {tube}tubes\n", s.gamma, s.seed, s.elements, s.tubes);
     t += &format!(
         "  Young's modulus E          {:>10} GPa  (window {} % strain)\n",
         f(s.E_GPa),

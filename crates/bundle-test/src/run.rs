@@ -532,6 +532,7 @@ impl TensileTest {
             threads: rayon::current_num_threads(),
             gamma: self.cfg.crosslinks.gamma,
             seed: self.cfg.crosslinks.seed,
+            chirality: Some([self.params.chirality.n, self.params.chirality.m]),
             elements: self.sim.elements.len(),
             tubes: self.specimen.counts().tubes,
             n_face_to_face: self.specimen.counts().link_sites,

@@ -35,6 +35,7 @@ fn small_run_writes_every_output() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains("Young's modulus") && stdout.contains("peak stress"));
+    assert!(stdout.contains("140 elements in 20 (10,10) tubes"), "{stdout}");
     for f in [
         "summary.json",
         "stress_strain.csv",
@@ -71,6 +72,7 @@ fn small_run_writes_every_output() {
         assert!(!v[k].is_null(), "summary.json lacks {k}");
     }
     assert_unit_style(&v, "");
+    assert_eq!(v["chirality"], serde_json::json!([10, 10]));
     assert!(v["final_energy"]["force_left_nN"].as_f64().unwrap() > 0.0);
     assert_eq!(v["peak_reached"].as_bool(), Some(true), "{v}");
     // The figure marks the E window, the peak and the seed.
@@ -391,4 +393,18 @@ fn pullout_prints_its_distance_rounded_and_writes_its_curve() {
     // Past the speed ramp the drive's reaction is the sum of the two parts.
     assert!((viscous + conservative - mean).abs() < 1e-3 * mean.abs(), "{viscous} + {conservative} vs {mean}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The presets' sizes the help gives are the presets'.
+#[test]
+fn the_help_gives_each_presets_size() {
+    let help = String::from_utf8(bt(&["tension", "--help"]).stdout).unwrap().replace(",", "");
+    for name in bundle_test::RunConfig::PRESETS {
+        let b = bundle_test::RunConfig::preset(name).unwrap().bundle;
+        let k = b.tubes_per_side;
+        let rows = 3 * k * (k - 1) + 1;
+        let text = format!("{rows} rows of {} tubes of {} segments", b.tubes_per_row, b.segments_per_tube);
+        let elements = format!("{} elements", rows * b.tubes_per_row * b.segments_per_tube);
+        assert!(help.contains(&text) && help.contains(&elements), "{name}: {text}, {elements} not in\n{help}");
+    }
 }

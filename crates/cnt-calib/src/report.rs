@@ -475,6 +475,11 @@ impl CalibReport {
                 "all_pairs_max_eV": f.all_max_ev,
                 "params": f.report.params,
             })),
+            "chirality": [self.tube.chirality.n, self.tube.chirality.m],
+            "paper_vdw_set_fits_tube": self.model.paper_vdw_fits_tube(),
+            "checks": self.checks().iter().map(|c| serde_json::json!({
+                "name": c.name, "value": c.value, "target": c.target, "verdict": c.verdict.word(),
+            })).collect::<Vec<_>>(),
             "wall_seconds": self.wall_seconds,
         })
     }
@@ -532,7 +537,7 @@ impl CalibReport {
         };
         e(s, "atomistic LJ (direct sum)", &self.tt_atomistic);
         e(s, "continuum LJ (smeared walls)", &self.tt_continuum);
-        e(s, "DEM law, paper set", &self.tt_paper);
+        e(s, &self.paper_set_name(), &self.tt_paper);
         if let Some(t) = &self.tt_fitted {
             e(s, "DEM law, fitted set", t);
         }
@@ -556,6 +561,79 @@ impl CalibReport {
         row(s, "C1..C5", format!("{:.4} {:.4} {:.4} {:.4} {:.4}", p.c[0], p.c[1], p.c[2], p.c[3], p.c[4]), "");
         row(s, "alpha / beta", format!("{:.4} / {:.4}", p.alpha, p.beta), "");
         row(s, "C_g (held)", format!("{:.3}", p.c_g), "");
+        self.check_rows(s);
+    }
+
+    /// "DEM law, paper set", saying so when the set is another tube's.
+    fn paper_set_name(&self) -> String {
+        if self.model.paper_vdw_fits_tube() {
+            "DEM law, paper set".into()
+        } else {
+            "DEM law, paper set (a (10,10) set)".into()
+        }
+    }
+
+    /// The fitted set's checks, each value beside its target and verdict.
+    fn check_rows(&self, s: &mut String) {
+        let checks = self.checks();
+        if checks.is_empty() {
+            return;
+        }
+        let c = self.tube.chirality;
+        let _ = writeln!(s, "the fitted set against the atomistic reference, ({},{}) tube", c.n, c.m);
+        for k in checks {
+            let _ = writeln!(s, "  {:<32} {:>12}  target {:<22} {}", k.name, k.value, k.target, k.verdict.word());
+        }
+    }
+
+    /// The fitted set's agreement with the atomistic reference along the
+    /// paths a bundle takes (two tubes, a segment sliding along a tube),
+    /// each against its target; the segment pairs, which the fit lets give
+    /// way to the sliding path, are reported without one. Empty without a fit.
+    pub fn checks(&self) -> Vec<Check> {
+        let (Some(fitted), Some(f), Some(reg)) = (&self.tt_fitted, &self.fit, &self.registry_fitted) else {
+            return Vec::new();
+        };
+        let at = &self.tt_atomistic;
+        let adhesion = at.e_min_ev_per_a.abs();
+        let check = |name: &str, value: String, target: String, met: bool| Check {
+            name: name.into(),
+            value,
+            target,
+            verdict: if met { Verdict::Met } else { Verdict::Missed },
+        };
+        let dd = (fitted.d_eq_a - at.d_eq_a).abs() / at.d_eq_a;
+        let de = (fitted.e_min_ev_per_a - at.e_min_ev_per_a).abs() / adhesion;
+        let corr = corrugation(reg);
+        let chain = f.report.chain_max_ev_per_a / adhesion;
+        let pair_scale = adhesion * self.segment.length_a;
+        vec![
+            check("equilibrium distance, |Δd|/d", pct(dd), format!("≤ {}", pct(D_EQ_TOLERANCE)), dd <= D_EQ_TOLERANCE),
+            check(
+                "adhesion per length, |ΔE|/|E|",
+                pct(de),
+                format!("≤ {}", pct(ADHESION_TOLERANCE)),
+                de <= ADHESION_TOLERANCE,
+            ),
+            check(
+                "sliding corrugation",
+                pct(corr),
+                format!("≤ {}", pct(CORRUGATION_TARGET)),
+                corr <= CORRUGATION_TARGET,
+            ),
+            check(
+                "chain sums, max |residual|/|E|",
+                pct(chain),
+                format!("≤ {}", pct(CHAIN_TOLERANCE)),
+                chain <= CHAIN_TOLERANCE,
+            ),
+            Check {
+                name: "designed pairs, rms / |E|·T".into(),
+                value: pct(f.all_rms_ev / pair_scale),
+                target: "none (pairs yield)".into(),
+                verdict: Verdict::Reported,
+            },
+        ]
     }
 
     fn registry_rows(&self, s: &mut String) {
@@ -568,7 +646,7 @@ impl CalibReport {
         };
         line(s, "atomistic LJ at its d_eq", &self.registry_atomistic, false);
         if let Some(p) = &self.registry_paper {
-            line(s, "DEM law, paper set, relaxed", p, true);
+            line(s, &format!("{}, relaxed", self.paper_set_name()), p, true);
         }
         if let Some(p) = &self.registry_fitted {
             line(s, "DEM law, fitted set, relaxed", p, true);
@@ -582,6 +660,56 @@ fn min_d(p: &[RegistryPoint]) -> f64 {
 
 fn max_d(p: &[RegistryPoint]) -> f64 {
     p.iter().map(|q| q.d_eq_a).fold(f64::MIN, f64::max)
+}
+
+/// Largest |Δd|/d of the fitted set's two-tube equilibrium distance.
+pub const D_EQ_TOLERANCE: f64 = 1e-3;
+/// Largest |ΔE|/|E| of its two-tube adhesion per length.
+pub const ADHESION_TOLERANCE: f64 = 1e-2;
+/// Largest registry corrugation of its sliding path, (max − min)/|mean|:
+/// the fit's design target, met from (8,8) to (25,25).
+pub const CORRUGATION_TARGET: f64 = 1e-2;
+/// Largest chain-sum residual as a fraction of the adhesion per length.
+pub const CHAIN_TOLERANCE: f64 = 1e-2;
+
+/// A fraction as a percentage with three significant digits.
+fn pct(x: f64) -> String {
+    format!("{:.3} %", 100.0 * x)
+}
+
+/// One check of a fitted set: the value, its target, the verdict.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Check {
+    /// What is compared.
+    pub name: String,
+    /// The value, with its unit.
+    pub value: String,
+    /// The target.
+    pub target: String,
+    /// Met, missed or only reported.
+    pub verdict: Verdict,
+}
+
+/// The verdict of a [`Check`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Verdict {
+    /// Within the target.
+    Met,
+    /// Outside the target.
+    Missed,
+    /// No target: reported for information.
+    Reported,
+}
+
+impl Verdict {
+    /// The verdict as the table prints it.
+    pub fn word(self) -> &'static str {
+        match self {
+            Verdict::Met => "met",
+            Verdict::Missed => "MISSED",
+            Verdict::Reported => "(reported)",
+        }
+    }
 }
 
 /// One line of the table: name, value, unit.

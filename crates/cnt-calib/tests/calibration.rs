@@ -190,12 +190,12 @@ fn default_calibration_meets_the_targets() {
     assert!(ratio > 1.8 && ratio < 2.2, "paper/atomistic adhesion {ratio}");
 }
 
-/// The fitted law reproduces the atomistic tube–tube distance within 0.5 %
-/// and adhesion within 5 %, slides along the tube with a registry
+/// The fitted law meets the report's targets for the tube–tube distance
+/// (0.1 %) and adhesion (1 %), slides along the tube with a registry
 /// corrugation of at most `max_corrugation` of its binding (printed beside
 /// the atomistic path's own: 0.003–0.2 % for armchair and chiral tubes,
 /// 0.8 % for two commensurate zigzag tubes), and its Θ stays above the
-/// fit's wall at every angle.
+/// fit's wall at every angle. Every check is printed with its verdict.
 fn fitted_law_meets_the_targets(rep: &cnt_calib::CalibReport, max_corrugation: f64) {
     let (at, fit) = (rep.tt_atomistic, rep.tt_fitted.unwrap());
     let (n, m) = (rep.inputs.chirality.n, rep.inputs.chirality.m);
@@ -212,8 +212,13 @@ fn fitted_law_meets_the_targets(rep: &cnt_calib::CalibReport, max_corrugation: f
         f.all_rms_ev,
         f.all_max_ev
     );
-    assert!((fit.d_eq_a - at.d_eq_a).abs() / at.d_eq_a < 0.005, "({n},{m}) distance");
-    assert!((fit.e_min_ev_per_a - at.e_min_ev_per_a).abs() / at.e_min_ev_per_a.abs() < 0.05, "({n},{m}) energy");
+    let checks = rep.checks();
+    for c in &checks {
+        println!("  ({n},{m}) {}: {} (target {}) {}", c.name, c.value, c.target, c.verdict.word());
+    }
+    for c in &checks[..2] {
+        assert_eq!(c.verdict, cnt_calib::report::Verdict::Met, "({n},{m}) {}: {}", c.name, c.value);
+    }
     assert!(corr <= max_corrugation, "({n},{m}) registry corrugation {:.3} %", 100.0 * corr);
     assert!(theta_min(&f.report.params.c) >= 0.99 * THETA_MIN, "({n},{m}) Θ");
     assert!(f.all_rms_ev.is_finite() && f.all_max_ev >= f.all_rms_ev);

@@ -35,6 +35,29 @@ fn json_has_the_contract_keys() {
     assert_eq!(v["segment"]["atoms"], 220);
 }
 
+/// Another tube's table and JSON name it, mark the paper set as a (10,10)
+/// set, and give each check of the fitted set its target and verdict.
+#[test]
+fn another_tube_is_named_and_its_fit_checked_against_targets() {
+    let out = cnt_calib(&["--chirality", "12,12"]);
+    assert!(out.status.success());
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(table.contains("DEM law, paper set (a (10,10) set)"), "{table}");
+    assert!(table.contains("the fitted set against the atomistic reference, (12,12) tube"), "{table}");
+    let sliding = table.lines().find(|l| l.contains("sliding corrugation")).unwrap();
+    assert!(sliding.contains("target ≤ 1.000 %") && sliding.trim_end().ends_with("met"), "{sliding}");
+    let out = cnt_calib(&["--chirality", "12,12", "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["chirality"], serde_json::json!([12, 12]));
+    assert_eq!(v["paper_vdw_set_fits_tube"], false);
+    let checks = v["checks"].as_array().unwrap();
+    assert_eq!(checks.len(), 5);
+    assert!(checks.iter().all(|c| c["target"].is_string() && c["verdict"].is_string()), "{checks:?}");
+    // The (10,10) tube's table keeps the plain name.
+    let table = String::from_utf8(cnt_calib(&[]).stdout).unwrap();
+    assert!(table.contains("DEM law, paper set ") && !table.contains("(a (10,10) set)"), "{table}");
+}
+
 #[test]
 fn out_file_round_trips_through_the_reader() {
     let dir = std::env::temp_dir().join(format!("cnt-calib-cli-{}", std::process::id()));

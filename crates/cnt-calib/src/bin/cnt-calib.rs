@@ -115,14 +115,12 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    if let Some(p) = &report.registry_fitted {
-        let c = cnt_calib::report::corrugation(p);
-        if c > 0.01 {
-            eprintln!(
-                "cnt-calib: warning: the fitted vdW set's energy changes by {:.2} % along the sliding path (registry), above the 1 % the fit meets from (8,8) to (25,25); a bundle of these tubes slides with that corrugation",
-                100.0 * c
-            );
-        }
+    for c in report.checks().iter().filter(|c| c.verdict == cnt_calib::report::Verdict::Missed) {
+        let Chirality { n, m } = inputs.chirality;
+        eprintln!(
+            "cnt-calib: warning: ({n},{m}): the fitted vdW set misses a target: {} is {}, target {}; a bundle of these tubes runs with that misfit",
+            c.name, c.value, c.target
+        );
     }
     // Save before printing.
     if let Some(path) = &cli.out {
