@@ -248,3 +248,24 @@ pub fn remove_previous_run(dir: &Path) -> Result<(), RunError> {
     }
     Ok(())
 }
+
+/// Refuses to start a new run in a folder that holds a finished or an
+/// unfinished run unless `force`, saying how to go on: `hints` are how the
+/// caller's user forces a new run and resumes `out` (for the command line,
+/// "--force" and "`bundle-test resume OUT`").
+pub fn check_new_run(out: &Path, force: bool, hints: (&str, &str)) -> Result<(), String> {
+    let (force_hint, resume_hint) = hints;
+    if force {
+        return Ok(());
+    }
+    if out.join("summary.json").exists() {
+        return Err(format!("{} holds a finished run; {force_hint} overwrites it", out.display()));
+    }
+    if out.join("checkpoint.bin").exists() {
+        return Err(format!(
+            "{} holds an unfinished run; {resume_hint} continues it, {force_hint} starts over",
+            out.display()
+        ));
+    }
+    Ok(())
+}

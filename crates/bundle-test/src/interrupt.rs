@@ -35,6 +35,17 @@ pub fn requested() -> Option<i32> {
     }
 }
 
+/// Asks the running test to stop as if `signal` had come (for a host
+/// that owns the signal handlers itself, such as the Python module).
+pub fn request(signal: i32) {
+    REQUESTED.store(signal, Ordering::SeqCst);
+}
+
+/// Forgets a stop request, before a new run in the same process.
+pub fn clear() {
+    REQUESTED.store(0, Ordering::SeqCst);
+}
+
 /// The signal's name for messages.
 pub fn name(signal: i32) -> &'static str {
     match signal {

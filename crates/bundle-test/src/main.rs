@@ -1,6 +1,6 @@
 //! `bundle-test`: the cross-linked CNT bundle tensile test.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use bundle_test::config::VdwChoice;
@@ -188,24 +188,6 @@ fn model(m: &ModelArgs, law: Option<VdwChoice>) -> Result<(RunConfig, ModelParam
     Ok((cfg, params))
 }
 
-/// Refuses to start over in a folder holding a run unless `force`.
-fn check_folder(out: &Path, force: bool) -> Result<(), String> {
-    if force {
-        return Ok(());
-    }
-    if out.join("summary.json").exists() {
-        return Err(format!("{} holds a finished run; --force overwrites it", out.display()));
-    }
-    if out.join("checkpoint.bin").exists() {
-        return Err(format!(
-            "{} holds an unfinished run; `bundle-test resume {}` continues it, --force starts over",
-            out.display(),
-            out.display()
-        ));
-    }
-    Ok(())
-}
-
 /// The test `tension` asks for, and its output folder (checked by the
 /// `lead` process, the one that writes).
 fn tension(a: &TensionArgs, lead: bool) -> Result<(RunConfig, ModelParams, PathBuf), String> {
@@ -222,7 +204,11 @@ fn tension(a: &TensionArgs, lead: bool) -> Result<(RunConfig, ModelParams, PathB
         PathBuf::from(format!("runs/{loading}-{preset}-g{}-s{}", cfg.crosslinks.gamma, cfg.crosslinks.seed))
     });
     if lead {
-        check_folder(&out, a.run.force)?;
+        bundle_test::folder::check_new_run(
+            &out,
+            a.run.force,
+            ("--force", &format!("`bundle-test resume {}`", out.display())),
+        )?;
     }
     Ok((cfg, params, out))
 }

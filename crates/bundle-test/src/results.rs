@@ -112,8 +112,9 @@ fn curve_count(t: &TensileTest, file: usize) -> usize {
     }
 }
 
-/// Curve file `file` of `t` as it stands.
-fn curve_csv(t: &TensileTest, file: usize) -> String {
+/// Curve file `file` of `t` as it stands: 0 `stress_strain.csv`, 1
+/// `energy.csv`, 2 `relax.csv`, the bytes the run folder gets.
+pub fn curve_csv(t: &TensileTest, file: usize) -> String {
     let header = [STRESS_STRAIN_HEADER, ENERGY_HEADER, RELAX_HEADER][file];
     format!("{header}{}", curve_lines(t, file, 0))
 }
