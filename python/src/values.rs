@@ -1,0 +1,73 @@
+//! Python values to and from TOML values, and dotted keys as tables.
+
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyFloat, PyInt, PyString};
+use pyo3::IntoPyObjectExt;
+
+/// A Python bool, int, float or str as a TOML value; `key` names it in the error.
+pub fn to_toml_value(v: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
+    // bool before int: Python's bool is an int.
+    if v.is_instance_of::<PyBool>() {
+        return Ok(toml::Value::Boolean(v.extract()?));
+    }
+    if v.is_instance_of::<PyInt>() {
+        return Ok(toml::Value::Integer(v.extract()?));
+    }
+    if v.is_instance_of::<PyFloat>() {
+        return Ok(toml::Value::Float(v.extract()?));
+    }
+    if v.is_instance_of::<PyString>() {
+        return Ok(toml::Value::String(v.extract()?));
+    }
+    Err(PyValueError::new_err(format!("{key}: a bool, int, float or str is needed, not {}", v.get_type().name()?)))
+}
+
+/// A TOML value as a Python value (tables as dicts, arrays as lists).
+pub fn from_toml_value<'py>(py: Python<'py>, v: &toml::Value) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match v {
+        toml::Value::Boolean(b) => b.into_bound_py_any(py)?,
+        toml::Value::Integer(i) => i.into_bound_py_any(py)?,
+        toml::Value::Float(f) => f.into_bound_py_any(py)?,
+        toml::Value::String(s) => s.into_bound_py_any(py)?,
+        toml::Value::Datetime(d) => d.to_string().into_bound_py_any(py)?,
+        toml::Value::Array(a) => {
+            let items: PyResult<Vec<Bound<'py, PyAny>>> = a.iter().map(|x| from_toml_value(py, x)).collect();
+            items?.into_bound_py_any(py)?
+        }
+        toml::Value::Table(t) => {
+            let d = pyo3::types::PyDict::new(py);
+            for (k, x) in t {
+                d.set_item(k, from_toml_value(py, x)?)?;
+            }
+            d.into_any()
+        }
+    })
+}
+
+/// `key = value` for a dotted key, as nested tables.
+pub fn dotted_table(key: &str, value: toml::Value) -> toml::Table {
+    let mut parts = key.rsplit('.');
+    let last = parts.next().unwrap_or(key);
+    let mut t = toml::Table::new();
+    t.insert(last.to_string(), value);
+    for p in parts {
+        let mut outer = toml::Table::new();
+        outer.insert(p.to_string(), toml::Value::Table(t));
+        t = outer;
+    }
+    t
+}
+
+/// `over` laid over `base`, table by table.
+pub fn merged(mut base: toml::Table, over: &toml::Table) -> toml::Table {
+    for (k, v) in over {
+        match (base.get_mut(k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => *b = merged(std::mem::take(b), o),
+            _ => {
+                base.insert(k.clone(), v.clone());
+            }
+        }
+    }
+    base
+}
