@@ -18,7 +18,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 mod values;
-use values::{dotted_table, from_toml_value, to_toml_value};
+use values::{dotted_table, to_toml_value};
 
 /// A `RunError` as the Python exception a user expects: bad input is a
 /// `ValueError`, a stop on Ctrl-C a `KeyboardInterrupt`, a file an `OSError`.
@@ -75,10 +75,7 @@ impl Params {
 
     /// The value of a dotted key, such as `"segment.radius_a"` (Å).
     fn __getitem__<'py>(&self, py: Python<'py>, key: &str) -> PyResult<Bound<'py, PyAny>> {
-        let tree = toml::Value::try_from(&self.inner).map_err(value_err)?;
-        let v =
-            key.split('.').try_fold(&tree, |t, k| t.get(k)).ok_or_else(|| value_err(format!("{key}: no such key")))?;
-        from_toml_value(py, v)
+        values::get(py, &self.inner, key)
     }
 
     /// Sets a dotted key; the whole set is checked as a file is, and a value
@@ -227,10 +224,7 @@ impl Config {
 
     /// The value of a dotted key, such as `"crosslinks.gamma"`.
     fn __getitem__<'py>(&self, py: Python<'py>, key: &str) -> PyResult<Bound<'py, PyAny>> {
-        let tree = toml::Value::try_from(&self.inner).map_err(value_err)?;
-        let v =
-            key.split('.').try_fold(&tree, |t, k| t.get(k)).ok_or_else(|| value_err(format!("{key}: no such key")))?;
-        from_toml_value(py, v)
+        values::get(py, &self.inner, key)
     }
 
     /// Sets a dotted key; a bad key or value raises `ValueError` naming the
@@ -502,7 +496,8 @@ fn pullout(
     }
     let distance = distance.unwrap_or(3.0 * params.segment.length_a);
     let speed = cfg.protocol.grip_speed_a_per_fs;
-    po::check(&po::pullout_config(&cfg, law, segments), &params, segments, speed, distance).map_err(run_err)?;
+    let pull = po::Pull { law, segments, speed_a_per_fs: speed, distance_a: distance };
+    po::check(&cfg, &params, pull).map_err(run_err)?;
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build().map_err(value_err)?;
     let (p, summary) = match &out {
         Some(dir) => {
@@ -515,15 +510,11 @@ fn pullout(
             dem_core::io::create_dir_no_link(dir).map_err(|e| PyOSError::new_err(format!("{}: {e}", dir.display())))?;
             let _lock =
                 dem_core::io::lock_folder(dir).map_err(|e| PyOSError::new_err(format!("{}: {e}", dir.display())))?;
-            let (p, s) = py
-                .detach(|| pool.install(|| po::run_in(dir, &cfg, &params, law, segments, speed, distance, true)))
-                .map_err(run_err)?;
+            let (p, s) = py.detach(|| pool.install(|| po::run_in(dir, &cfg, &params, pull, true))).map_err(run_err)?;
             (p, Some(s))
         }
         None => {
-            let p = py
-                .detach(|| pool.install(|| po::pullout(&cfg, &params, law, segments, speed, distance, &mut |_| {})))
-                .map_err(run_err)?;
+            let p = py.detach(|| pool.install(|| po::pullout(&cfg, &params, pull, &mut |_| {}))).map_err(run_err)?;
             (p, None)
         }
     };

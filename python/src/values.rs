@@ -71,3 +71,13 @@ pub fn merged(mut base: toml::Table, over: &toml::Table) -> toml::Table {
     }
     base
 }
+
+/// The value of the dotted `key` in `what` (serialised as TOML) as a Python value.
+pub fn get<'py, T: serde::Serialize>(py: Python<'py>, what: &T, key: &str) -> PyResult<Bound<'py, PyAny>> {
+    let tree = toml::Value::try_from(what).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let v = key
+        .split('.')
+        .try_fold(&tree, |t, k| t.get(k))
+        .ok_or_else(|| PyValueError::new_err(format!("{key}: no such key")))?;
+    from_toml_value(py, v)
+}

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use bundle_test::config::VdwChoice;
-use bundle_test::pullout::{pullout, Pullout};
+use bundle_test::pullout::{pullout, Pull, Pullout};
 use bundle_test::RunConfig;
 use cnt_calib::{CalibInputs, ModelParams};
 use dem_core::io::atomic_write;
@@ -211,7 +211,15 @@ fn pullouts(out: &Path, base: &RunConfig, params: &ModelParams, opts: &Options) 
     let pull_speed = base.protocol.grip_speed_a_per_fs;
     let pulls: Vec<Pullout> = [VdwChoice::Paper, VdwChoice::Isotropic]
         .iter()
-        .map(|&law| pullout(base, params, law, if opts.quick { 12 } else { 20 }, pull_speed, 3.0 * 13.56, &mut |_| {}))
+        .map(|&law| {
+            let segments = if opts.quick { 12 } else { 20 };
+            pullout(
+                base,
+                params,
+                Pull { law, segments, speed_a_per_fs: pull_speed, distance_a: 3.0 * 13.56 },
+                &mut |_| {},
+            )
+        })
         .collect::<Result<_, _>>()
         .map_err(|e| e.to_string())?;
     write(out, "pullout.json", &serde_json::to_string(&pulls).expect("pull-outs serialise"))?;

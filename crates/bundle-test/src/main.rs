@@ -240,15 +240,15 @@ fn pullout(a: &PulloutArgs) -> Result<(), (String, u8)> {
     if !a.force && out.join("summary.json").exists() {
         return Err(input(format!("{} holds a finished pull-out; --force overwrites it", out.display())));
     }
-    let run_cfg = bundle_test::pullout::pullout_config(&cfg, law, a.segments);
-    bundle_test::pullout::check(&run_cfg, &params, a.segments, speed, distance).map_err(|e| input(e.to_string()))?;
+    let pull = bundle_test::pullout::Pull { law, segments: a.segments, speed_a_per_fs: speed, distance_a: distance };
+    bundle_test::pullout::check(&cfg, &params, pull).map_err(|e| input(e.to_string()))?;
     set_threads(a.threads);
     // The folder before the pull, so that a bad --out costs nothing.
     dem_core::io::create_dir_no_link(&out).map_err(|e| input(format!("--out {}: {e}", out.display())))?;
     let _lock = dem_core::io::lock_folder(&out).map_err(|e| input(format!("--out {}: {e}", out.display())))?;
     let _ = std::fs::remove_file(out.join("summary.json"));
-    let (_, s) = bundle_test::pullout::run_in(&out, &cfg, &params, law, a.segments, speed, distance, a.quiet)
-        .map_err(|e| (e.to_string(), e.exit_code()))?;
+    let (_, s) =
+        bundle_test::pullout::run_in(&out, &cfg, &params, pull, a.quiet).map_err(|e| (e.to_string(), e.exit_code()))?;
     println!(
         "bundle-test pullout ({} vdW, {}-segment tube, {distance:.2} Å at {speed} Å/fs): {}\n  results in {}",
         a.law,

@@ -58,6 +58,20 @@ pub struct PullSample {
     pub conservative_nn: f64,
 }
 
+/// What a pull-out does: the vdW law, the pulled tube's segments, and the
+/// drive's speed (Å/fs) and distance (Å).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pull {
+    /// vdW law between the tubes.
+    pub law: VdwChoice,
+    /// Segments of every tube, the pulled one's included.
+    pub segments: u32,
+    /// Drive speed, Å/fs.
+    pub speed_a_per_fs: f64,
+    /// Pull distance, Å.
+    pub distance_a: f64,
+}
+
 /// Steps the bundle settles for before the pull.
 const SETTLE_STEPS: u64 = 1000;
 
@@ -84,16 +98,11 @@ fn pull_steps(cfg: &RunConfig, speed_a_per_fs: f64, distance_a: f64) -> u64 {
     (distance_a / (speed_a_per_fs * cfg.protocol.dt_fs)).ceil().min(1e18) as u64 + ramp / 2
 }
 
-/// Refuses, before anything runs, a pull-out (of [`pullout_config`]'s
-/// `cfg`) that would leave the bundle or take more than
-/// `protocol.max_steps`, naming the limit.
-pub fn check(
-    cfg: &RunConfig,
-    params: &ModelParams,
-    segments: u32,
-    speed_a_per_fs: f64,
-    distance_a: f64,
-) -> Result<(), RunError> {
+/// Refuses, before anything runs, a pull-out over `base` that would leave
+/// the bundle or take more than `protocol.max_steps`, naming the limit.
+pub fn check(base: &RunConfig, params: &ModelParams, pull: Pull) -> Result<(), RunError> {
+    let Pull { segments, speed_a_per_fs, distance_a, .. } = pull;
+    let cfg = &pullout_config(base, pull.law, segments);
     let tube_a = f64::from(segments) * params.segment.length_a;
     if distance_a >= tube_a {
         return Err(RunError::Input(format!(
@@ -110,21 +119,18 @@ pub fn check(
     Ok(())
 }
 
-/// Pulls the central tube of `segments` segments by `distance_a` (Å) at
-/// `speed_a_per_fs`, with the damping of `base` and the vdW law `law`.
+/// Pulls the central tube as `pull` says, with the damping of `base`.
 /// Refuses, before any step, what [`check`] refuses; gives `progress` a
 /// line every 10 %.
 pub fn pullout(
     base: &RunConfig,
     params: &ModelParams,
-    law: VdwChoice,
-    segments: u32,
-    speed_a_per_fs: f64,
-    distance_a: f64,
+    pull: Pull,
     progress: &mut dyn FnMut(&str),
 ) -> Result<Pullout, RunError> {
+    check(base, params, pull)?;
+    let Pull { law, segments, speed_a_per_fs, distance_a } = pull;
     let cfg = pullout_config(base, law, segments);
-    check(&cfg, params, segments, speed_a_per_fs, distance_a)?;
     let mut b = build(&cfg, params)?;
     let centre = (0..b.layout.rows)
         .min_by(|&a, &c| {
@@ -242,19 +248,16 @@ pub struct PulloutSummary {
 /// `config.toml` (what ran) and `params.toml` first, then `log.txt` with
 /// the provenance and every progress line (also on stderr unless `quiet`),
 /// and at the end `pullout.csv`, `pullout.svg` and `summary.json`.
-#[allow(clippy::too_many_arguments)]
 pub fn run_in(
     dir: &std::path::Path,
     base: &RunConfig,
     params: &ModelParams,
-    law: VdwChoice,
-    segments: u32,
-    speed_a_per_fs: f64,
-    distance_a: f64,
+    pull: Pull,
     quiet: bool,
 ) -> Result<(Pullout, PulloutSummary), RunError> {
     use crate::folder::{append, write_in};
     use crate::provenance;
+    let Pull { law, segments, speed_a_per_fs, distance_a } = pull;
     let cfg = pullout_config(base, law, segments);
     write_in(dir, "config.toml", &toml::to_string_pretty(&cfg).expect("config serialises"))?;
     write_in(dir, "params.toml", &params.to_toml())?;
@@ -278,7 +281,7 @@ pub fn run_in(
             failed.get_or_insert(e);
         }
     };
-    let p = pullout(&cfg, params, law, segments, speed_a_per_fs, distance_a, &mut progress)?;
+    let p = pullout(&cfg, params, pull, &mut progress)?;
     if let Some(e) = failed {
         return Err(e);
     }

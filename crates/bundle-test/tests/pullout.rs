@@ -3,7 +3,7 @@
 //! segment period.
 
 use bundle_test::config::VdwChoice;
-use bundle_test::pullout::pullout;
+use bundle_test::pullout::{pullout, Pull};
 use bundle_test::RunConfig;
 
 /// Peak-to-peak drag over the second half as a fraction of its mean, for
@@ -16,7 +16,13 @@ fn swing(n: u32, law: VdwChoice) -> (f64, f64) {
     cfg.model.vdw = law;
     cfg.adopt_from_params(&model, "", true);
     let speed = cfg.protocol.grip_speed_a_per_fs;
-    let p = pullout(&cfg, &model, law, 20, speed, 3.0 * model.segment.length_a, &mut |_| {}).unwrap();
+    let p = pullout(
+        &cfg,
+        &model,
+        Pull { law, segments: 20, speed_a_per_fs: speed, distance_a: 3.0 * model.segment.length_a },
+        &mut |_| {},
+    )
+    .unwrap();
     println!("({n},{n}) {law:?}: mean {:.3} nN, peak-to-peak {:.3} nN", p.mean_force_nn, p.force_span_nn);
     (p.mean_force_nn, p.force_span_nn / p.mean_force_nn.abs())
 }
@@ -40,9 +46,10 @@ fn a_pull_longer_than_max_steps_is_refused_before_any_step() {
     let mut cfg = RunConfig::paper();
     cfg.protocol.max_steps = 5_000;
     let params = cnt_calib::ModelParams::paper_defaults();
-    let e = pullout(&cfg, &params, VdwChoice::Paper, 20, 1e-3, 250.0, &mut |_| {}).unwrap_err().to_string();
+    let pull = |distance_a| Pull { law: VdwChoice::Paper, segments: 20, speed_a_per_fs: 1e-3, distance_a };
+    let e = pullout(&cfg, &params, pull(250.0), &mut |_| {}).unwrap_err().to_string();
     assert!(e.starts_with("protocol.max_steps: the pull-out needs 7875 steps"), "{e}");
     // Past the tube's length the tube would have left the bundle.
-    let e = pullout(&cfg, &params, VdwChoice::Paper, 20, 1e-3, 280.0, &mut |_| {}).unwrap_err().to_string();
+    let e = pullout(&cfg, &params, pull(280.0), &mut |_| {}).unwrap_err().to_string();
     assert!(e.contains("271.20 Å long (20 segments)"), "{e}");
 }
