@@ -9,6 +9,17 @@ use std::time::{Duration, Instant};
 
 const EXE: &str = env!("CARGO_BIN_EXE_bundle-test");
 
+/// The files a resumed run must leave as the bytes of an uninterrupted one.
+const FILES: [&str; 7] = [
+    "stress_strain.csv",
+    "energy.csv",
+    "relax.csv",
+    "slip.csv",
+    "dump.lammpstrj",
+    "trajectory.gsd",
+    "vtk/elements.pvd",
+];
+
 fn folder(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("resume-test-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -93,15 +104,6 @@ fn sigterm_and_sigint_stop_with_a_checkpoint_that_resumes_to_the_same_bytes() {
     let cfg = config(&base);
     let whole = base.join("whole");
     assert!(tension(&cfg, &whole, &[]).status().unwrap().success());
-    let files = [
-        "stress_strain.csv",
-        "energy.csv",
-        "relax.csv",
-        "slip.csv",
-        "dump.lammpstrj",
-        "trajectory.gsd",
-        "vtk/elements.pvd",
-    ];
     let mut stopped = 0;
     for (signal, code, name) in [(libc::SIGTERM, 143, "SIGTERM"), (libc::SIGINT, 130, "SIGINT")] {
         let out = base.join(name);
@@ -113,7 +115,7 @@ fn sigterm_and_sigint_stop_with_a_checkpoint_that_resumes_to_the_same_bytes() {
         assert!(!out.join("summary.json").exists());
         let r = Command::new(EXE).args(["resume", "--quiet"]).arg(&out).output().unwrap();
         assert!(r.status.success(), "{name}: {}", String::from_utf8_lossy(&r.stderr));
-        for f in files {
+        for f in FILES {
             assert_eq!(std::fs::read(out.join(f)).unwrap(), std::fs::read(whole.join(f)).unwrap(), "{name}: {f}");
         }
     }
@@ -127,15 +129,6 @@ fn killed_runs_resume_to_the_same_bytes_and_folders_take_only_their_run() {
     let cfg = config(&base);
     let whole = base.join("whole");
     assert!(tension(&cfg, &whole, &[]).status().unwrap().success());
-    let files = [
-        "stress_strain.csv",
-        "energy.csv",
-        "relax.csv",
-        "slip.csv",
-        "dump.lammpstrj",
-        "trajectory.gsd",
-        "vtk/elements.pvd",
-    ];
     let kills: [(&str, &Ready); 3] = [
         ("relaxation", &|o: &Path| o.join("checkpoint.bin").exists()),
         ("early loading", &|o: &Path| lines(&o.join("stress_strain.csv")) >= 3),
@@ -153,7 +146,7 @@ fn killed_runs_resume_to_the_same_bytes_and_folders_take_only_their_run() {
         std::fs::write(out.join(".energy.csv.tmp4242"), "half a file").unwrap();
         let r = Command::new(EXE).args(["resume", "--quiet", "--threads", "2"]).arg(&out).output().unwrap();
         assert!(r.status.success(), "{when}: {}", String::from_utf8_lossy(&r.stderr));
-        for f in files {
+        for f in FILES {
             assert_eq!(std::fs::read(out.join(f)).unwrap(), std::fs::read(whole.join(f)).unwrap(), "{when}: {f}");
         }
         assert!(!out.join(".energy.csv.tmp4242").exists(), "{when}: stale temporary file kept");
