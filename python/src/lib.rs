@@ -23,7 +23,17 @@ use values::{dotted_table, to_toml_value};
 /// A `RunError` as the Python exception a user expects: bad input is a
 /// `ValueError`, a stop on Ctrl-C a `KeyboardInterrupt`, a file an `OSError`.
 fn run_err(e: RunError) -> PyErr {
-    let msg = e.to_string().replace("`bundle-test resume ", "`cntdem.resume ");
+    let msg = match &e {
+        RunError::Interrupted { signal, step, dir } if dir.is_empty() => format!(
+            "stopped by {} at step {step}; a run without `out` keeps no checkpoint",
+            bundle_test::interrupt::name(*signal)
+        ),
+        RunError::Interrupted { signal, step, dir } => format!(
+            "stopped by {} at step {step}; checkpoint written: cntdem.resume('{dir}') continues the run",
+            bundle_test::interrupt::name(*signal)
+        ),
+        _ => e.to_string(),
+    };
     match e {
         RunError::Config(_) | RunError::Input(_) => PyValueError::new_err(msg),
         RunError::Interrupted { .. } => PyKeyboardInterrupt::new_err(msg),

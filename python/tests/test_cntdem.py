@@ -99,7 +99,7 @@ def test_ctrl_c_leaves_a_checkpoint_that_resumes_to_the_same_bytes(tmp_path):
         if len(seen) == 5:
             os.kill(os.getpid(), signal.SIGINT)
 
-    with pytest.raises(KeyboardInterrupt, match="checkpoint written"):
+    with pytest.raises(KeyboardInterrupt, match=r"checkpoint written: cntdem\.resume\("):
         cntdem.tension(cfg, out=tmp_path / "cut", on_sample=ctrl_c_at_fifth, progress=False)
     assert (tmp_path / "cut" / "checkpoint.bin").exists() and not (tmp_path / "cut" / "summary.json").exists()
     resumed = cntdem.resume(tmp_path / "cut", progress=False)
