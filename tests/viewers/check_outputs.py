@@ -157,4 +157,9 @@ dz = rotate(np.asarray(d.particles["Orientation"]), z)
 dump_dev = angle_deg(dz, axis_vtk)
 assert dump_dev.max() < 0.01, dump_dev.max()
 assert np.allclose(np.asarray(d.particles["Aspherical Shape"])[0], [radius, radius, length / 2], atol=1e-6)
+# One unit for a force in every file: the dump's, the GSD's and the VTK frame's, nN.
+force_vtk = np.asarray(mesh.point_data["force_nN"])
+scale = np.abs(force_vtk).max()
+assert np.abs(np.asarray(d.particles["Force"]) - force_vtk).max() <= 1e-5 * scale, "dump force not in nN"
+assert np.abs(np.asarray(parts["force_nN"]) - force_vtk).max() <= 1e-5 * scale, "GSD force not in nN"
 print(f"ovito dump: {dump.source.num_frames} frames, body z on the element axes within {dump_dev.max():.1e}°")

@@ -329,7 +329,7 @@ fn z_to_x() -> dem_core::Quat {
 /// shape (the extents along body x, y, z: diameter, diameter, length, Å,
 /// as LAMMPS gives ellipsoids; OVITO draws ellipsoids of the element's
 /// size from them, and `trajectory.gsd` has the cylinders),
-/// velocity (Å/fs), interaction force (eV/Å), slip (Å), cross-links.
+/// velocity (Å/fs), interaction force (nN), slip (Å), cross-links.
 fn lammps_frame(t: &TensileTest) -> String {
     let el = &t.sim.elements;
     let e = per_element(t);
@@ -350,7 +350,7 @@ fn lammps_frame(t: &TensileTest) -> String {
     }
     s += "ITEM: ATOMS id mol type x y z quatw quati quatj quatk shapex shapey shapez vx vy vz fx fy fz slipx slipy slipz crosslinks\n";
     for (i, mol) in tube.iter().enumerate() {
-        let (p, v, f, d) = (el.pos[i], el.vel[i], e.force[i], e.slip[i]);
+        let (p, v, f, d) = (el.pos[i], el.vel[i], e.force[i].map(nn), e.slip[i]);
         let q = (el.orient[i] * z_to_x()).into_inner();
         let _ = writeln!(
             s,
