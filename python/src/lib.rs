@@ -405,16 +405,32 @@ impl Observer for PyFollower {
     }
 }
 
+/// A pool of `threads` workers (None: one per core), refusing a count the
+/// command line refuses (1 to 4 per core).
+fn pool(threads: Option<i64>) -> PyResult<rayon::ThreadPool> {
+    let most = 4 * std::thread::available_parallelism().map_or(1, |n| n.get());
+    let n = match threads {
+        None => 0,
+        Some(n) if (1..=most as i64).contains(&n) => n as usize,
+        Some(n) => {
+            return Err(value_err(format!(
+                "threads: {n} is out of range; allowed a whole number from 1 to {most} (4 per core)"
+            )))
+        }
+    };
+    rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(value_err)
+}
+
 /// Runs `t` to its end with the GIL released, on `threads` threads (None:
 /// all cores), writing the run folder's results when it has one; returns
 /// the summary as JSON and the curves as the files' text.
 fn run_test(
     py: Python<'_>,
     mut t: TensileTest,
-    threads: Option<usize>,
+    threads: Option<i64>,
     callback: Option<Py<PyAny>>,
 ) -> PyResult<Py<PyDict>> {
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build().map_err(value_err)?;
+    let pool = pool(threads)?;
     bundle_test::interrupt::clear();
     t.stop_on_signal = true;
     t.progress = false;
@@ -455,7 +471,7 @@ fn tension(
     config: &Config,
     params: Option<&Params>,
     out: Option<PathBuf>,
-    threads: Option<usize>,
+    threads: Option<i64>,
     on_sample: Option<Py<PyAny>>,
     force: bool,
 ) -> PyResult<Py<PyDict>> {
@@ -473,7 +489,7 @@ fn tension(
 /// Continues the interrupted run in the folder `out` from its checkpoint.
 #[pyfunction]
 #[pyo3(signature = (out, threads = None, on_sample = None))]
-fn resume(py: Python<'_>, out: PathBuf, threads: Option<usize>, on_sample: Option<Py<PyAny>>) -> PyResult<Py<PyDict>> {
+fn resume(py: Python<'_>, out: PathBuf, threads: Option<i64>, on_sample: Option<Py<PyAny>>) -> PyResult<Py<PyDict>> {
     let t = TensileTest::resume(&out).map_err(run_err)?;
     run_test(py, t, threads, on_sample)
 }
@@ -491,7 +507,7 @@ fn pullout(
     segments: u32,
     distance: Option<f64>,
     out: Option<PathBuf>,
-    threads: Option<usize>,
+    threads: Option<i64>,
     force: bool,
 ) -> PyResult<Py<PyDict>> {
     use bundle_test::pullout as po;
@@ -508,7 +524,7 @@ fn pullout(
     let speed = cfg.protocol.grip_speed_a_per_fs;
     let pull = po::Pull { law, segments, speed_a_per_fs: speed, distance_a: distance };
     po::check(&cfg, &params, pull).map_err(run_err)?;
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build().map_err(value_err)?;
+    let pool = pool(threads)?;
     let (p, summary) = match &out {
         Some(dir) => {
             if !force && dir.join("summary.json").exists() {

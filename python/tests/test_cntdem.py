@@ -85,6 +85,8 @@ def test_a_tension_run_writes_the_bytes_the_command_line_writes(tmp_path):
     assert again.path is None
     assert np.array_equal(again.stress_strain["stress_GPa"], run.stress_strain["stress_GPa"])
     assert again.summary["E_GPa"] == run.summary["E_GPa"]
+    with pytest.raises(ValueError, match="threads: 0 is out of range; allowed a whole number from 1 to"):
+        cntdem.tension(cfg, threads=0, progress=False)
     # A folder holding a run is refused as the command line refuses it.
     with pytest.raises(ValueError, match="force=True overwrites it"):
         cntdem.tension(cfg, out=tmp_path / "py", progress=False)
