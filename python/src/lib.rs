@@ -6,7 +6,7 @@
 
 use std::path::PathBuf;
 
-use bundle_test::config::{commented_toml, RunConfig};
+use bundle_test::config::{commented_toml, dotted_table, merged_table, RunConfig};
 use bundle_test::error::RunError;
 use bundle_test::registry;
 use bundle_test::results::{curve_csv, summary_table, write_results};
@@ -18,7 +18,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 mod values;
-use values::{dotted_table, to_toml_value};
+use values::to_toml_value;
 
 /// A `RunError` as the Python exception a user expects: bad input is a
 /// `ValueError`, a stop on Ctrl-C a `KeyboardInterrupt`, a file an `OSError`.
@@ -252,7 +252,7 @@ impl Config {
             }
         }
         self.inner = new;
-        self.set = values::merged(std::mem::take(&mut self.set), &over);
+        self.set = merged_table(std::mem::take(&mut self.set), &over);
         Ok(())
     }
 
@@ -527,15 +527,7 @@ fn pullout(
     let pool = pool(threads)?;
     let (p, summary) = match &out {
         Some(dir) => {
-            if !force && dir.join("summary.json").exists() {
-                return Err(value_err(format!(
-                    "{} holds a finished pull-out; force=True overwrites it",
-                    dir.display()
-                )));
-            }
-            dem_core::io::create_dir_no_link(dir).map_err(|e| PyOSError::new_err(format!("{}: {e}", dir.display())))?;
-            let _lock =
-                dem_core::io::lock_folder(dir).map_err(|e| PyOSError::new_err(format!("{}: {e}", dir.display())))?;
+            let _lock = po::prepare_folder(dir, force, "force=True").map_err(run_err)?;
             let (p, s) = py.detach(|| pool.install(|| po::run_in(dir, &cfg, &params, pull, true))).map_err(run_err)?;
             (p, Some(s))
         }

@@ -45,33 +45,6 @@ pub fn from_toml_value<'py>(py: Python<'py>, v: &toml::Value) -> PyResult<Bound<
     })
 }
 
-/// `key = value` for a dotted key, as nested tables.
-pub fn dotted_table(key: &str, value: toml::Value) -> toml::Table {
-    let mut parts = key.rsplit('.');
-    let last = parts.next().unwrap_or(key);
-    let mut t = toml::Table::new();
-    t.insert(last.to_string(), value);
-    for p in parts {
-        let mut outer = toml::Table::new();
-        outer.insert(p.to_string(), toml::Value::Table(t));
-        t = outer;
-    }
-    t
-}
-
-/// `over` laid over `base`, table by table.
-pub fn merged(mut base: toml::Table, over: &toml::Table) -> toml::Table {
-    for (k, v) in over {
-        match (base.get_mut(k), v) {
-            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => *b = merged(std::mem::take(b), o),
-            _ => {
-                base.insert(k.clone(), v.clone());
-            }
-        }
-    }
-    base
-}
-
 /// The value of the dotted `key` in `what` (serialised as TOML) as a Python value.
 pub fn get<'py, T: serde::Serialize>(py: Python<'py>, what: &T, key: &str) -> PyResult<Bound<'py, PyAny>> {
     let tree = toml::Value::try_from(what).map_err(|e| PyValueError::new_err(e.to_string()))?;

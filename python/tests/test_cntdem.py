@@ -200,7 +200,6 @@ def test_a_calibrated_tube_runs_as_the_command_line_runs_it(tmp_path):
 
 
 def test_progress_shows_without_tqdm(capsys):
-    pytest.importorskip("numpy")
     try:
         import tqdm  # noqa: F401
         pytest.skip("tqdm draws the bar instead")

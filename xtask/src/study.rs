@@ -14,6 +14,7 @@
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
+use bundle_test::config::{dotted_table, merged_table};
 use bundle_test::RunConfig;
 use cnt_calib::params::ModelParams;
 use serde::Deserialize;
@@ -122,28 +123,6 @@ struct Study {
     cases: Vec<(Case, Vec<String>)>,
 }
 
-/// `over` laid over `base`, table by table.
-fn merged(mut base: toml::Table, over: &toml::Table) -> toml::Table {
-    for (k, v) in over {
-        match (base.get_mut(k), v) {
-            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => *b = merged(b.clone(), o),
-            _ => {
-                base.insert(k.clone(), v.clone());
-            }
-        }
-    }
-    base
-}
-
-/// `key = value` (a dotted key) as a nested table.
-fn dotted(key: &str, value: &toml::Value) -> toml::Table {
-    let mut t = toml::Table::new();
-    let (head, rest) = key.split_once('.').map_or((key, None), |(h, r)| (h, Some(r)));
-    let v = rest.map_or_else(|| value.clone(), |r| toml::Value::Table(dotted(r, value)));
-    t.insert(head.to_string(), v);
-    t
-}
-
 /// A value as it appears in a case id: numbers as written, text as is.
 fn id_part(v: &toml::Value) -> String {
     match v {
@@ -163,7 +142,9 @@ fn expand(sw: SweepEntry, origin: &str) -> Result<Vec<CaseEntry>, String> {
         combos = combos
             .iter()
             .flat_map(|(id, cfg)| {
-                list.iter().map(move |v| (format!("{id}-{short}{}", id_part(v)), merged(cfg.clone(), &dotted(key, v))))
+                list.iter().map(move |v| {
+                    (format!("{id}-{short}{}", id_part(v)), merged_table(cfg.clone(), &dotted_table(key, v.clone())))
+                })
             })
             .collect();
     }
@@ -224,7 +205,7 @@ fn parse(text: &str, origin: &str, dir: &Path) -> Result<Study, String> {
             return Err(format!("{origin}: case id '{}' is used twice", c.id));
         }
         let what = format!("case {}", c.id);
-        let text = merged(base_table.clone(), &c.config.clone().unwrap_or_default()).to_string();
+        let text = merged_table(base_table.clone(), &c.config.clone().unwrap_or_default()).to_string();
         let mut cfg = RunConfig::from_toml_over(&preset, &text).map_err(|e| format!("{origin}: {what}: {e}"))?;
         let params = match &c.params {
             Some(p) => Some(read_params(p)?),

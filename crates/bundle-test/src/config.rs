@@ -899,6 +899,31 @@ pub const KEY_MEANINGS: &[(&str, &str)] = &[
     ("test.specimen", "what is tested"),
 ];
 
+/// `over` laid over `base`, table by table (for the keys a caller sets
+/// over a preset, kept as the text a `--config` file would hold).
+pub fn merged_table(mut base: toml::Table, over: &toml::Table) -> toml::Table {
+    for (k, v) in over {
+        match (base.get_mut(k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => *b = merged_table(std::mem::take(b), o),
+            _ => {
+                base.insert(k.clone(), v.clone());
+            }
+        }
+    }
+    base
+}
+
+/// `key = value` for a dotted key (`"crosslinks.gamma"`), as nested tables.
+pub fn dotted_table(key: &str, value: toml::Value) -> toml::Table {
+    let mut parts = key.rsplit('.');
+    let mut t = toml::Table::new();
+    t.insert(parts.next().unwrap_or(key).to_string(), value);
+    for p in parts {
+        t = toml::Table::from_iter([(p.to_string(), toml::Value::Table(t))]);
+    }
+    t
+}
+
 /// The meaning of `key` ([`KEY_MEANINGS`]; empty if it has none).
 pub fn key_meaning(key: &str) -> &'static str {
     KEY_MEANINGS.iter().find(|m| m.0 == key).map_or("", |m| m.1)

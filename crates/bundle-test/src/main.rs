@@ -62,6 +62,13 @@ struct RunArgs {
     /// Output folder [default: runs/tension-<preset>-g<G>-s<S>].
     #[arg(long, value_name = "DIR", value_parser = folder, help_heading = "Run")]
     out: Option<PathBuf>,
+    #[command(flatten)]
+    process: ProcessArgs,
+}
+
+/// How a run uses the machine and a folder that holds a run.
+#[derive(Args)]
+struct ProcessArgs {
     /// Worker threads, 1 to 4 per core [default: all cores].
     #[arg(long, value_name = "N", value_parser = threads, help_heading = "Run")]
     threads: Option<usize>,
@@ -115,15 +122,8 @@ struct PulloutArgs {
     /// Output folder [default: runs/pullout-<law>].
     #[arg(long, value_name = "DIR", value_parser = folder, help_heading = "Run")]
     out: Option<PathBuf>,
-    /// Worker threads, 1 to 4 per core [default: all cores].
-    #[arg(long, value_name = "N", value_parser = threads, help_heading = "Run")]
-    threads: Option<usize>,
-    /// No progress on stderr (log.txt still gets it).
-    #[arg(long, help_heading = "Run")]
-    quiet: bool,
-    /// Start over in a folder that holds a pull-out.
-    #[arg(long, help_heading = "Run")]
-    force: bool,
+    #[command(flatten)]
+    process: ProcessArgs,
 }
 
 fn gamma(v: &str) -> Result<f64, String> {
@@ -206,7 +206,7 @@ fn tension(a: &TensionArgs, lead: bool) -> Result<(RunConfig, ModelParams, PathB
     if lead {
         bundle_test::folder::check_new_run(
             &out,
-            a.run.force,
+            a.run.process.force,
             ("--force", &format!("`bundle-test resume {}`", out.display())),
         )?;
     }
@@ -237,18 +237,13 @@ fn pullout(a: &PulloutArgs) -> Result<(), (String, u8)> {
     let distance = a.distance.unwrap_or(3.0 * params.segment.length_a);
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/pullout-{}", a.law)));
     let speed = cfg.protocol.grip_speed_a_per_fs;
-    if !a.force && out.join("summary.json").exists() {
-        return Err(input(format!("{} holds a finished pull-out; --force overwrites it", out.display())));
-    }
     let pull = bundle_test::pullout::Pull { law, segments: a.segments, speed_a_per_fs: speed, distance_a: distance };
     bundle_test::pullout::check(&cfg, &params, pull).map_err(|e| input(e.to_string()))?;
-    set_threads(a.threads);
-    // The folder before the pull, so that a bad --out costs nothing.
-    dem_core::io::create_dir_no_link(&out).map_err(|e| input(format!("--out {}: {e}", out.display())))?;
-    let _lock = dem_core::io::lock_folder(&out).map_err(|e| input(format!("--out {}: {e}", out.display())))?;
-    let _ = std::fs::remove_file(out.join("summary.json"));
-    let (_, s) =
-        bundle_test::pullout::run_in(&out, &cfg, &params, pull, a.quiet).map_err(|e| (e.to_string(), e.exit_code()))?;
+    set_threads(a.process.threads);
+    let _lock =
+        bundle_test::pullout::prepare_folder(&out, a.process.force, "--force").map_err(|e| input(e.to_string()))?;
+    let (_, s) = bundle_test::pullout::run_in(&out, &cfg, &params, pull, a.process.quiet)
+        .map_err(|e| (e.to_string(), e.exit_code()))?;
     println!(
         "bundle-test pullout ({} vdW, {}-segment tube, {distance:.2} Å at {speed} Å/fs): {}\n  results in {}",
         a.law,
@@ -343,7 +338,7 @@ fn main() -> ExitCode {
         Cmd::Tension(a) => tension(a, lead)
             .map_err(|e| (e, 2))
             .and_then(|(cfg, params, out)| {
-                set_threads(a.run.threads);
+                set_threads(a.run.process.threads);
                 let t = TensileTest::new(cfg, params).map_err(refused)?;
                 if lead {
                     t.with_output(&out).map_err(refused)
@@ -351,7 +346,7 @@ fn main() -> ExitCode {
                     Ok(t)
                 }
             })
-            .map(|t| (t, a.run.quiet)),
+            .map(|t| (t, a.run.process.quiet)),
         Cmd::Resume(a) => {
             set_threads(a.threads);
             TensileTest::resume_as(&a.dir, lead).map_err(refused).map(|t| (t, a.quiet))

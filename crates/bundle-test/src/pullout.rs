@@ -244,7 +244,29 @@ pub struct PulloutSummary {
     pub threads: usize,
 }
 
-/// Runs a pull-out into the folder `dir` (made and locked by the caller):
+/// Makes `dir` ready for a pull-out and locks it for the caller's run:
+/// refuses a folder holding a finished pull-out unless `force`
+/// (`force_hint` says how the caller's user forces it), then drops its
+/// summary, so that a killed run leaves no stale one.
+pub fn prepare_folder(
+    dir: &std::path::Path,
+    force: bool,
+    force_hint: &str,
+) -> Result<dem_core::io::FolderLock, RunError> {
+    if !force && dir.join("summary.json").exists() {
+        return Err(RunError::Input(format!(
+            "{} holds a finished pull-out; {force_hint} overwrites it",
+            dir.display()
+        )));
+    }
+    let io = |e: std::io::Error| RunError::Input(format!("--out {}: {e}", dir.display()));
+    dem_core::io::create_dir_no_link(dir).map_err(io)?;
+    let lock = dem_core::io::lock_folder(dir).map_err(io)?;
+    let _ = std::fs::remove_file(dir.join("summary.json"));
+    Ok(lock)
+}
+
+/// Runs a pull-out into the folder `dir` ([`prepare_folder`] by the caller):
 /// `config.toml` (what ran) and `params.toml` first, then `log.txt` with
 /// the provenance and every progress line (also on stderr unless `quiet`),
 /// and at the end `pullout.csv`, `pullout.svg` and `summary.json`.
@@ -281,7 +303,7 @@ pub fn run_in(
             failed.get_or_insert(e);
         }
     };
-    let p = pullout(&cfg, params, pull, &mut progress)?;
+    let p = pullout(base, params, pull, &mut progress)?;
     if let Some(e) = failed {
         return Err(e);
     }

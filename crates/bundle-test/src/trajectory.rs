@@ -18,12 +18,15 @@ use dem_core::Vec3;
 use crate::error::RunError;
 use crate::folder::{append, write};
 use crate::run::{nn, Observer, TensileTest};
+use crate::specimen::Chain;
 
 /// Writes the frames of a run into `vtk/` of its output folder.
 pub struct Trajectory {
     every_steps: u64,
     load_start: u64,
     dump: bool,
+    /// The specimen labels its elements by tube (tube frames are written).
+    tubes: bool,
     gsd: Option<Gsd>,
     last_written: Option<u64>,
     /// When the `.pvd` lists were last rewritten (None: not yet).
@@ -47,6 +50,7 @@ impl Trajectory {
             every_steps: p.steps().vtk_every,
             load_start: t.load_start_step(),
             dump: p.lammps_dump,
+            tubes: t.specimen.labels().iter().any(|l| l.0 == "tube"),
             gsd: None,
             last_written: None,
             lists_written: None,
@@ -81,23 +85,25 @@ impl Trajectory {
         if self.last_written != Some(step) {
             dem_core::io::create_subdir_no_link(&vtk)
                 .map_err(|source| RunError::Io { path: vtk.display().to_string(), source })?;
-            write(&vtk.join(format!("elements_{step:09}.vtp")), &elements_vtp(t))?;
-            write(&vtk.join(format!("chains_{step:09}.vtp")), &chains_vtp(t))?;
+            // What several files show, computed once for the frame.
+            let (e, chains) = (per_element(t), t.specimen.chains(&t.sim));
+            write(&vtk.join(format!("elements_{step:09}.vtp")), &elements_vtp(t, &e))?;
+            write(&vtk.join(format!("chains_{step:09}.vtp")), &chains_vtp(t, &chains))?;
             if let Some(tubes) = tubes_vtp(t) {
                 write(&vtk.join(format!("tubes_{step:09}.vtp")), &tubes)?;
             }
             if self.dump {
-                append(&dir.join("dump.lammpstrj"), &lammps_frame(t))?;
+                append(&dir.join("dump.lammpstrj"), &lammps_frame(t, &e))?;
             }
             if let Some(g) = self.gsd.as_mut() {
                 let path = dir.join("trajectory.gsd");
-                g.append(&gsd_frame(t)).map_err(|source| RunError::Io { path: path.display().to_string(), source })?;
+                g.append(&gsd_frame(t, &e, &chains))
+                    .map_err(|source| RunError::Io { path: path.display().to_string(), source })?;
             }
             self.last_written = Some(step);
         }
         if last || self.lists_written.is_none_or(|w| w.elapsed().as_secs_f64() >= LIST_EVERY_S) {
-            let tubes = t.specimen.labels().iter().any(|l| l.0 == "tube");
-            for kind in ["elements", "chains", "tubes"].into_iter().take(if tubes { 3 } else { 2 }) {
+            for kind in ["elements", "chains", "tubes"].into_iter().take(if self.tubes { 3 } else { 2 }) {
                 write(&vtk.join(format!("{kind}.pvd")), &collection(&vtk, kind, t)?)?;
             }
             self.lists_written = Some(Instant::now());
@@ -211,14 +217,13 @@ fn per_element(t: &TensileTest) -> PerElement {
 /// with slip, intact cross-links, interaction force, the specimen's labels
 /// (for the bundle: tube, row, index along the tube), the grip flag and
 /// the role (0 free, 1 grip, 2 row end).
-fn elements_vtp(t: &TensileTest) -> String {
+fn elements_vtp(t: &TensileTest, e: &PerElement) -> String {
     let el = &t.sim.elements;
-    let e = per_element(t);
     let (length, radius) = t.specimen.element_shape();
     let mut f = with_strain(dem_core::vtk::elements_frame(&t.sim, length, radius, time_ps(t)), t);
     f.point_vec3s("slip_A", e.slip.iter())
         .point_f64s("slip_magnitude_A", 1, e.slip.iter().map(|d| d.norm()))
-        .point_i32s("crosslinks", e.links.into_iter())
+        .point_i32s("crosslinks", e.links.iter().copied())
         .point_f64s("force_nN", 3, e.force.iter().flat_map(|v| [v.x, v.y, v.z]).map(nn));
     for (name, values) in t.specimen.labels() {
         f.point_i32s(name, values.into_iter());
@@ -233,16 +238,14 @@ fn elements_vtp(t: &TensileTest) -> String {
 /// lines between their elements, with `kind` (0 bond, 1 cross-link, 2
 /// broken cross-link) and two force arrays, each NaN on the other kinds:
 /// `bond_axial_force_nN` (tension > 0) and `link_shear_force_nN`.
-fn chains_vtp(t: &TensileTest) -> String {
-    let lines = t.specimen.chains(&t.sim);
+fn chains_vtp(t: &TensileTest, lines: &[Chain]) -> String {
     let cells = lines.iter().map(|c| (c.i as u32, c.j as u32)).collect();
     let mut f = PolyData::lines(&t.sim.elements.pos, cells);
     f.field_f64("TimeValue", time_ps(t)).field_i64("step", t.sim.step as i64);
     let mut f = with_strain(f, t);
-    let of_kind = |k: i32| move |c: &crate::specimen::Chain| if c.kind == k { nn(c.force_ev_per_a) } else { f64::NAN };
     f.cell_i32s("kind", lines.iter().map(|c| c.kind))
-        .cell_f64s("bond_axial_force_nN", lines.iter().map(of_kind(0)))
-        .cell_f64s("link_shear_force_nN", lines.iter().map(of_kind(1)));
+        .cell_f64s("bond_axial_force_nN", lines.iter().map(|c| force_nn_if(c, 0)))
+        .cell_f64s("link_shear_force_nN", lines.iter().map(|c| force_nn_if(c, 1)));
     f.to_vtp()
 }
 
@@ -283,16 +286,25 @@ fn tubes_vtp(t: &TensileTest) -> Option<String> {
     Some(f.to_vtp())
 }
 
+/// The force of chain `c` in nN if it is of `kind`, else NaN (one array
+/// per kind in the frames).
+fn force_nn_if(c: &Chain, kind: i32) -> f64 {
+    if c.kind == kind {
+        nn(c.force_ev_per_a)
+    } else {
+        f64::NAN
+    }
+}
+
 /// A frame of `trajectory.gsd`: the elements as cylinders along their axes
 /// with a type per role, the intact bonds and cross-links as bonds (types
 /// `tube_bond`, `crosslink`), and logged arrays: per particle the labels,
 /// slip (Å), cross-link count and interaction force (nN); per bond the
 /// axial force of a tube bond and the shear force of a link (nN, NaN on
 /// the other type); and the time (ps, from the start of loading) and strain (%).
-fn gsd_frame(t: &TensileTest) -> dem_core::gsd::Frame {
-    let e = per_element(t);
+fn gsd_frame(t: &TensileTest, e: &PerElement, chains: &[Chain]) -> dem_core::gsd::Frame {
     let (length_a, radius_a) = t.specimen.element_shape();
-    let chains: Vec<_> = t.specimen.chains(&t.sim).into_iter().filter(|c| c.kind < 2).collect();
+    let chains: Vec<&Chain> = chains.iter().filter(|c| c.kind < 2).collect();
     let top = Topology {
         types: ROLES.iter().map(|r| r.to_string()).collect(),
         typeid: e.role.clone(),
@@ -306,12 +318,11 @@ fn gsd_frame(t: &TensileTest) -> dem_core::gsd::Frame {
     for (name, values) in t.specimen.labels() {
         f.i32s(&format!("log/particles/{name}"), 1, values);
     }
-    let force_of = |k: i32| move |c: &crate::specimen::Chain| if c.kind == k { nn(c.force_ev_per_a) } else { f64::NAN };
     f.f64s("log/particles/slip_A", 3, e.slip.iter().flat_map(|d| [d.x, d.y, d.z]))
-        .i32s("log/particles/crosslinks", 1, e.links)
+        .i32s("log/particles/crosslinks", 1, e.links.iter().copied())
         .f64s("log/particles/force_nN", 3, e.force.iter().flat_map(|v| [v.x, v.y, v.z]).map(nn))
-        .f64s("log/bonds/axial_force_nN", 1, chains.iter().map(force_of(0)))
-        .f64s("log/bonds/shear_force_nN", 1, chains.iter().map(force_of(1)))
+        .f64s("log/bonds/axial_force_nN", 1, chains.iter().map(|c| force_nn_if(c, 0)))
+        .f64s("log/bonds/shear_force_nN", 1, chains.iter().map(|c| force_nn_if(c, 1)))
         .f64s("log/time_ps", 1, [time_ps(t)])
         .f64s("log/strain_percent", 1, [strain_percent(t)]);
     f
@@ -330,9 +341,8 @@ fn z_to_x() -> dem_core::Quat {
 /// as LAMMPS gives ellipsoids; OVITO draws ellipsoids of the element's
 /// size from them, and `trajectory.gsd` has the cylinders),
 /// velocity (Å/fs), interaction force (nN), slip (Å), cross-links.
-fn lammps_frame(t: &TensileTest) -> String {
+fn lammps_frame(t: &TensileTest, e: &PerElement) -> String {
     let el = &t.sim.elements;
-    let e = per_element(t);
     let (length, radius) = t.specimen.element_shape();
     let diameter = 2.0 * radius;
     let labels = t.specimen.labels();

@@ -126,11 +126,6 @@ impl Frame {
         self.chunks.push(Chunk { name: name.to_string(), kind, n, m, bytes });
         self
     }
-
-    /// The chunk named `name`, if added.
-    pub fn chunk(&self, name: &str) -> Option<&Chunk> {
-        self.chunks.iter().find(|c| c.name == name)
-    }
 }
 
 /// One index entry: where a chunk of a frame is.
@@ -227,11 +222,6 @@ impl Gsd {
             return Err(corrupt("index entry"));
         }
         Ok(Self { file, names, index, index_location, index_entries, namelist_location })
-    }
-
-    /// The chunk names the file holds.
-    pub fn names(&self) -> &[String] {
-        &self.names
     }
 
     /// Frames in the file.
