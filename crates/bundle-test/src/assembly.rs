@@ -7,6 +7,7 @@ use dem_contacts::{
     ParallelBondState, VdwDashpotLaw, VdwLaw, ViscousParams,
 };
 use dem_contacts::{CrosslinkLaw, EndContactLaw, EvmBondLaw, ModeSlots, ParallelBondLaw};
+use dem_core::sim::View;
 use dem_core::{BodyState, BondLaw, BondList, BondSet, BondSetId, Elements, Simulation, StepParams, Vec3};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
@@ -633,9 +634,10 @@ impl Specimen for BundleSpecimen {
     }
 
     /// Mean over rows of (x_last − x_first) + T.
-    fn gauge_length_a(&self, pos: &[Vec3]) -> f64 {
+    fn gauge_length_a(&self, view: &View) -> f64 {
         let l = &self.layout;
-        let span: f64 = (0..l.rows).map(|r| pos[l.id(r, l.per_row - 1)].x - pos[l.id(r, 0)].x).sum();
+        let x = |g: usize| view.elements.pos[view.index(g)].x;
+        let span: f64 = (0..l.rows).map(|r| x(l.id(r, l.per_row - 1)) - x(l.id(r, 0))).sum();
         span / l.rows as f64 + l.segment_length_a
     }
 
@@ -672,13 +674,14 @@ impl Specimen for BundleSpecimen {
     /// Every intra-tube bond (axial force; 0 for EVM bonds), intact link
     /// (shear force) and broken link (0).
     fn chains(&self, sim: &Simulation) -> Vec<Chain> {
-        let el = &sim.elements;
+        let view = sim.view();
+        let el = view.elements;
         let chain = |i: usize, j: usize, force_ev_per_a: f64, kind: i32| Chain { i, j, force_ev_per_a, kind };
         let mut out: Vec<Chain> = bond_axial_forces(sim, self.sets.bonds)
             .into_iter()
             .map(|(i, j, f)| chain(i, j, f.unwrap_or(0.0), 0))
             .collect();
-        let links = sim.bonds(self.sets.links);
+        let links = view.bonds(self.sets.links);
         for (&(i, j), st) in links.pairs().iter().zip(links.states()) {
             let o = dem_contacts::crosslink(&links.law.params, st, &el.state(i as usize), &el.state(j as usize));
             out.push(chain(i as usize, j as usize, o.shear_force, 1));
@@ -706,11 +709,12 @@ impl Specimen for BundleSpecimen {
 /// Intra-tube bonds with their axial force (eV/Å, tension > 0: the pull on i
 /// along i's axis); `None` for bond models without that evaluation here (EVM).
 pub fn bond_axial_forces(sim: &Simulation, bonds: TubeBonds) -> Vec<(usize, usize, Option<f64>)> {
-    let el = &sim.elements;
+    let view = sim.view();
+    let el = view.elements;
     let mut out = Vec::new();
     match bonds {
         TubeBonds::Parallel { normal, weakened } => {
-            for list in [sim.bonds(normal), sim.bonds(weakened)] {
+            for list in [view.bonds(normal), view.bonds(weakened)] {
                 for (&(i, j), st) in list.pairs().iter().zip(list.states()) {
                     let (i, j) = (i as usize, j as usize);
                     let o = dem_contacts::parallel_bond(&list.law.params, st, &el.state(i), &el.state(j));
@@ -719,7 +723,7 @@ pub fn bond_axial_forces(sim: &Simulation, bonds: TubeBonds) -> Vec<(usize, usiz
             }
         }
         TubeBonds::Evm { normal, weakened } => {
-            for list in [sim.bond_set(normal), sim.bond_set(weakened)] {
+            for list in [view.bond_set(normal), view.bond_set(weakened)] {
                 out.extend(list.pairs().iter().map(|&(i, j)| (i as usize, j as usize, None)));
             }
         }

@@ -218,8 +218,9 @@ impl TensileTest {
     /// eV/Å, computed exactly as the law computes it in the step.
     pub(crate) fn intact_link_peak(&self) -> f64 {
         let Some(b) = self.bundle() else { return 0.0 };
-        let list = self.sim.bonds(b.sets.links);
-        let el = &self.sim.elements;
+        let view = self.sim.view();
+        let list = view.bonds(b.sets.links);
+        let el = view.elements;
         list.pairs()
             .iter()
             .zip(list.states())

@@ -40,10 +40,12 @@ pub trait Loading: Send + Sync {
 
 /// Mean x of a set of elements, Å.
 pub fn mean_x(sim: &Simulation, ids: &[usize]) -> f64 {
-    ids.iter().map(|&i| sim.elements.pos[i].x).sum::<f64>() / ids.len() as f64
+    let v = sim.view();
+    ids.iter().map(|&g| v.elements.pos[v.index(g)].x).sum::<f64>() / ids.len() as f64
 }
 
 /// Sum of the constraint (reaction) forces along x on a set of elements, eV/Å.
 pub fn reaction_x(sim: &Simulation, ids: &[usize]) -> f64 {
-    ids.iter().map(|&g| sim.elements.reaction_force[g].x).sum()
+    let v = sim.view();
+    ids.iter().map(|&g| v.elements.reaction_force[v.index(g)].x).sum()
 }

@@ -332,6 +332,16 @@ fn main() -> ExitCode {
     let comm: Option<Box<dyn Comm>> = None;
     let lead = comm.as_ref().is_none_or(|c| c.rank() == 0);
     let ranks = comm.as_ref().map_or(1, |c| c.size());
+    // A panic on one rank ends them all, as a failure does (the others
+    // would wait for it in their next collective for ever).
+    #[cfg(feature = "mpi")]
+    if ranks > 1 {
+        let report = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            report(info);
+            dem_core::mpi_comm::abort(101);
+        }));
+    }
     // Every rank sets up; a refusal any rank meets (rank 0 alone checks and
     // locks the output folder) then ends them all, printed once.
     let setup = match &cli.cmd {

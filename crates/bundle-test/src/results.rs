@@ -217,7 +217,7 @@ pub fn write_results(t: &TensileTest, dir: &Path, summary: &Summary) -> Result<(
         write_in(dir, name, &curve_csv(t, f))?;
     }
     if let Some(slip) = t.slip() {
-        let el = &t.sim.elements;
+        let el = t.sim.view().elements;
         let labels = t.specimen.labels();
         let names: String = labels.iter().map(|(name, _)| format!("{name},")).collect();
         let mut sl = format!("element,{names}x_A,slip_x_A,slip_y_A,slip_z_A,slip_A\n");
@@ -298,7 +298,7 @@ pub fn energy_plot(t: &TensileTest) -> String {
 pub fn slip_map(t: &TensileTest) -> String {
     let (Some(slip), Some(b)) = (t.slip(), t.bundle()) else { return String::new() };
     let l = &b.layout;
-    let el = &t.sim.elements;
+    let el = t.sim.view().elements;
     let max = slip.iter().map(|d| d.norm()).fold(1e-12, f64::max);
     let (w, rh, ml, mt) = (900.0, 10.0, 60.0, 40.0);
     let xmax = l.nominal_length_a;
@@ -386,8 +386,8 @@ fn colour_bar(s: &mut String, x: f64, y: f64, max_a: f64) {
 /// the bundle.
 pub fn chains_by_row(t: &TensileTest) -> String {
     let Some(b) = t.bundle() else { return String::new() };
-    let sim = &t.sim;
-    let el = &sim.elements;
+    let view = t.sim.view();
+    let el = view.elements;
     let l = &b.layout;
     let (w, rh, ml, mt) = (1000.0, 14.0, 60.0, 44.0);
     let h = mt + rh * l.rows as f64 + 52.0;
@@ -397,7 +397,7 @@ pub fn chains_by_row(t: &TensileTest) -> String {
     let sx = |x: f64| ml + (x - lo) / (xmax - lo) * (w - ml - 20.0);
     let row_y = |i: usize| mt + rh * (l.row_of(i) as f64 + 0.5);
     let forces: Vec<(usize, usize, f64)> =
-        bond_axial_forces(sim, b.sets.bonds).into_iter().filter_map(|(i, j, f)| f.map(|f| (i, j, f))).collect();
+        bond_axial_forces(&t.sim, b.sets.bonds).into_iter().filter_map(|(i, j, f)| f.map(|f| (i, j, f))).collect();
     let fmax = forces.iter().map(|f| f.2.abs()).fold(1e-12, f64::max);
     let mut s = String::new();
     s.push_str(&crate::svg::svg_open(w, h));
@@ -432,7 +432,7 @@ pub fn chains_by_row(t: &TensileTest) -> String {
             0.4 + 0.5 * (rh - 2.0) * f.abs() / fmax
         );
     }
-    let links = sim.bond_set(b.sets.links);
+    let links = view.bond_set(b.sets.links);
     let ends = links
         .pairs()
         .iter()

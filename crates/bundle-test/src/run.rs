@@ -131,9 +131,13 @@ impl TensileTest {
         self.state.load = Some(LoadStart {
             step: sim.step,
             grips_a: self.loading.grip_coordinates_a(sim, sp.grips()),
-            length_a: sp.gauge_length_a(&sim.elements.pos),
+            length_a: sp.gauge_length_a(&sim.view()),
             energies: self.energies(),
-            slip: SlipReference::new(&sim.elements.pos, sp.slip_range_a()),
+            // Slip is an output: only the rank that writes keeps its reference.
+            slip: match sim.view() {
+                v if v.is_whole() => SlipReference::new(&v.elements.pos, sp.slip_range_a()),
+                _ => SlipReference::default(),
+            },
         });
     }
 
@@ -144,10 +148,7 @@ impl TensileTest {
 
     /// Intact and broken links of the specimen (0 and 0 without links).
     pub(crate) fn link_counts(&self) -> (usize, usize) {
-        self.specimen.links().map_or((0, 0), |k| {
-            let set = self.sim.bond_set(k);
-            (set.pairs().len(), set.broken().len())
-        })
+        self.specimen.links().map_or((0, 0), |k| (self.sim.intact_bonds(k), self.sim.bond_set(k).broken().len()))
     }
 
     /// The current sample.
@@ -182,10 +183,19 @@ impl TensileTest {
     /// Shares the run between the ranks of `comm` ([`dem_core::domain`]):
     /// slabs along the bundle axis with equal numbers of element blocks.
     /// Every rank must build the same test and call this; each then
-    /// steps its own part, and all hold the same samples and summary.
+    /// stores and steps its own part, and all hold the same samples and
+    /// summary. Rank 0 writes the outputs: it alone receives the whole run
+    /// for a frame, checkpoint or stage change, and keeps the slip reference.
     pub fn decompose(&mut self, comm: Box<dyn dem_core::domain::Comm>) {
         let slabs = dem_core::domain::Slabs::balanced(&self.sim.elements.pos, 0, comm.size());
         self.sim.decompose(comm, Box::new(slabs));
+        if self.sim.rank().0 != 0 {
+            if let Some(load) = self.state.load.as_mut() {
+                load.slip = SlipReference::default();
+            }
+        }
+        // The frame of the present state, written before the first step.
+        self.gather_whole();
     }
 
     /// Estimated total steps of the whole test.
@@ -248,7 +258,7 @@ impl TensileTest {
         self.sim.step().map_err(|e| RunError::Diverged(e.to_string()))?;
         self.state.stage_step += 1;
         match self.reads_now() {
-            Reads::All => self.sim.sync_view(),
+            Reads::All => self.gather_whole(),
             Reads::Probes => self.sim.sync_elements(&self.specimen.probes()),
             Reads::Nothing => {}
         }
@@ -257,7 +267,7 @@ impl TensileTest {
             let e = self.energies();
             self.state.relax_samples.push(RelaxSample {
                 step: self.sim.step,
-                length_a: self.specimen.gauge_length_a(&self.sim.elements.pos),
+                length_a: self.specimen.gauge_length_a(&self.sim.view()),
                 tube_strain_ev: e[0],
                 vdw_ev: e[2],
                 potential_ev: self.sim.ledger.potential_total(),
@@ -268,6 +278,13 @@ impl TensileTest {
             self.take_sample()?;
         }
         Ok(self.state.stage != Stage::Done)
+    }
+
+    /// Makes the whole run current on rank 0, which writes the outputs, and
+    /// the probes on every rank (a collective call when decomposed; a
+    /// no-op on one process).
+    fn gather_whole(&mut self) {
+        self.sim.sync_view_at(0, &self.specimen.probes());
     }
 
     /// What reads the elements' states after this step: a trajectory
@@ -305,15 +322,15 @@ impl TensileTest {
     /// loading); true if one was made.
     fn next_stage_if_due(&mut self) -> bool {
         let Some(t) = self.due_transition() else { return false };
+        // A transition reads the whole run (a no-op when it is here already).
+        self.gather_whole();
         match t {
             Transition::StartRelax => {
                 self.sim.refresh();
+                self.gather_whole();
                 let e = self.energies();
-                self.state.relax_start = Some((
-                    self.specimen.gauge_length_a(&self.sim.elements.pos),
-                    e[0],
-                    self.sim.ledger.potential_total(),
-                ));
+                self.state.relax_start =
+                    Some((self.specimen.gauge_length_a(&self.sim.view()), e[0], self.sim.ledger.potential_total()));
             }
             Transition::EndRelax => {
                 self.state.relax = Some(self.relax_report());
@@ -339,8 +356,8 @@ impl TensileTest {
     fn relax_report(&self) -> RelaxReport {
         let (l0, s0, u0) = self.state.relax_start.expect("relax start recorded");
         let e = self.energies();
-        let m = self.sim.elements.total_mass();
-        let l1 = self.specimen.gauge_length_a(&self.sim.elements.pos);
+        let m = self.sim.total_mass();
+        let l1 = self.specimen.gauge_length_a(&self.sim.view());
         RelaxReport {
             length_before_a: l0,
             length_after_a: l1,
@@ -355,7 +372,7 @@ impl TensileTest {
     fn take_sample(&mut self) -> Result<(), RunError> {
         let s = self.sample();
         let ledger = &self.sim.ledger;
-        let ke_per_element = ledger.kinetic() / self.sim.elements.len() as f64;
+        let ke_per_element = ledger.kinetic() / self.sim.global_len() as f64;
         let balance = ledger.relative_balance_error();
         // A brittle failure can turn eV per element of stored strain
         // energy into motion; only a ledger that stops balancing, or a
@@ -447,7 +464,7 @@ impl TensileTest {
             let more = self.advance()?;
             self.state.wall_seconds = wall0 + t0.elapsed().as_secs_f64();
             if !more {
-                self.sim.sync_view();
+                self.gather_whole();
             }
             for o in observers.iter_mut() {
                 o.after_step(self, !more)?;
@@ -483,7 +500,7 @@ impl TensileTest {
 
     /// Writes a checkpoint at this step and the error that says how to resume.
     fn stop_for(&mut self, signal: i32) -> RunError {
-        self.sim.sync_view();
+        self.gather_whole();
         let dir = self.out_dir.as_ref().map_or(String::new(), |d| d.display().to_string());
         match self.checkpoint() {
             Ok(()) => RunError::Interrupted { signal, step: self.sim.step, dir },
@@ -523,7 +540,7 @@ impl TensileTest {
             crosslinks: self.specimen.counts().crosslinks,
             crosslinks_broken: self.link_counts().1,
             energy_balance_max_rel_error: balance,
-            temperature_rise_K: temperature_rise_k(dissipated, self.sim.elements.total_mass()),
+            temperature_rise_K: temperature_rise_k(dissipated, self.sim.total_mass()),
             steps,
             wall_seconds: self.state.wall_seconds,
             ms_per_step: 1e3 * self.state.wall_seconds / steps.max(1) as f64,
@@ -533,7 +550,7 @@ impl TensileTest {
             gamma: self.cfg.crosslinks.gamma,
             seed: self.cfg.crosslinks.seed,
             chirality: Some([self.params.chirality.n, self.params.chirality.m]),
-            elements: self.sim.elements.len(),
+            elements: self.sim.global_len(),
             tubes: self.specimen.counts().tubes,
             n_face_to_face: self.specimen.counts().link_sites,
             stress_area_A2: self.specimen.section_area_a2(),
@@ -551,7 +568,7 @@ impl TensileTest {
 
     /// Slip vectors of every element against the start of loading, Å.
     pub fn slip(&self) -> Option<Vec<dem_core::Vec3>> {
-        self.state.load.as_ref().map(|l| l.slip.slip(&self.sim.elements.pos))
+        self.state.load.as_ref().map(|l| l.slip.slip(&self.sim.view().elements.pos))
     }
 
     /// The step loading starts at (after relaxation and equilibration):

@@ -7,7 +7,8 @@
 
 use std::any::Any;
 
-use dem_core::{Simulation, Vec3};
+use dem_core::sim::View;
+use dem_core::Simulation;
 
 /// A line of the force-chain frames: elements `i` and `j`, the force it
 /// carries (eV/Å; tension > 0) and its kind (0 bond, 1 link, 2 broken link).
@@ -40,8 +41,8 @@ pub trait Specimen: Send + Sync {
     fn grips(&self) -> [&[usize]; 2];
     /// The elements a sample reads (the grips and the gauge ends), ascending.
     fn probes(&self) -> Vec<usize>;
-    /// Gauge length of the present positions `pos`, Å.
-    fn gauge_length_a(&self, pos: &[Vec3]) -> f64;
+    /// Gauge length of the present state, from a view holding the probes, Å.
+    fn gauge_length_a(&self, view: &View) -> f64;
     /// Gauge length as built, before any relaxation, Å (step estimates).
     fn nominal_length_a(&self) -> f64;
     /// Area the stress is taken over, Å².

@@ -13,10 +13,11 @@ pub struct Tension;
 
 impl Loading for Tension {
     fn drive(&self, sim: &mut Simulation, grips: [&[usize]; 2], speed_a_per_fs: f64) {
-        let dof = &mut sim.elements.trans_dof;
         for (side, ids) in [(-1.0, grips[0]), (1.0, grips[1])] {
-            for &g in ids {
-                dof[g][0] = Dof::Driven(side * speed_a_per_fs);
+            // A decomposed run sets the grips it stores.
+            let stored: Vec<usize> = ids.iter().filter_map(|&g| sim.local_index(g)).collect();
+            for l in stored {
+                sim.elements.trans_dof[l][0] = Dof::Driven(side * speed_a_per_fs);
             }
         }
     }

@@ -178,7 +178,7 @@ const ROLES: [&str; 3] = ["free", "grip", "row_end"];
 
 /// Role of each element: 1 grip, 2 a gauge end of a row (not a grip), else 0.
 fn roles(t: &TensileTest) -> Vec<u32> {
-    let el = &t.sim.elements;
+    let el = t.sim.view().elements;
     let grip = el.tag_id("grip");
     let mut role: Vec<u32> = el.tag.iter().map(|&g| u32::from(Some(g) == grip)).collect();
     for e in t.specimen.probes() {
@@ -200,10 +200,10 @@ struct PerElement {
 }
 
 fn per_element(t: &TensileTest) -> PerElement {
-    let el = &t.sim.elements;
+    let el = t.sim.view().elements;
     let n = el.len();
     let mut links = vec![0i32; n];
-    for &(i, j) in t.specimen.links().map_or(&[][..], |k| t.sim.bond_set(k).pairs()) {
+    for &(i, j) in t.specimen.links().map_or(&[][..], |k| t.sim.view().bond_set(k).pairs()) {
         links[i as usize] += 1;
         links[j as usize] += 1;
     }
@@ -218,7 +218,7 @@ fn per_element(t: &TensileTest) -> PerElement {
 /// (for the bundle: tube, row, index along the tube), the grip flag and
 /// the role (0 free, 1 grip, 2 row end).
 fn elements_vtp(t: &TensileTest, e: &PerElement) -> String {
-    let el = &t.sim.elements;
+    let el = t.sim.view().elements;
     let (length, radius) = t.specimen.element_shape();
     let mut f = with_strain(dem_core::vtk::elements_frame(&t.sim, length, radius, time_ps(t)), t);
     f.point_vec3s("slip_A", e.slip.iter())
@@ -240,7 +240,7 @@ fn elements_vtp(t: &TensileTest, e: &PerElement) -> String {
 /// `bond_axial_force_nN` (tension > 0) and `link_shear_force_nN`.
 fn chains_vtp(t: &TensileTest, lines: &[Chain]) -> String {
     let cells = lines.iter().map(|c| (c.i as u32, c.j as u32)).collect();
-    let mut f = PolyData::lines(&t.sim.elements.pos, cells);
+    let mut f = PolyData::lines(&t.sim.view().elements.pos, cells);
     f.field_f64("TimeValue", time_ps(t)).field_i64("step", t.sim.step as i64);
     let mut f = with_strain(f, t);
     f.cell_i32s("kind", lines.iter().map(|c| c.kind))
@@ -258,7 +258,7 @@ fn tubes_vtp(t: &TensileTest) -> Option<String> {
     let labels = t.specimen.labels();
     let label = |name: &str| labels.iter().find(|l| l.0 == name).map(|l| &l.1);
     let (tube, index) = (label("tube")?, label("index")?);
-    let el = &t.sim.elements;
+    let el = t.sim.view().elements;
     let mut order: Vec<usize> = (0..el.len()).collect();
     order.sort_by_key(|&i| (tube[i], index[i]));
     let (length, radius) = t.specimen.element_shape();
@@ -342,7 +342,7 @@ fn z_to_x() -> dem_core::Quat {
 /// size from them, and `trajectory.gsd` has the cylinders),
 /// velocity (Å/fs), interaction force (nN), slip (Å), cross-links.
 fn lammps_frame(t: &TensileTest, e: &PerElement) -> String {
-    let el = &t.sim.elements;
+    let el = t.sim.view().elements;
     let (length, radius) = t.specimen.element_shape();
     let diameter = 2.0 * radius;
     let labels = t.specimen.labels();

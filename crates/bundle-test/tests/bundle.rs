@@ -535,7 +535,7 @@ fn compression_loads_the_rows_as_columns() {
     assert!((e / column - 1.0).abs() < 0.02, "E {e} against {column} GPa");
     let load = t.state.samples.iter().filter(|x| x.strain_percent > 0.5);
     assert!(load.clone().count() > 10 && load.clone().all(|x| x.stress_gpa > 0.0 && x.end_contact_ev > 0.0));
-    let l = t.specimen.gauge_length_a(&t.sim.elements.pos);
+    let l = t.specimen.gauge_length_a(&t.sim.view());
     assert!(l < b.nominal_length_a * 0.99, "the bundle shortened: {l} Å");
     assert!(s.energy_balance_max_rel_error < 0.01);
 }

@@ -29,7 +29,8 @@ fn pulled_bundle() -> Simulation {
 /// Bits of everything that evolves, after `steps`, in 4 stages.
 fn fingerprint(sim: &mut Simulation) -> Vec<u64> {
     sim.sync_view();
-    let el = &sim.elements;
+    let view = sim.view();
+    let el = view.elements;
     let mut v: Vec<u64> = Vec::new();
     for e in 0..el.len() {
         let q = el.orient[e].quaternion();
@@ -52,7 +53,8 @@ fn fingerprint(sim: &mut Simulation) -> Vec<u64> {
         v.push(x.to_bits());
     }
     for k in 0..sim.bond_set_count() {
-        v.push(sim.bond_set(k).pairs().len() as u64);
+        v.push(view.bond_set(k).pairs().len() as u64);
+        v.push(sim.intact_bonds(k) as u64);
     }
     v
 }
@@ -84,13 +86,27 @@ fn slabs_on_two_and_three_ranks_give_the_undivided_bits() {
         let results = on_ranks(ranks, &|_| {}, &|sim| {
             let before = sim.owned_blocks();
             let stages = run_stages(sim);
-            (stages, sim.neighbours().builds as usize, sim.owned_blocks() != before)
+            let stored = (0..sim.bond_set_count()).map(|k| sim.bond_set(k).pairs().len()).sum::<usize>();
+            let whole = (0..sim.bond_set_count()).map(|k| sim.intact_bonds(k)).sum::<usize>();
+            let storage = (sim.elements.len(), sim.global_len(), stored, whole);
+            (stages, sim.neighbours().builds as usize, sim.owned_blocks() != before, storage)
         });
         if ranks > 1 {
             assert!(results.iter().any(|r| r.2), "{ranks} ranks: no block changed rank");
         }
-        for (r, (stages, builds, _)) in results.iter().enumerate() {
+        // A rank stores its own blocks, its ghosts' blocks and the bonds
+        // touching its elements only: on 3 ranks the outer ones hold less
+        // than the whole (this bundle is 4 ghost widths long).
+        if ranks == 3 {
+            let part = |r: &(_, _, _, (usize, usize, usize, usize))| r.3 .0 < r.3 .1 && r.3 .2 < r.3 .3;
+            let storage: Vec<_> = results.iter().map(|r| r.3).collect();
+            assert!(results.iter().filter(|r| part(r)).count() >= 2, "3 ranks store {storage:?}");
+        }
+        for (r, (stages, builds, _, (stored, n, bonds, all_bonds))) in results.iter().enumerate() {
             assert!(*builds > 1, "rank {r}: the list was never rebuilt");
+            if ranks == 1 {
+                assert!(stored == n && bonds == all_bonds);
+            }
             for (k, (a, b)) in stages.iter().zip(&reference).enumerate() {
                 assert!(a == b, "{ranks} ranks, rank {r}: stage {k} differs from the undivided run");
             }

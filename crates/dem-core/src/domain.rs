@@ -22,7 +22,7 @@
 use std::sync::{Arc, Barrier, Mutex};
 
 use crate::exact::ExactSum;
-use crate::{BondSet, Elements, Quat, Vec3, BLOCK_ELEMENTS};
+use crate::{Dof, Elements, Quat, Vec3, BLOCK_ELEMENTS};
 
 /// Collective byte exchange between the ranks of one run.
 pub trait Comm: Send + Sync {
@@ -151,26 +151,38 @@ impl Comm for SingleComm {
     }
 }
 
-/// This rank's part of a decomposed simulation.
+/// This rank's part of a decomposed simulation. The rank stores whole
+/// blocks: its own and those holding its ghosts, in ascending order of
+/// their global ids, so a local index maps to a global id by the block and
+/// the order of the undivided run is kept.
 pub(crate) struct Domain {
     pub(crate) comm: Box<dyn Comm>,
     pub(crate) decomp: Box<dyn Decomposition>,
-    /// Owner rank of every block.
+    /// Elements of the whole run.
+    pub(crate) n_global: usize,
+    /// Owner rank of every block of the whole run (4 bytes per 64 elements).
     pub(crate) block_owner: Vec<u32>,
-    /// Per element: in a block of this rank.
+    /// Global ids of the blocks stored here, ascending.
+    pub(crate) held: Vec<u32>,
+    /// Per local element: in a block of this rank.
     pub(crate) owned: Vec<bool>,
-    /// Per element: owned or a ghost here.
+    /// Per local element: owned or a ghost here.
     pub(crate) active: Vec<bool>,
-    /// This rank's elements, as ascending runs of consecutive ids.
+    /// This rank's elements, as ascending runs of consecutive local ids.
     pub(crate) owned_runs: Vec<std::ops::Range<usize>>,
-    /// The elements owned or held as ghosts here, ascending.
+    /// The local elements owned or held as ghosts here, ascending.
     pub(crate) active_ids: Vec<u32>,
-    /// Per rank: our elements it holds as ghosts, in the order sent.
+    /// Per rank: local ids of our elements it holds as ghosts, in the order sent.
     pub(crate) send: Vec<Vec<u32>>,
-    /// Per rank: its elements we hold as ghosts, in the order received.
+    /// Per rank: local ids of its elements we hold as ghosts, in the order received.
     pub(crate) recv: Vec<Vec<u32>>,
-    /// Step at which every element was last made current here.
-    pub(crate) synced_step: Option<u64>,
+    /// Per bond list: the global index of each bond stored here (those
+    /// touching this rank's elements), ascending.
+    pub(crate) bond_ids: Vec<Vec<u32>>,
+    /// Per bond list: intact bonds of the whole run.
+    pub(crate) bond_totals: Vec<usize>,
+    /// Mass of the whole run, eV·fs²/Å².
+    pub(crate) total_mass: f64,
 }
 
 impl Domain {
@@ -178,31 +190,95 @@ impl Domain {
         self.comm.rank()
     }
 
-    /// Whether block `b` is this rank's.
-    pub(crate) fn owns_block(&self, b: usize) -> bool {
-        self.block_owner[b] as usize == self.rank()
+    /// Elements of global block `b`.
+    pub(crate) fn block_len(&self, b: usize) -> usize {
+        BLOCK_ELEMENTS.min(self.n_global - b * BLOCK_ELEMENTS)
     }
 
-    /// Sets the per-element ownership of `n` elements from `block_owner`
-    /// (ghosts are set up afterwards).
-    pub(crate) fn set_owned(&mut self, n: usize) {
+    /// Global id of local element `l`.
+    pub(crate) fn global(&self, l: usize) -> usize {
+        self.held[l / BLOCK_ELEMENTS] as usize * BLOCK_ELEMENTS + l % BLOCK_ELEMENTS
+    }
+
+    /// Local index of global element `g`, if its block is stored here.
+    pub(crate) fn local(&self, g: usize) -> Option<usize> {
+        let b = (g / BLOCK_ELEMENTS) as u32;
+        self.held.binary_search(&b).ok().map(|k| k * BLOCK_ELEMENTS + g % BLOCK_ELEMENTS)
+    }
+
+    /// Owner rank of global element `g`.
+    pub(crate) fn owner_of(&self, g: usize) -> usize {
+        self.block_owner[g / BLOCK_ELEMENTS] as usize
+    }
+
+    /// The local storage's length for the blocks `held`.
+    pub(crate) fn stored_len(&self, held: &[u32]) -> usize {
+        held.iter().map(|&b| self.block_len(b as usize)).sum()
+    }
+
+    /// For each local element of the blocks `new_held`, its index in the
+    /// present storage (None where its block is not stored now).
+    pub(crate) fn carried(&self, new_held: &[u32]) -> Vec<Option<u32>> {
+        let mut from = Vec::with_capacity(self.stored_len(new_held));
+        for &b in new_held {
+            let base = self.held.binary_search(&b).ok().map(|k| k * BLOCK_ELEMENTS);
+            from.extend((0..self.block_len(b as usize)).map(|m| base.map(|x| (x + m) as u32)));
+        }
+        from
+    }
+
+    /// Sets the ownership flags and runs of the stored blocks from
+    /// `block_owner` (ghosts are set up afterwards).
+    pub(crate) fn set_owned(&mut self) {
         let me = self.rank() as u32;
-        self.owned = (0..n).map(|e| self.block_owner[e / BLOCK_ELEMENTS] == me).collect();
+        self.owned.clear();
         self.owned_runs.clear();
-        for (b, _) in self.block_owner.iter().enumerate().filter(|(_, &o)| o == me) {
-            let run = b * BLOCK_ELEMENTS..((b + 1) * BLOCK_ELEMENTS).min(n);
-            match self.owned_runs.last_mut() {
-                Some(last) if last.end == run.start => last.end = run.end,
-                _ => self.owned_runs.push(run),
+        let mut at = 0;
+        for &b in &self.held {
+            let len = self.block_len(b as usize);
+            let mine = self.block_owner[b as usize] == me;
+            self.owned.extend(std::iter::repeat_n(mine, len));
+            if mine {
+                match self.owned_runs.last_mut() {
+                    Some(last) if last.end == at => last.end = at + len,
+                    _ => self.owned_runs.push(at..at + len),
+                }
             }
+            at += len;
         }
     }
 
-    /// Lists the elements owned or received as ghosts, ascending.
+    /// Lists the elements owned or received as ghosts, ascending, and flags them.
     pub(crate) fn list_active(&mut self) {
         let owned = self.owned_runs.iter().flat_map(|r| r.clone().map(|e| e as u32));
         self.active_ids = owned.chain(self.recv.iter().flatten().copied()).collect();
         self.active_ids.sort_unstable();
+        self.active = vec![false; self.owned.len()];
+        self.active_ids.iter().for_each(|&e| self.active[e as usize] = true);
+    }
+
+    /// Removes the bonds `gone` (undivided indices, ascending) from list
+    /// `set`: returns the stored indices of those stored here and renumbers
+    /// the rest as the undivided list, which closes up, does.
+    pub(crate) fn forget_bonds(&mut self, set: usize, gone: &[u32]) -> Vec<usize> {
+        let ids = &mut self.bond_ids[set];
+        let ks: Vec<usize> = gone.iter().filter_map(|k| ids.binary_search(k).ok()).collect();
+        let mut k = 0;
+        ids.retain(|_| {
+            k += 1;
+            ks.binary_search(&(k - 1)).is_err()
+        });
+        for id in ids.iter_mut() {
+            *id -= gone.partition_point(|&g| g < *id) as u32;
+        }
+        self.bond_totals[set] -= gone.len();
+        ks
+    }
+
+    /// Global ids of this rank's blocks, ascending.
+    pub(crate) fn my_blocks(&self) -> Vec<u32> {
+        let me = self.rank() as u32;
+        self.held.iter().copied().filter(|&b| self.block_owner[b as usize] == me).collect()
     }
 
     /// For each flag, true on every rank if it is true on any (one collective).
@@ -213,14 +289,15 @@ impl Domain {
 }
 
 /// The owner of every block from the centroids the ranks compute for their
-/// own blocks.
+/// own blocks (local positions `pos`).
 pub(crate) fn new_owners(d: &Domain, pos: &[Vec3]) -> Vec<u32> {
-    let me = d.rank() as u32;
     let mut p = Packer::default();
-    for (b, _) in d.block_owner.iter().enumerate().filter(|(_, &o)| o == me) {
-        let c = block_centroids(&pos[b * BLOCK_ELEMENTS..((b + 1) * BLOCK_ELEMENTS).min(pos.len())]);
-        p.u32(b as u32);
-        p.vec3(&c[0]);
+    for r in &d.owned_runs {
+        for start in r.clone().step_by(BLOCK_ELEMENTS) {
+            let end = (start + BLOCK_ELEMENTS).min(r.end);
+            p.u32((d.global(start) / BLOCK_ELEMENTS) as u32);
+            p.vec3(&block_centroids(&pos[start..end])[0]);
+        }
     }
     let mut owner = d.block_owner.clone();
     for bytes in d.comm.all_gather(&p.0) {
@@ -233,30 +310,11 @@ pub(crate) fn new_owners(d: &Domain, pos: &[Vec3]) -> Vec<u32> {
     owner
 }
 
-/// Sends the full state of the blocks leaving this rank to their new owners.
-pub(crate) fn migrate(d: &Domain, el: &mut Elements, new_owner: &[u32]) {
-    let me = d.rank() as u32;
-    let mut out = vec![Packer::default(); d.comm.size()];
-    for (b, (&old, &new)) in d.block_owner.iter().zip(new_owner).enumerate() {
-        if old == me && new != me {
-            for e in b * BLOCK_ELEMENTS..((b + 1) * BLOCK_ELEMENTS).min(el.len()) {
-                out[new as usize].u32(e as u32);
-                pack_record(&mut out[new as usize], el, e);
-            }
-        }
-    }
-    for bytes in d.comm.all_to_all(out.into_iter().map(|p| p.0).collect()) {
-        let mut u = Unpacker::new(&bytes);
-        while !u.done() {
-            let e = u.u32() as usize;
-            unpack_record(&mut u, el, e);
-        }
-    }
-}
-
-/// Per rank, the elements of this one it needs as ghosts, ascending: those
-/// within `width` (Å) of the box around its elements, and those bonded to one.
-pub(crate) fn ghost_lists(d: &Domain, pos: &[Vec3], bonds: &[Box<dyn BondSet>], width: f64) -> Vec<Vec<u32>> {
+/// Per rank, the global ids of this rank's elements it needs as ghosts,
+/// ascending: those within `width` (Å) of the box around its elements
+/// (local positions `pos`), and those bonded to one (`bonded`: global pairs
+/// of the bonds that touch this rank's elements).
+pub(crate) fn ghost_lists(d: &Domain, pos: &[Vec3], bonded: &[(u32, u32)], width: f64) -> Vec<Vec<u32>> {
     let me = d.rank();
     let mut p = Packer::default();
     let mine: Vec<usize> = d.owned_runs.iter().flat_map(|r| r.clone()).collect();
@@ -279,16 +337,15 @@ pub(crate) fn ghost_lists(d: &Domain, pos: &[Vec3], bonds: &[Box<dyn BondSet>], 
     let mut send: Vec<Vec<u32>> = vec![Vec::new(); d.comm.size()];
     for (r, (lo, hi)) in boxes.iter().enumerate() {
         if r != me && lo.x <= hi.x {
-            send[r] = mine.iter().filter(|&&e| box_distance(&pos[e], lo, hi) <= width).map(|&e| e as u32).collect();
+            send[r] =
+                mine.iter().filter(|&&e| box_distance(&pos[e], lo, hi) <= width).map(|&e| d.global(e) as u32).collect();
         }
     }
-    let owner = |e: u32| d.block_owner[e as usize / BLOCK_ELEMENTS] as usize;
-    for set in bonds {
-        for &(i, j) in set.pairs() {
-            for (a, b) in [(i, j), (j, i)] {
-                if d.owned[a as usize] && owner(b) != me {
-                    send[owner(b)].push(a);
-                }
+    for &(i, j) in bonded {
+        for (a, b) in [(i, j), (j, i)] {
+            let to = d.owner_of(b as usize);
+            if d.owner_of(a as usize) == me && to != me {
+                send[to].push(a);
             }
         }
     }
@@ -351,6 +408,45 @@ pub(crate) fn unpack_record(u: &mut Unpacker, el: &mut Elements, e: usize) {
     }
 }
 
+/// The whole of an element: its record, what it is (mass, inertia, group,
+/// tag), its loads and constraints; for a rank that did not hold it.
+pub(crate) fn pack_full(p: &mut Packer, el: &Elements, e: usize) {
+    pack_record(p, el, e);
+    p.f64(el.mass[e]);
+    for v in [&el.inertia, &el.applied_force, &el.applied_torque] {
+        p.vec3(&v[e]);
+    }
+    for d in el.trans_dof[e].iter().chain(&el.rot_dof[e]) {
+        let (kind, v) = match *d {
+            Dof::Free => (0, 0.0),
+            Dof::Fixed => (1, 0.0),
+            Dof::Driven(v) => (2, v),
+        };
+        p.u32(kind);
+        p.f64(v);
+    }
+    p.u32(el.group[e]);
+    p.u32(u32::from(el.tag[e]));
+}
+
+pub(crate) fn unpack_full(u: &mut Unpacker, el: &mut Elements, e: usize) {
+    unpack_record(u, el, e);
+    el.mass[e] = u.f64();
+    for v in [&mut el.inertia, &mut el.applied_force, &mut el.applied_torque] {
+        v[e] = u.vec3();
+    }
+    let mut dof = || match (u.u32(), u.f64()) {
+        (0, _) => Dof::Free,
+        (1, _) => Dof::Fixed,
+        (_, v) => Dof::Driven(v),
+    };
+    let dofs: [Dof; 6] = std::array::from_fn(|_| dof());
+    el.trans_dof[e] = [dofs[0], dofs[1], dofs[2]];
+    el.rot_dof[e] = [dofs[3], dofs[4], dofs[5]];
+    el.group[e] = u.u32();
+    el.tag[e] = u.u32() as u16;
+}
+
 /// Little-endian byte packing of element records.
 #[derive(Clone, Default)]
 pub(crate) struct Packer(pub(crate) Vec<u8>);
@@ -374,6 +470,11 @@ impl Packer {
     }
     pub(crate) fn exact(&mut self, s: &ExactSum) {
         s.to_words().iter().for_each(|&w| self.u64(w));
+    }
+    /// A length and the bytes.
+    pub(crate) fn bytes(&mut self, b: &[u8]) {
+        self.u64(b.len() as u64);
+        self.0.extend_from_slice(b);
     }
 }
 
@@ -415,6 +516,15 @@ impl<'a> Unpacker<'a> {
     }
     pub(crate) fn exact(&mut self) -> ExactSum {
         ExactSum::from_words([self.u64(), self.u64(), self.u64()])
+    }
+    pub(crate) fn skip(&mut self, n: usize) {
+        self.at += n;
+    }
+    pub(crate) fn bytes(&mut self) -> &'a [u8] {
+        let n = self.u64() as usize;
+        let b = &self.bytes[self.at..self.at + n];
+        self.at += n;
+        b
     }
 }
 

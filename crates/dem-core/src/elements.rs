@@ -187,6 +187,41 @@ impl Elements {
         self.len() - 1
     }
 
+    /// The elements `from` picks, in its order: `Some(k)` copies element
+    /// `k` of this set, `None` leaves a placeholder at rest at the origin
+    /// with no mass (storage a decomposed run fills or never reads).
+    pub fn select(&self, from: &[Option<u32>]) -> Elements {
+        fn pick<T: Clone>(v: &[T], from: &[Option<u32>], none: T) -> Vec<T> {
+            from.iter().map(|k| k.map_or_else(|| none.clone(), |k| v[k as usize].clone())).collect()
+        }
+        let z = Vec3::zeros();
+        Elements {
+            pos: pick(&self.pos, from, z),
+            vel: pick(&self.vel, from, z),
+            orient: pick(&self.orient, from, Quat::identity()),
+            omega: pick(&self.omega, from, z),
+            force: pick(&self.force, from, z),
+            torque: pick(&self.torque, from, z),
+            force_diss: pick(&self.force_diss, from, z),
+            torque_diss: pick(&self.torque_diss, from, z),
+            force_local: pick(&self.force_local, from, z),
+            pair_force: pick(&self.pair_force, from, z),
+            pair_torque: pick(&self.pair_torque, from, z),
+            torque_local: pick(&self.torque_local, from, z),
+            mass: pick(&self.mass, from, 0.0),
+            inertia: pick(&self.inertia, from, z),
+            applied_force: pick(&self.applied_force, from, z),
+            applied_torque: pick(&self.applied_torque, from, z),
+            trans_dof: pick(&self.trans_dof, from, [Dof::Free; 3]),
+            rot_dof: pick(&self.rot_dof, from, [Dof::Free; 3]),
+            reaction_force: pick(&self.reaction_force, from, z),
+            reaction_torque: pick(&self.reaction_torque, from, z),
+            group: pick(&self.group, from, 0),
+            tag: pick(&self.tag, from, 0),
+            tag_names: self.tag_names.clone(),
+        }
+    }
+
     /// Returns the id of tag `name`, creating it if new.
     pub fn intern_tag(&mut self, name: &str) -> u16 {
         if let Some(k) = self.tag_names.iter().position(|t| t == name) {

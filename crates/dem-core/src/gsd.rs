@@ -430,7 +430,8 @@ pub struct Topology {
 /// Values are stored as 32-bit floats, as the schema asks. Add
 /// `log/particles/…` and `log/bonds/…` arrays to it before appending.
 pub fn elements_frame(sim: &Simulation, top: &Topology) -> Frame {
-    let el = &sim.elements;
+    let view = sim.view();
+    let el = view.elements;
     let reach = top.length_a + top.radius_a;
     let half = el.pos.iter().fold(Vec3::repeat(1.0), |m, p| m.sup(&p.abs())).add_scalar(reach);
     let mut f = Frame::default();

@@ -300,7 +300,7 @@ pub trait PairLaw: Send + Sync {
 }
 
 /// A law evaluated on stored bonds with a per-bond reference state.
-pub trait BondLaw: Send + Sync + 'static {
+pub trait BondLaw: Clone + Send + Sync + 'static {
     /// Per-bond reference state (rest geometry, anchors, ...).
     type State: Clone + Send + Sync + Serialize + DeserializeOwned + 'static;
 
@@ -357,8 +357,17 @@ pub trait BondSet: Send + Sync {
     fn eval_range(&self, elements: &Elements, start: usize, energy: &mut [Energies], out: &mut [(PairOut, bool)]);
     /// Evaluates the bonds at indices `ks` as [`BondLaw::eval_many`] does.
     fn eval_indices(&self, elements: &Elements, ks: &[u32], energy: &mut [Energies], out: &mut [(PairOut, bool)]);
-    /// Removes bonds at the given ascending indices and logs them as broken.
-    fn remove(&mut self, ks: &[usize], energies_ev: &[f64], step: u64);
+    /// Removes the bonds at the ascending indices `ks` and adds `log` (the
+    /// bonds that broke, with global element ids) to the broken log.
+    fn remove(&mut self, ks: &[usize], log: &[BrokenBond]);
+    /// The reference states of bonds `ks` as bytes, for
+    /// [`BondSet::reassemble`] on another rank.
+    fn pack_states(&self, ks: &[u32]) -> Result<Vec<u8>, String>;
+    /// Replaces the intact bonds by `pairs`, the state of each taken from
+    /// `sources` (this list's own bonds or states of `packs`).
+    fn reassemble(&mut self, pairs: Vec<(u32, u32)>, sources: &[BondSource], packs: &[Vec<u8>]) -> Result<(), String>;
+    /// The same law, name and broken log, with no intact bonds.
+    fn cloned_empty(&self) -> Box<dyn BondSet>;
     /// Bonds broken so far.
     fn broken(&self) -> &[BrokenBond];
     /// Serialises entries, states and broken log for a checkpoint.
@@ -368,6 +377,15 @@ pub trait BondSet: Send + Sync {
     /// The concrete [`BondList`], for [`crate::Simulation::bonds`] (callers
     /// hold a typed [`crate::BondSetId`] instead of downcasting).
     fn as_any(&self) -> &dyn Any;
+}
+
+/// Where [`BondSet::reassemble`] takes a bond's state from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BondSource {
+    /// This list's bond at this index.
+    Kept(u32),
+    /// State `m` of pack `p`: `Packed(p, m)`.
+    Packed(u32, u32),
 }
 
 /// A list of bonds sharing one law.
@@ -433,11 +451,8 @@ impl<L: BondLaw> BondSet for BondList<L> {
         let states: Vec<L::State> = ks.iter().map(|&k| self.states[k as usize].clone()).collect();
         self.law.eval_many(elements, &pairs, &states, energy, out);
     }
-    fn remove(&mut self, ks: &[usize], energies_ev: &[f64], step: u64) {
-        for (&k, &e) in ks.iter().zip(energies_ev) {
-            let (i, j) = self.pairs[k];
-            self.broken.push(BrokenBond { step, i, j, energy_ev: e });
-        }
+    fn remove(&mut self, ks: &[usize], log: &[BrokenBond]) {
+        self.broken.extend_from_slice(log);
         let mut drop = vec![false; self.pairs.len()];
         for &k in ks {
             drop[k] = true;
@@ -452,6 +467,39 @@ impl<L: BondLaw> BondSet for BondList<L> {
             k += 1;
             !drop[k - 1]
         });
+    }
+    fn pack_states(&self, ks: &[u32]) -> Result<Vec<u8>, String> {
+        let states: Vec<&L::State> = ks.iter().map(|&k| &self.states[k as usize]).collect();
+        bincode::serde::encode_to_vec(&states, bincode::config::standard()).map_err(|e| e.to_string())
+    }
+    fn reassemble(&mut self, pairs: Vec<(u32, u32)>, sources: &[BondSource], packs: &[Vec<u8>]) -> Result<(), String> {
+        let unpacked = packs
+            .iter()
+            .map(|b| {
+                bincode::serde::decode_from_slice::<Vec<L::State>, _>(b, bincode::config::standard())
+                    .map(|(v, _)| v)
+                    .map_err(|e| format!("bond list '{}': {e}", self.name))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let states = sources
+            .iter()
+            .map(|s| match *s {
+                BondSource::Kept(k) => self.states.get(k as usize).cloned(),
+                BondSource::Packed(p, m) => unpacked.get(p as usize).and_then(|v| v.get(m as usize)).cloned(),
+            })
+            .collect::<Option<Vec<_>>>()
+            .ok_or_else(|| format!("bond list '{}': a bond's state is missing", self.name))?;
+        if states.len() != pairs.len() {
+            return Err(format!("bond list '{}': {} pairs but {} states", self.name, pairs.len(), states.len()));
+        }
+        self.pairs = pairs;
+        self.states = states;
+        Ok(())
+    }
+    fn cloned_empty(&self) -> Box<dyn BondSet> {
+        let mut b = BondList::new(&self.name, self.law.clone());
+        b.broken.clone_from(&self.broken);
+        Box::new(b)
     }
     fn broken(&self) -> &[BrokenBond] {
         &self.broken

@@ -31,7 +31,7 @@ pub mod vtk;
 
 pub use elements::{body_x_axis, BodyState, Dof, ElementInit, Elements};
 pub use interaction::{
-    BondLaw, BondList, BondSet, BrokenBond, Energies, ForceSums, PairForces, PairLaw, PairOut, PairSink,
+    BondLaw, BondList, BondSet, BondSource, BrokenBond, Energies, ForceSums, PairForces, PairLaw, PairOut, PairSink,
     MAX_ENERGY_SLOTS,
 };
 pub use ledger::Ledger;

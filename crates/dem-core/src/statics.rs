@@ -1,7 +1,7 @@
 //! Static equilibrium: how far a simulation is from it, and stepping with
 //! its local damping until it is there.
 
-use crate::{Dof, SimError, Simulation, BLOCK_ELEMENTS};
+use crate::{Dof, SimError, Simulation};
 
 /// The largest out-of-balance load on a free direction of any element:
 /// applied plus interaction forces without the local damping's (zero at
@@ -13,8 +13,8 @@ pub fn out_of_balance_ev_per_a(sim: &Simulation, torque_arm_a: f64) -> f64 {
     let el = &sim.elements;
     let free = |d: &[Dof; 3], k: usize| matches!(d[k], Dof::Free);
     let mut worst: f64 = 0.0;
-    for b in sim.owned_blocks() {
-        for i in b * BLOCK_ELEMENTS..((b + 1) * BLOCK_ELEMENTS).min(el.len()) {
+    for r in sim.owned_ranges() {
+        for i in r {
             let (f, t) = (el.force[i] - el.force_local[i], el.torque[i] - el.torque_local[i]);
             for k in 0..3 {
                 if free(&el.trans_dof[i], k) {

@@ -148,7 +148,8 @@ pub fn collection<'a>(frames: impl Iterator<Item = (f64, &'a str)>) -> String {
 /// and `tag` (the index of each element's tag); field data `TimeValue`
 /// (ps, `time_ps`) and `step`. Add arrays to it before writing.
 pub fn elements_frame(sim: &Simulation, length_a: f64, radius_a: f64, time_ps: f64) -> PolyData {
-    let el = &sim.elements;
+    let view = sim.view();
+    let el = view.elements;
     let n = el.len();
     let axes: Vec<Vec3> = el.orient.iter().map(body_x_axis).collect();
     let mut f = PolyData::vertices(&el.pos);
@@ -165,14 +166,15 @@ pub fn elements_frame(sim: &Simulation, length_a: f64, radius_a: f64, time_ps: f
 /// Every intact bond of every bond set of `sim` as a line, with cell array
 /// `set` (the set's index); field data `TimeValue` (ps) and `step`.
 pub fn bonds_frame(sim: &Simulation, time_ps: f64) -> PolyData {
+    let view = sim.view();
     let mut lines = Vec::new();
     let mut set = Vec::new();
     for k in 0..sim.bond_set_count() {
-        let pairs = sim.bond_set(k).pairs();
+        let pairs = view.bond_set(k).pairs();
         lines.extend_from_slice(pairs);
         set.extend(std::iter::repeat_n(k as i32, pairs.len()));
     }
-    let mut f = PolyData::lines(&sim.elements.pos, lines);
+    let mut f = PolyData::lines(&view.elements.pos, lines);
     f.field_f64("TimeValue", time_ps).field_i64("step", sim.step as i64);
     f.cell_i32s("set", set.into_iter());
     f
@@ -181,7 +183,8 @@ pub fn bonds_frame(sim: &Simulation, time_ps: f64) -> PolyData {
 /// The elements of `sim` as CSV, one line per element: id, tag, position
 /// (Å), axis (unit), velocity (Å/fs).
 pub fn elements_csv(sim: &Simulation) -> String {
-    let el = &sim.elements;
+    let view = sim.view();
+    let el = view.elements;
     let mut s = String::from("id,tag,x_A,y_A,z_A,axis_x,axis_y,axis_z,vx_A_per_fs,vy_A_per_fs,vz_A_per_fs\n");
     for i in 0..el.len() {
         let (p, a, v) = (el.pos[i], body_x_axis(&el.orient[i]), el.vel[i]);

@@ -34,13 +34,18 @@ use crate::domain::Domain;
 mod ranks;
 mod reduce;
 mod snapshot;
+mod view;
+
+pub use view::View;
 
 use crate::exact::{add_energies_exact, energies_value, ExactEnergies, ExactSum};
 use crate::integrate::{
     all_free, kick_free_rotation_lanes, kick_rotation, kick_translation, rk4_free_rotation_lanes, rk4_rotation,
     RotLanes, ROT_LANES,
 };
-use crate::interaction::{BondLaw, BondList, BondSet, Energies, ForceSums as Acc, PairLaw, PairOut, PairSink, RUN};
+use crate::interaction::{
+    BondLaw, BondList, BondSet, BrokenBond, Energies, ForceSums as Acc, PairLaw, PairOut, PairSink, RUN,
+};
 use crate::simd::{self, Isa};
 use crate::{Dof, Elements, Ledger, Quat, Vec3, VerletList, MAX_ENERGY_SLOTS};
 use reduce::{BondChunk, ReductionPlan};
@@ -236,6 +241,8 @@ pub struct Simulation {
     pub(crate) csr_dirty: bool,
     /// This rank's part when the run is decomposed ([`crate::domain`]).
     pub(crate) domain: Option<Box<Domain>>,
+    /// What was gathered from every rank for reading at this step.
+    view: Option<Box<view::WholeView>>,
     plan: ReductionPlan,
     acc: Vec<Acc>,
     /// Steps done in the present cycle of [`StepParams::pair_every`] steps.
@@ -291,8 +298,22 @@ pub(crate) struct StepParts {
     pub(crate) pair_energy: Option<ExactEnergies>,
     /// Translational and rotational kinetic energy.
     pub(crate) kinetic: [ExactSum; 2],
-    /// Bonds breaking now: (set, index, energy eV), ascending.
-    pub(crate) broken: Vec<(u32, u32, f64)>,
+    /// Bonds breaking now, ascending by (set, index).
+    pub(crate) broken: Vec<Broken>,
+}
+
+/// A bond breaking in this step.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Broken {
+    /// Its bond list.
+    pub(crate) set: u32,
+    /// Its index in the list of the undivided run.
+    pub(crate) k: u32,
+    /// Its elements' global ids.
+    pub(crate) i: u32,
+    pub(crate) j: u32,
+    /// Elastic energy it held, eV.
+    pub(crate) energy_ev: f64,
 }
 
 impl Simulation {
@@ -317,6 +338,7 @@ impl Simulation {
             last_break: None,
             isa: Isa::detect(),
             domain: None,
+            view: None,
         }
     }
 
@@ -345,6 +367,12 @@ impl Simulation {
     /// only valid for the simulation that made it and its checkpoints).
     pub fn bonds<L: BondLaw + 'static>(&self, id: BondSetId<L>) -> &BondList<L> {
         self.bonds[id.index].as_any().downcast_ref().expect("a bond-set handle from this simulation")
+    }
+
+    /// Total mass of the whole run, eV·fs²/Å² (taken when decomposed, as
+    /// masses do not change).
+    pub fn total_mass(&self) -> f64 {
+        self.domain.as_ref().map_or_else(|| self.elements.total_mass(), |d| d.total_mass)
     }
 
     /// Numerical parameters.
@@ -417,6 +445,7 @@ impl Simulation {
     /// Evaluates forces and energies at the present state without moving
     /// anything and rebases the ledger if this is the first evaluation.
     pub fn refresh(&mut self) {
+        self.view = None;
         let first = !self.ledger_started;
         // Positions the grid cannot hold leave the list unbuilt; the next
         // step() then reports them.
@@ -449,6 +478,7 @@ impl Simulation {
     /// [`StepParams::break_substeps`] substeps while a recent break asks for them.
     pub fn step(&mut self) -> Result<(), SimError> {
         check_stepping(&self.params)?;
+        self.view = None;
         if !self.initialized {
             self.refresh();
         }
@@ -580,15 +610,20 @@ impl Simulation {
         if !parts.broken.is_empty() {
             self.last_break = Some(self.step);
         }
-        let mut k = 0;
-        while k < parts.broken.len() {
-            let set = parts.broken[k].0;
-            let run: Vec<_> = parts.broken[k..].iter().take_while(|b| b.0 == set).collect();
-            k += run.len();
-            let ks: Vec<usize> = run.iter().map(|b| b.1 as usize).collect();
-            let es: Vec<f64> = run.iter().map(|b| b.2).collect();
-            self.ledger.released += es.iter().sum::<f64>();
-            self.bonds[set as usize].remove(&ks, &es, self.step);
+        for (set, list) in self.bonds.iter_mut().enumerate() {
+            let run: Vec<&Broken> = parts.broken.iter().filter(|b| b.set as usize == set).collect();
+            if run.is_empty() {
+                continue;
+            }
+            self.ledger.released += run.iter().map(|b| b.energy_ev).sum::<f64>();
+            let log: Vec<BrokenBond> =
+                run.iter().map(|b| BrokenBond { step: self.step, i: b.i, j: b.j, energy_ev: b.energy_ev }).collect();
+            let gone: Vec<u32> = run.iter().map(|b| b.k).collect();
+            let ks: Vec<usize> = match self.domain.as_deref_mut() {
+                None => gone.iter().map(|&k| k as usize).collect(),
+                Some(d) => d.forget_bonds(set, &gone),
+            };
+            list.remove(&ks, &log);
             self.csr_dirty = true;
         }
         self.ledger.kinetic_translational = parts.kinetic[0].value();
@@ -603,7 +638,7 @@ impl Simulation {
     /// and small bond lists no longer run alone on one thread). A pair
     /// chunk's energy and each bond's are totalled exactly; when decomposed,
     /// a rank counts those whose first element is its own.
-    fn compute_forces(&mut self, eval: Eval) -> (ExactEnergies, Option<ExactEnergies>, Vec<(u32, u32, f64)>) {
+    fn compute_forces(&mut self, eval: Eval) -> (ExactEnergies, Option<ExactEnergies>, Vec<Broken>) {
         if self.csr_dirty {
             self.rebuild_plan();
         }
@@ -673,13 +708,13 @@ impl Simulation {
             })
             .collect();
         let (mut energy, mut pair_energy) = (ExactEnergies::default(), ExactEnergies::default());
-        let mut broken: Vec<(u32, u32, f64)> = Vec::new();
+        let mut broken: Vec<Broken> = Vec::new();
         for (e, b, is_pair) in partial {
             let to = if is_pair { &mut pair_energy } else { &mut energy };
             for (a, x) in to.iter_mut().zip(&e) {
                 a.merge(x);
             }
-            broken.extend(b);
+            broken.extend(b.into_iter().map(|(set, k, energy_ev)| self.broken_bond(set, k, energy_ev)));
         }
         match eval {
             Eval::All => self.gather(),
@@ -687,6 +722,28 @@ impl Simulation {
             Eval::Held => self.gather_split(false),
         }
         (energy, (!held).then_some(pair_energy), broken)
+    }
+
+    /// Bond `k` of list `set` as stored here, breaking with `energy_ev`
+    /// (eV), by its undivided index and global element ids.
+    fn broken_bond(&self, set: u32, k: u32, energy_ev: f64) -> Broken {
+        let (i, j) = self.bonds[set as usize].pairs()[k as usize];
+        match self.domain.as_deref() {
+            None => Broken { set, k, i, j, energy_ev },
+            Some(d) => Broken {
+                set,
+                k: d.bond_ids[set as usize][k as usize],
+                i: d.global(i as usize) as u32,
+                j: d.global(j as usize) as u32,
+                energy_ev,
+            },
+        }
+    }
+
+    /// This rank's elements as ascending ranges of indices into
+    /// [`Simulation::elements`] (all elements when not decomposed).
+    pub fn owned_ranges(&self) -> Vec<std::ops::Range<usize>> {
+        self.own_runs()
     }
 
     /// This rank's elements as ascending runs of whole blocks (all

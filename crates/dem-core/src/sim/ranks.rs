@@ -1,15 +1,87 @@
 //! A simulation as one rank's part of a decomposed run ([`crate::domain`]):
-//! taking its blocks, keeping ghosts current, migrating blocks at a rebuild,
-//! sharing element states for reading, and merging every rank's parts of
-//! a step in a fixed order.
+//! taking its blocks, keeping ghosts current, migrating blocks and their
+//! bonds at a rebuild, gathering views for reading, and merging every
+//! rank's parts of a step in a fixed order.
+//!
+//! A rank stores only its own blocks and the blocks of its ghosts, and only
+//! the bonds that touch its own elements; each bond keeps its index in the
+//! undivided list, so chunks, breaks and the broken log follow that order.
 
-use super::{Simulation, StepParts};
+use super::view::{Gather, WholeView};
+use super::{Broken, Simulation, StepParts};
 use crate::domain::{
-    block_centroids, ghost_lists, migrate, new_owners, pack_record, pack_state, unpack_record, unpack_state, Comm,
-    Decomposition, Domain, Packer, Unpacker,
+    block_centroids, ghost_lists, new_owners, pack_full, pack_state, unpack_full, unpack_state, Comm, Decomposition,
+    Domain, Packer, Unpacker,
 };
 use crate::exact::ExactSum;
+use crate::interaction::BondSource;
 use crate::{Vec3, BLOCK_ELEMENTS};
+
+/// `ids` as ascending, distinct global ids.
+fn sorted_ids(ids: &[usize]) -> Vec<u32> {
+    let mut want: Vec<u32> = ids.iter().map(|&g| g as u32).collect();
+    want.sort_unstable();
+    want.dedup();
+    want
+}
+
+/// Bytes of one element's record as [`pack_full`] writes it.
+fn full_record_bytes() -> usize {
+    let mut p = Packer::default();
+    pack_full(&mut p, &crate::Elements::new().select(&[None]), 0);
+    p.0.len()
+}
+
+/// A bond on its way into a rank's storage: its index in the undivided
+/// list, its elements' global ids, and where its state is.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct BondEntry {
+    k: u32,
+    i: u32,
+    j: u32,
+    src: BondSource,
+}
+
+/// Per bond list: the bonds a rank is to store, and the packed states
+/// their [`BondSource::Packed`] sources point into.
+#[derive(Default)]
+pub(crate) struct BondInflow {
+    entries: Vec<Vec<BondEntry>>,
+    packs: Vec<Vec<Vec<u8>>>,
+}
+
+impl BondInflow {
+    fn new(sets: usize) -> Self {
+        Self { entries: vec![Vec::new(); sets], packs: vec![Vec::new(); sets] }
+    }
+
+    /// Adds the bonds of one message (written by [`Simulation::pack_bonds`]).
+    fn read(&mut self, u: &mut Unpacker) {
+        for set in 0..self.entries.len() {
+            let p = self.packs[set].len() as u32;
+            let n = u.u32();
+            for m in 0..n {
+                let (k, i, j) = (u.u32(), u.u32(), u.u32());
+                self.entries[set].push(BondEntry { k, i, j, src: BondSource::Packed(p, m) });
+            }
+            self.packs[set].push(u.bytes().to_vec());
+        }
+    }
+
+    /// Sorts each list's entries by their index in the undivided list and
+    /// keeps one of each.
+    fn settle(&mut self) {
+        for e in &mut self.entries {
+            e.sort_by_key(|b| b.k);
+            e.dedup_by_key(|b| b.k);
+        }
+    }
+
+    /// The global pairs of every entry.
+    fn pairs(&self) -> Vec<(u32, u32)> {
+        self.entries.iter().flatten().map(|b| (b.i, b.j)).collect()
+    }
+}
 
 /// Every rank's parts of a step, merged: exact sums added, breaking
 /// bonds united (a bond across ranks is reported by both) in ascending order.
@@ -21,10 +93,9 @@ pub(crate) fn combine(d: &Domain, parts: &StepParts) -> StepParts {
     p.u32(u32::from(parts.pair_energy.is_some()));
     parts.pair_energy.iter().flatten().for_each(|x| p.exact(x));
     p.u32(parts.broken.len() as u32);
-    for &(set, k, e) in &parts.broken {
-        p.u32(set);
-        p.u32(k);
-        p.f64(e);
+    for b in &parts.broken {
+        [b.set, b.k, b.i, b.j].iter().for_each(|&x| p.u32(x));
+        p.f64(b.energy_ev);
     }
     let mut out = StepParts { flows: vec![[ExactSum::ZERO; 3]; parts.flows.len()], ..Default::default() };
     for bytes in d.comm.all_gather(&p.0) {
@@ -38,11 +109,12 @@ pub(crate) fn combine(d: &Domain, parts: &StepParts) -> StepParts {
             out.pair_energy.get_or_insert_with(Default::default).iter_mut().for_each(|x| x.merge(&u.exact()));
         }
         for _ in 0..u.u32() {
-            out.broken.push((u.u32(), u.u32(), u.f64()));
+            let (set, k, i, j) = (u.u32(), u.u32(), u.u32(), u.u32());
+            out.broken.push(Broken { set, k, i, j, energy_ev: u.f64() });
         }
     }
-    out.broken.sort_by_key(|b| (b.0, b.1));
-    out.broken.dedup_by_key(|b| (b.0, b.1));
+    out.broken.sort_by_key(|b| (b.set, b.k));
+    out.broken.dedup_by_key(|b| (b.set, b.k));
     out
 }
 
@@ -50,20 +122,26 @@ impl Simulation {
     /// Makes this simulation one rank's part of a decomposed run: every rank
     /// must call it on the same full state (built the same way, or restored
     /// from the same checkpoint), and then step together. Each block goes
-    /// to the rank `decomp` gives its centroid. A simulation that has not
-    /// stepped sets up its ghosts at its first step; one that has (a
-    /// resumed run) takes the blocks and ghosts its last neighbour rebuild
-    /// would have given, so it continues with the same bits.
+    /// to the rank `decomp` gives its centroid, and the rank keeps only its
+    /// own blocks, its ghosts and the bonds touching its elements. A
+    /// simulation that has not stepped sets up its ghosts again at its
+    /// first step; one that has (a resumed run) takes the blocks and ghosts
+    /// its last neighbour rebuild would have given, so it continues with
+    /// the same bits.
     pub fn decompose(&mut self, comm: Box<dyn Comm>, decomp: Box<dyn Decomposition>) {
-        let at = self.neighbours.reference_positions().to_vec();
-        let resumed = self.is_initialized() && at.len() == self.elements.len();
-        let pos = if resumed { at } else { self.elements.pos.clone() };
         let n = self.elements.len();
-        let block_owner: Vec<u32> = block_centroids(&pos).iter().map(|c| decomp.owner(c) as u32).collect();
+        let resumed = self.is_initialized() && self.neighbours.reference_positions().len() == n;
+        if !resumed {
+            self.neighbours.reference_positions_mut().clear();
+        }
+        let pos = if resumed { self.neighbours.reference_positions() } else { &self.elements.pos };
+        let block_owner: Vec<u32> = block_centroids(pos).iter().map(|c| decomp.owner(c) as u32).collect();
         let size = comm.size();
         let mut d = Domain {
             comm,
             decomp,
+            n_global: n,
+            held: (0..block_owner.len() as u32).collect(),
             block_owner,
             owned: Vec::new(),
             active: Vec::new(),
@@ -71,29 +149,70 @@ impl Simulation {
             active_ids: Vec::new(),
             send: vec![Vec::new(); size],
             recv: vec![Vec::new(); size],
-            synced_step: None,
+            bond_ids: self.bonds.iter().map(|b| (0..b.pairs().len() as u32).collect()).collect(),
+            bond_totals: self.bonds.iter().map(|b| b.pairs().len()).collect(),
+            total_mass: self.elements.total_mass(),
         };
-        d.set_owned(n);
-        d.active.clone_from(&d.owned);
-        d.list_active();
+        d.set_owned();
         self.domain = Some(Box::new(d));
+        let mut inflow = BondInflow::new(self.bonds.len());
+        self.keep_bonds_of_mine(&mut inflow);
+        let mine = self.domain().my_blocks();
+        self.relayout(mine, &[]);
+        self.set_up_ghosts(resumed, inflow);
         if resumed {
-            self.set_up_ghosts(&pos);
             self.relist();
         } else {
             self.invalidate();
         }
     }
 
-    /// The blocks this rank owns (all when not decomposed).
+    fn domain(&self) -> &Domain {
+        self.domain.as_deref().expect("a decomposed simulation")
+    }
+
+    /// The blocks this rank owns, by global id (all when not decomposed).
     pub fn owned_blocks(&self) -> Vec<usize> {
-        let blocks = self.elements.len().div_ceil(BLOCK_ELEMENTS);
-        (0..blocks).filter(|&b| self.domain.as_ref().is_none_or(|d| d.owns_block(b))).collect()
+        match self.domain.as_deref() {
+            Some(d) => d.my_blocks().into_iter().map(|b| b as usize).collect(),
+            None => (0..self.elements.len().div_ceil(BLOCK_ELEMENTS)).collect(),
+        }
     }
 
     /// Ghosts held by this rank: other ranks' elements it keeps current.
     pub fn ghost_count(&self) -> usize {
         self.domain.as_ref().map_or(0, |d| d.recv.iter().map(Vec::len).sum())
+    }
+
+    /// Elements of the whole run (those stored here when not decomposed).
+    pub fn global_len(&self) -> usize {
+        self.domain.as_ref().map_or(self.elements.len(), |d| d.n_global)
+    }
+
+    /// Index in [`Simulation::elements`] of the element with global id `g`,
+    /// if this rank stores it (its own, a ghost, or a stale copy in a
+    /// ghost's block); `g` itself when not decomposed.
+    pub fn local_index(&self, g: usize) -> Option<usize> {
+        match self.domain.as_deref() {
+            Some(d) => d.local(g),
+            None => (g < self.elements.len()).then_some(g),
+        }
+    }
+
+    /// Whether the element with global id `g` is this rank's own (every
+    /// element when not decomposed).
+    pub fn owns(&self, g: usize) -> bool {
+        match self.domain.as_deref() {
+            Some(d) => d.local(g).is_some_and(|l| d.owned[l]),
+            None => g < self.elements.len(),
+        }
+    }
+
+    /// Intact bonds of list `k` in the whole run (a rank stores only those
+    /// touching its elements).
+    pub fn intact_bonds(&self, k: impl Into<usize>) -> usize {
+        let k = k.into();
+        self.domain.as_ref().map_or_else(|| self.bonds[k].pairs().len(), |d| d.bond_totals[k])
     }
 
     /// The largest of every rank's `value` (a collective call: all ranks
@@ -110,53 +229,214 @@ impl Simulation {
         self.domain.as_ref().map_or((0, 1), |d| (d.rank(), d.comm.size()))
     }
 
-    /// Makes every element's state current on every rank (a collective
-    /// call: all ranks must make it at the same step). Needed before
-    /// reading elements beyond this rank's own; a no-op when not decomposed.
+    /// Gathers every element and every bond of the whole run into this
+    /// rank's view ([`Simulation::view`]), a collective call: all ranks
+    /// must make it at the same step. A no-op when not decomposed, or when
+    /// this step's whole view is already here. The view is dropped at the
+    /// next step.
     pub fn sync_view(&mut self) {
-        if self.domain.as_ref().is_none_or(|d| d.synced_step == Some(self.step)) {
+        if self.domain.is_none() || self.has_view(&Gather::All) {
             return;
         }
-        // The positions of the last rebuild too, for a checkpoint.
-        self.share_records(0..self.elements.len(), true);
-        if let Some(d) = self.domain.as_deref_mut() {
-            d.synced_step = Some(self.step);
-        }
+        let got = self.domain().comm.all_gather(&self.whole_message());
+        self.view = Some(Box::new(self.whole_view_from(&got, Gather::All)));
     }
 
-    /// Makes the elements `ids` current on every rank (a collective call,
-    /// like [`Simulation::sync_view`], for reading a few elements, such as
-    /// a test's grips, without gathering them all).
+    /// Gathers the elements with global ids `ids` into this rank's view,
+    /// without bonds (a collective call, like [`Simulation::sync_view`], for
+    /// reading a few elements, such as a test's grips). A no-op when not
+    /// decomposed.
     pub fn sync_elements(&mut self, ids: &[usize]) {
-        self.share_records(ids.iter().copied(), false);
+        let want = sorted_ids(ids);
+        let origin = Gather::Elements(want.clone());
+        if self.domain.is_none() || self.has_view(&origin) {
+            return;
+        }
+        let got = self.domain().comm.all_gather(&self.probe_message(&want));
+        self.view = Some(Box::new(self.probe_view_from(want, &got, origin)));
     }
 
-    /// Sends every rank the full records of this rank's elements among
-    /// `ids` (and, with `with_reference`, their positions at the last
-    /// rebuild), and takes in theirs.
-    fn share_records(&mut self, ids: impl Iterator<Item = usize>, with_reference: bool) {
+    /// Gathers the whole run into the view of rank `root` alone (the rank
+    /// that writes frames and checkpoints) and the elements `ids` into
+    /// every other rank's (a collective call), so that only the root ever
+    /// holds the whole run. A no-op when not decomposed.
+    pub fn sync_view_at(&mut self, root: usize, ids: &[usize]) {
+        let want = sorted_ids(ids);
+        let origin = Gather::AtRoot(root, want.clone());
+        if self.has_view(&origin) {
+            return;
+        }
         let Some(d) = self.domain.as_deref() else { return };
-        let el = &mut self.elements;
-        let at = self.neighbours.reference_positions_mut();
-        let with_at = with_reference && at.len() == el.len();
+        let out = (0..d.comm.size())
+            .map(|r| if r == root { self.whole_message() } else { self.probe_message(&want) })
+            .collect();
+        let got = d.comm.all_to_all(out);
+        let view = if d.rank() == root {
+            self.whole_view_from(&got, origin)
+        } else {
+            self.probe_view_from(want, &got, origin)
+        };
+        self.view = Some(Box::new(view));
+    }
+
+    /// Whether this step's view was gathered by the call `origin`.
+    fn has_view(&self, origin: &Gather) -> bool {
+        self.view.as_ref().is_some_and(|v| v.step == self.step && &v.origin == origin)
+    }
+
+    /// This rank's part of a whole view: its elements with their reference
+    /// positions, and the bonds whose first element is its own.
+    fn whole_message(&self) -> Vec<u8> {
+        let d = self.domain();
+        let with_ref = self.neighbours.reference_positions().len() == self.elements.len();
+        let mine: Vec<usize> = d.owned_runs.iter().flat_map(|r| r.clone()).collect();
         let mut p = Packer::default();
-        for e in ids.filter(|&e| d.owned[e]) {
-            p.u32(e as u32);
-            pack_record(&mut p, el, e);
-            if with_at {
-                p.vec3(&at[e]);
+        p.u32(u32::from(with_ref));
+        self.pack_elements(&mut p, &mine, with_ref);
+        let firsts: Vec<Vec<u32>> = (0..self.bonds.len())
+            .map(|s| {
+                let pairs = self.bonds[s].pairs();
+                (0..pairs.len() as u32).filter(|&k| d.owned[pairs[k as usize].0 as usize]).collect()
+            })
+            .collect();
+        self.pack_bonds(&mut p, &firsts);
+        p.0
+    }
+
+    /// The whole run from every rank's [`Simulation::whole_message`].
+    fn whole_view_from(&self, got: &[Vec<u8>], origin: Gather) -> WholeView {
+        let n = self.domain().n_global;
+        let with_ref = got.first().is_some_and(|m| m.get(..4) == Some(&1u32.to_le_bytes()[..]));
+        let mut view = WholeView {
+            origin,
+            ids: None,
+            elements: self.elements.select(&vec![None; n]),
+            ref_pos: if with_ref { vec![Vec3::zeros(); n] } else { Vec::new() },
+            bonds: None,
+            step: self.step,
+        };
+        let mut inflow = BondInflow::new(self.bonds.len());
+        for bytes in got {
+            let mut u = Unpacker::new(bytes);
+            u.u32();
+            view.read_elements(&mut u, |g| Some(g as usize), with_ref);
+            inflow.read(&mut u);
+        }
+        inflow.settle();
+        let mut bonds = Vec::with_capacity(self.bonds.len());
+        for (s, list) in self.bonds.iter().enumerate() {
+            let mut b = list.cloned_empty();
+            let pairs = inflow.entries[s].iter().map(|e| (e.i, e.j)).collect();
+            let sources: Vec<BondSource> = inflow.entries[s].iter().map(|e| e.src).collect();
+            b.reassemble(pairs, &sources, &inflow.packs[s]).expect("the ranks' bonds make one list");
+            bonds.push(b);
+        }
+        view.bonds = Some(bonds);
+        view
+    }
+
+    /// This rank's own elements among `want` (global ids, ascending).
+    fn probe_message(&self, want: &[u32]) -> Vec<u8> {
+        let d = self.domain();
+        let mine: Vec<usize> = want.iter().filter_map(|&g| d.local(g as usize).filter(|&l| d.owned[l])).collect();
+        let mut p = Packer::default();
+        self.pack_elements(&mut p, &mine, false);
+        p.0
+    }
+
+    /// The elements `want` from every rank's [`Simulation::probe_message`].
+    fn probe_view_from(&self, want: Vec<u32>, got: &[Vec<u8>], origin: Gather) -> WholeView {
+        let mut view = WholeView {
+            origin,
+            elements: self.elements.select(&vec![None; want.len()]),
+            ids: None,
+            ref_pos: Vec::new(),
+            bonds: None,
+            step: self.step,
+        };
+        for bytes in got {
+            view.read_elements(&mut Unpacker::new(bytes), |g| want.binary_search(&g).ok(), false);
+        }
+        view.ids = Some(want);
+        view
+    }
+
+    /// Writes the count and the global id and full record of each local
+    /// element `ids` (with its reference position when `with_ref`).
+    fn pack_elements(&self, p: &mut Packer, ids: &[usize], with_ref: bool) {
+        let d = self.domain();
+        let at = self.neighbours.reference_positions();
+        p.u32(ids.len() as u32);
+        for &l in ids {
+            p.u32(d.global(l) as u32);
+            pack_full(p, &self.elements, l);
+            if with_ref {
+                p.vec3(&at[l]);
             }
         }
-        for bytes in d.comm.all_gather(&p.0) {
-            let mut u = Unpacker::new(&bytes);
-            while !u.done() {
-                let e = u.u32() as usize;
-                unpack_record(&mut u, el, e);
-                if with_at {
-                    at[e] = u.vec3();
+    }
+
+    /// Writes, per bond list, the bonds `ks[set]` (stored indices): each
+    /// one's undivided index and global elements, then their states.
+    fn pack_bonds(&self, p: &mut Packer, ks: &[Vec<u32>]) {
+        let d = self.domain();
+        for (s, ks) in ks.iter().enumerate() {
+            let pairs = self.bonds[s].pairs();
+            p.u32(ks.len() as u32);
+            for &k in ks {
+                let (i, j) = pairs[k as usize];
+                p.u32(d.bond_ids[s][k as usize]);
+                p.u32(d.global(i as usize) as u32);
+                p.u32(d.global(j as usize) as u32);
+            }
+            p.bytes(&self.bonds[s].pack_states(ks).expect("bond states encode"));
+        }
+    }
+
+    /// Adds to `inflow` the stored bonds that touch an element this rank
+    /// owns under the present `block_owner`.
+    fn keep_bonds_of_mine(&self, inflow: &mut BondInflow) {
+        let d = self.domain();
+        let me = d.rank();
+        for (s, list) in self.bonds.iter().enumerate() {
+            for (k, &(i, j)) in list.pairs().iter().enumerate() {
+                let (gi, gj) = (d.global(i as usize) as u32, d.global(j as usize) as u32);
+                if d.owner_of(gi as usize) == me || d.owner_of(gj as usize) == me {
+                    let e = BondEntry { k: d.bond_ids[s][k], i: gi, j: gj, src: BondSource::Kept(k as u32) };
+                    inflow.entries[s].push(e);
                 }
             }
         }
+    }
+
+    /// Stores the blocks `held` (global ids, ascending): elements kept from
+    /// the present storage, placeholders elsewhere, and then the full
+    /// records of `messages` (each written by
+    /// [`Simulation::pack_elements`] without reference positions, followed
+    /// by anything) put in place. Returns each message's unread rest.
+    fn relayout<'a>(&mut self, held: Vec<u32>, messages: &'a [Vec<u8>]) -> Vec<Unpacker<'a>> {
+        let mut d = self.domain.take().expect("a decomposed simulation");
+        let from = d.carried(&held);
+        self.elements = self.elements.select(&from);
+        let at = self.neighbours.reference_positions_mut();
+        if !at.is_empty() {
+            *at = from.iter().map(|k| k.map_or(Vec3::zeros(), |k| at[k as usize])).collect();
+        }
+        d.held = held;
+        let rests = messages
+            .iter()
+            .map(|m| {
+                let mut u = Unpacker::new(m);
+                for _ in 0..u.u32() {
+                    let l = d.local(u.u32() as usize).expect("a record of a block stored here");
+                    unpack_full(&mut u, &mut self.elements, l);
+                }
+                u
+            })
+            .collect();
+        d.set_owned();
+        self.domain = Some(d);
+        rests
     }
 
     /// Sends this rank's ghosts' states to the ranks that hold them and
@@ -177,61 +457,142 @@ impl Simulation {
             let mut u = Unpacker::new(bytes);
             ids.iter().for_each(|&e| unpack_state(&mut u, el, e as usize));
         }
-        d.synced_step = None;
     }
 
     /// At a neighbour rebuild: each block goes to the rank its centroid now
-    /// falls to, with its elements' full state, and the ghost lists are
-    /// made anew (elements within cutoff + skin of a rank's own, or bonded
-    /// to one of them).
+    /// falls to, with its elements' full state and the bonds touching
+    /// them, and the ghost lists are made anew (elements within cutoff +
+    /// skin of a rank's own, or bonded to one of them).
     pub(crate) fn redistribute(&mut self) {
-        let Some(d) = self.domain.as_deref_mut() else { return };
-        let el = &mut self.elements;
-        let new_owner = new_owners(d, &el.pos);
-        migrate(d, el, &new_owner);
-        d.block_owner = new_owner;
-        d.set_owned(el.len());
-        let pos = el.pos.clone();
-        self.set_up_ghosts(&pos);
-    }
-
-    /// Makes the ghost lists for the elements at `pos` (Å) and sends each
-    /// rank its ghosts' present states.
-    fn set_up_ghosts(&mut self, pos: &[Vec3]) {
-        let width = self.params().cutoff_a + self.params().skin_a;
-        let Some(d) = self.domain.as_deref_mut() else { return };
-        let el = &mut self.elements;
-        let send = ghost_lists(d, pos, &self.bonds, width);
-        let out: Vec<Vec<u8>> = send
-            .iter()
-            .map(|ids| {
-                let mut p = Packer::default();
-                for &e in ids {
-                    p.u32(e);
-                    pack_state(&mut p, el, e as usize);
+        if self.domain.is_none() {
+            return;
+        }
+        // The list is built anew from the positions after the move.
+        self.neighbours.reference_positions_mut().clear();
+        let d = self.domain();
+        let me = d.rank() as u32;
+        let new_owner = new_owners(d, &self.elements.pos);
+        let mut leaving: Vec<Vec<usize>> = vec![Vec::new(); d.comm.size()];
+        for r in &d.owned_runs {
+            for l in r.clone() {
+                let to = new_owner[d.global(l) / BLOCK_ELEMENTS];
+                if to != me {
+                    leaving[to as usize].push(l);
                 }
+            }
+        }
+        // A bond goes with each of its elements that leaves.
+        let mut bonds_to: Vec<Vec<Vec<u32>>> = vec![vec![Vec::new(); self.bonds.len()]; d.comm.size()];
+        for (s, list) in self.bonds.iter().enumerate() {
+            for (k, &(i, j)) in list.pairs().iter().enumerate() {
+                for e in [i as usize, j as usize] {
+                    let to = new_owner[d.global(e) / BLOCK_ELEMENTS];
+                    if d.owned[e] && to != me {
+                        bonds_to[to as usize][s].push(k as u32);
+                    }
+                }
+            }
+        }
+        let out: Vec<Vec<u8>> = leaving
+            .iter()
+            .zip(&mut bonds_to)
+            .map(|(ids, ks)| {
+                ks.iter_mut().for_each(|k| k.dedup());
+                let mut p = Packer::default();
+                self.pack_elements(&mut p, ids, false);
+                self.pack_bonds(&mut p, ks);
                 p.0
             })
             .collect();
-        d.active.clone_from(&d.owned);
-        d.recv = d
-            .comm
-            .all_to_all(out)
+        let got = d.comm.all_to_all(out);
+        if let Some(d) = self.domain.as_deref_mut() {
+            d.block_owner = new_owner;
+        }
+        let mut inflow = BondInflow::new(self.bonds.len());
+        self.keep_bonds_of_mine(&mut inflow);
+        let mine = self.domain().my_blocks();
+        for mut u in self.relayout(mine, &got) {
+            inflow.read(&mut u);
+        }
+        self.set_up_ghosts(false, inflow);
+    }
+
+    /// With this rank's own blocks stored: makes the ghost lists for the
+    /// positions of the last rebuild (`by_reference`) or the present ones,
+    /// stores the ghosts' blocks and full records, and stores the bonds of
+    /// `inflow` in local indices.
+    fn set_up_ghosts(&mut self, by_reference: bool, mut inflow: BondInflow) {
+        inflow.settle();
+        let width = self.params().cutoff_a + self.params().skin_a;
+        let d = self.domain();
+        let pos = if by_reference { self.neighbours.reference_positions() } else { &self.elements.pos };
+        let send = ghost_lists(d, pos, &inflow.pairs(), width);
+        let with_ref = by_reference;
+        let out: Vec<Vec<u8>> = send
             .iter()
-            .map(|bytes| {
-                let mut u = Unpacker::new(bytes);
-                let mut ids = Vec::new();
-                while !u.done() {
-                    let e = u.u32();
-                    unpack_state(&mut u, el, e as usize);
-                    d.active[e as usize] = true;
-                    ids.push(e);
-                }
-                ids
+            .map(|ids| {
+                let local: Vec<usize> = ids.iter().map(|&g| d.local(g as usize).expect("an own element")).collect();
+                let mut p = Packer::default();
+                self.pack_elements(&mut p, &local, with_ref);
+                p.0
             })
             .collect();
+        let got = d.comm.all_to_all(out);
+        let record = full_record_bytes() + if with_ref { 24 } else { 0 };
+        let recv_g: Vec<Vec<u32>> = got
+            .iter()
+            .map(|m| {
+                let mut u = Unpacker::new(m);
+                (0..u.u32())
+                    .map(|_| {
+                        let g = u.u32();
+                        u.skip(record);
+                        g
+                    })
+                    .collect()
+            })
+            .collect();
+        let mut held = d.my_blocks();
+        held.extend(recv_g.iter().flatten().map(|&g| g / BLOCK_ELEMENTS as u32));
+        held.sort_unstable();
+        held.dedup();
+        self.relayout_with_ghosts(held, &got, with_ref);
+        let mut d = self.domain.take().expect("a decomposed simulation");
+        let local = |g: &u32| d.local(*g as usize).expect("a stored element") as u32;
+        let to_local =
+            |lists: &[Vec<u32>]| -> Vec<Vec<u32>> { lists.iter().map(|ids| ids.iter().map(local).collect()).collect() };
+        let (send, recv) = (to_local(&send), to_local(&recv_g));
+        for (s, list) in self.bonds.iter_mut().enumerate() {
+            let entries = &inflow.entries[s];
+            let pairs = entries.iter().map(|e| (local(&e.i), local(&e.j))).collect();
+            let sources: Vec<BondSource> = entries.iter().map(|e| e.src).collect();
+            list.reassemble(pairs, &sources, &inflow.packs[s]).expect("a rank's bonds are stored");
+        }
+        d.bond_ids = inflow.entries.iter().map(|es| es.iter().map(|e| e.k).collect()).collect();
+        (d.send, d.recv) = (send, recv);
         d.list_active();
-        d.send = send;
-        d.synced_step = None;
+        self.domain = Some(d);
+        self.csr_dirty = true;
+    }
+
+    /// [`Simulation::relayout`] for ghost records, which carry reference
+    /// positions when `with_ref`.
+    fn relayout_with_ghosts(&mut self, held: Vec<u32>, messages: &[Vec<u8>], with_ref: bool) {
+        if !with_ref {
+            self.relayout(held, messages);
+            return;
+        }
+        self.relayout(held, &[]);
+        let d = self.domain.take().expect("a decomposed simulation");
+        let at = self.neighbours.reference_positions_mut();
+        for m in messages {
+            let mut u = Unpacker::new(m);
+            for _ in 0..u.u32() {
+                let l = d.local(u.u32() as usize).expect("a ghost's block is stored");
+                unpack_full(&mut u, &mut self.elements, l);
+                at[l] = u.vec3();
+            }
+        }
+        self.domain = Some(d);
     }
 }

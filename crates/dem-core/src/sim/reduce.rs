@@ -140,24 +140,30 @@ impl Simulation {
         self.csr_dirty = false;
     }
 
-    /// The bond lists cut into runs of `chunk` bonds; when decomposed, each
-    /// run keeps only the bonds that touch this rank's elements.
+    /// The bond lists cut into runs of `chunk` bonds of the undivided list;
+    /// when decomposed, each run holds the bonds of it stored here (those
+    /// touching this rank's elements), which are consecutive.
     pub(super) fn bond_chunks(&self) -> Vec<BondChunk> {
         let chunk = self.chunk();
-        let owned = self.domain.as_deref().map(|d| &d.owned);
         let mut out = Vec::new();
         for (set, b) in self.bonds.iter().enumerate() {
-            let pairs = b.pairs();
-            for start in (0..pairs.len()).step_by(chunk) {
-                let len = chunk.min(pairs.len() - start);
-                let ks = owned.map(|o| {
-                    (start..start + len)
-                        .filter(|&k| o[pairs[k].0 as usize] || o[pairs[k].1 as usize])
-                        .map(|k| k as u32)
-                        .collect::<Vec<u32>>()
-                });
-                let len = ks.as_ref().map_or(len, |k| k.len());
-                out.push(BondChunk { set, start, len, ks });
+            let n = b.pairs().len();
+            match self.domain.as_deref() {
+                None => {
+                    for start in (0..n).step_by(chunk) {
+                        out.push(BondChunk { set, start, len: chunk.min(n - start), ks: None });
+                    }
+                }
+                Some(d) => {
+                    let ids = &d.bond_ids[set];
+                    let mut start = 0;
+                    while start < n {
+                        let c = ids[start] as usize / chunk;
+                        let len = ids[start..].partition_point(|&k| k as usize / chunk == c);
+                        out.push(BondChunk { set, start, len, ks: None });
+                        start += len;
+                    }
+                }
             }
         }
         out

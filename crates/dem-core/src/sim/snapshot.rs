@@ -25,19 +25,27 @@ struct Snapshot {
 impl Simulation {
     /// The full state (and the caller's `user` bytes) as a checksummed
     /// byte image: what [`Simulation::save_checkpoint`] writes to a file.
-    /// When decomposed, call [`Simulation::sync_view`] first (on every rank).
+    /// When decomposed, it is the whole run's, from the view that
+    /// [`Simulation::sync_view`] gathered at this step (call it first, on
+    /// every rank), and the same bytes on every rank.
     pub fn state_bytes(&self, user: &[u8]) -> Result<Vec<u8>, String> {
-        let bond_states = self.bonds.iter().map(|b| b.save_state()).collect::<Result<Vec<_>, _>>()?;
+        let (elements, ref_pos, bonds) = if self.domain.is_some() {
+            let v = self.view.as_deref().filter(|v| v.ids.is_none() && v.step == self.step);
+            let v = v.ok_or("a decomposed run's state is saved after Simulation::sync_view at the same step")?;
+            (&v.elements, &v.ref_pos[..], v.bonds.as_deref().unwrap_or(&[]))
+        } else {
+            (&self.elements, self.neighbours.reference_positions(), &self.bonds[..])
+        };
+        let bond_states = bonds.iter().map(|b| b.save_state()).collect::<Result<Vec<_>, _>>()?;
+        // The list itself is made again from the reference positions at
+        // restore (a rank's list holds only its own pairs).
+        let mut neighbours = VerletList::new(self.neighbours.cutoff, self.neighbours.skin);
+        neighbours.builds = self.neighbours.builds;
+        *neighbours.reference_positions_mut() = ref_pos.to_vec();
         let snap = Snapshot {
-            elements: self.elements.clone(),
+            elements: elements.clone(),
             params: self.params.clone(),
-            // The list itself is made again from the reference positions
-            // at restore (a rank's list holds only its own pairs).
-            neighbours: {
-                let mut list = self.neighbours.clone();
-                list.pairs.clear();
-                list
-            },
+            neighbours,
             ledger: self.ledger.clone(),
             step: self.step,
             phase: self.phase,
@@ -76,6 +84,7 @@ impl Simulation {
         self.initialized = snap.initialized;
         self.ledger_started = snap.ledger_started;
         self.domain = None;
+        self.view = None;
         self.relist();
         Ok(snap.user)
     }

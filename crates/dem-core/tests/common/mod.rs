@@ -6,6 +6,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// Central spring U = k/2 (|r| − r0)², energy slot `slot`.
+#[derive(Clone)]
 pub struct Spring {
     pub k: f64,
     pub slot: usize,
@@ -25,6 +26,7 @@ impl BondLaw for Spring {
 
 /// A spring like [`Spring`] that breaks once stretched beyond its rest
 /// length by more than `snap` Å.
+#[derive(Clone)]
 pub struct Fuse {
     pub k: f64,
     pub snap: f64,

@@ -1,0 +1,120 @@
+//! What a rank reads of a decomposed run beyond its own part: views
+//! gathered from every rank for a frame, a checkpoint or a sample.
+
+use super::{BondSetId, Simulation};
+use crate::domain::{unpack_full, Unpacker};
+use crate::interaction::{BondLaw, BondList, BondSet};
+use crate::{Elements, Vec3};
+
+/// Which collective gathered a view: every rank makes the same calls, so
+/// every rank can tell from it alone whether a repeated call is needed.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) enum Gather {
+    /// [`Simulation::sync_view`].
+    All,
+    /// [`Simulation::sync_elements`] of these ids.
+    Elements(Vec<u32>),
+    /// [`Simulation::sync_view_at`] this root and these ids.
+    AtRoot(usize, Vec<u32>),
+}
+
+/// Elements (and, for a whole view, bonds) gathered from every rank at one step.
+pub(crate) struct WholeView {
+    /// The call that gathered it.
+    pub(crate) origin: Gather,
+    /// Global ids of the elements held, ascending; None: every element, at its global id.
+    pub(crate) ids: Option<Vec<u32>>,
+    pub(crate) elements: Elements,
+    /// Positions at the last rebuild, Å (empty when the list is not built).
+    pub(crate) ref_pos: Vec<Vec3>,
+    pub(crate) bonds: Option<Vec<Box<dyn BondSet>>>,
+    /// Step it was gathered at.
+    pub(crate) step: u64,
+}
+
+impl WholeView {
+    /// Reads a count of element records (global id, full record and, with
+    /// `with_ref`, reference position) into the places `at` gives.
+    pub(crate) fn read_elements(&mut self, u: &mut Unpacker, at: impl Fn(u32) -> Option<usize>, with_ref: bool) {
+        for _ in 0..u.u32() {
+            let e = at(u.u32()).expect("a gathered element has a place in the view");
+            unpack_full(u, &mut self.elements, e);
+            if with_ref {
+                self.ref_pos[e] = u.vec3();
+            }
+        }
+    }
+}
+
+/// The elements and bonds of a run as a rank reads them: its whole state
+/// when not decomposed; when decomposed, what the last
+/// [`Simulation::sync_view`] (everything) or [`Simulation::sync_elements`]
+/// (listed elements, no bonds) gathered at this step.
+pub struct View<'a> {
+    /// The elements held, at [`View::index`] of their global id.
+    pub elements: &'a Elements,
+    ids: Option<&'a [u32]>,
+    bonds: Option<&'a [Box<dyn BondSet>]>,
+}
+
+impl<'a> View<'a> {
+    /// Index in [`View::elements`] of global element `g`, if held.
+    pub fn get(&self, g: usize) -> Option<usize> {
+        match self.ids {
+            None => (g < self.elements.len()).then_some(g),
+            Some(ids) => ids.binary_search(&(g as u32)).ok(),
+        }
+    }
+
+    /// Index in [`View::elements`] of global element `g`.
+    ///
+    /// # Panics
+    /// If the view does not hold `g` (it was not among the ids gathered).
+    pub fn index(&self, g: usize) -> usize {
+        self.get(g).unwrap_or_else(|| panic!("element {g} was not gathered into this view"))
+    }
+
+    /// Whether the view holds every element at its global id.
+    pub fn is_whole(&self) -> bool {
+        self.ids.is_none()
+    }
+
+    fn all_bonds(&self) -> &'a [Box<dyn BondSet>] {
+        self.bonds.expect("bonds are read from a whole view (Simulation::sync_view)")
+    }
+
+    /// Bond list `k` of the whole run, whatever its law.
+    ///
+    /// # Panics
+    /// On a view of listed elements, which holds no bonds.
+    pub fn bond_set(&self, k: impl Into<usize>) -> &'a dyn BondSet {
+        self.all_bonds()[k.into()].as_ref()
+    }
+
+    /// The bond list behind `id` in the whole run, with its law's type.
+    ///
+    /// # Panics
+    /// On a view of listed elements, or a handle of another simulation.
+    pub fn bonds<L: BondLaw + 'static>(&self, id: BondSetId<L>) -> &'a BondList<L> {
+        self.all_bonds()[usize::from(id)].as_any().downcast_ref().expect("a bond-set handle from this simulation")
+    }
+}
+
+impl Simulation {
+    /// What this rank reads of the run (see [`View`]).
+    ///
+    /// # Panics
+    /// When decomposed, if neither [`Simulation::sync_view`] nor
+    /// [`Simulation::sync_elements`] was called at this step.
+    pub fn view(&self) -> View<'_> {
+        if self.domain.is_none() {
+            return View { elements: &self.elements, ids: None, bonds: Some(&self.bonds) };
+        }
+        match self.view.as_deref() {
+            Some(v) if v.step == self.step => {
+                View { elements: &v.elements, ids: v.ids.as_deref(), bonds: v.bonds.as_deref() }
+            }
+            _ => panic!("a decomposed run is read after Simulation::sync_view or sync_elements at the same step"),
+        }
+    }
+}
