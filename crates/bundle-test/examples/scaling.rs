@@ -2,21 +2,23 @@
 //!
 //! `mpirun -np R scaling PRESET STEPS [weak]`
 //!
-//! builds the preset (with `weak`, R times as many tubes per row, so each
-//! rank keeps the one-rank size), shares it between the R ranks in slabs
-//! along the axis, takes 50 steps to settle the lists, then times STEPS
-//! steps. Rank 0 prints, per rank: elements owned, ghosts, ms per step,
-//! ns per element-step, bytes sent per step, resident memory per
-//! element and the time of one neighbour rebuild. Threads per rank:
-//! RAYON_NUM_THREADS.
+//! builds each rank's part of the preset (with `weak`, R times as many
+//! tubes per row, so each rank keeps the one-rank size) in slabs along
+//! the axis, takes 50 steps to settle the lists, then times STEPS steps.
+//! Rank 0 prints, per rank: elements owned, ghosts, ms per step, ns per
+//! element-step, bytes sent per step, resident memory per element, the
+//! resident memory while stepping and its peak over the whole process
+//! (assembly included), MB, and the time of one neighbour rebuild.
+//! Threads per rank: RAYON_NUM_THREADS.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
-use bundle_test::{build, RunConfig};
+use bundle_test::assembly::build_part;
+use bundle_test::RunConfig;
 use cnt_calib::ModelParams;
-use dem_core::domain::{Comm, Slabs};
+use dem_core::domain::Comm;
 use dem_core::mpi_comm::{init, MpiComm};
 
 /// Counts the bytes this rank sends.
@@ -44,10 +46,12 @@ impl Comm for Counting {
     }
 }
 
-fn rss_bytes() -> f64 {
+/// A line of /proc/self/status in bytes: `VmRSS` (resident now) or
+/// `VmHWM` (the peak resident set).
+fn status_bytes(key: &str) -> f64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
-        .and_then(|s| s.lines().find_map(|l| l.strip_prefix("VmRSS:")).map(|v| v.trim().to_string()))
+        .and_then(|s| s.lines().find_map(|l| l.strip_prefix(key)).map(|v| v.trim_start_matches(':').trim().to_string()))
         .and_then(|v| v.trim_end_matches("kB").trim().parse::<f64>().ok())
         .map_or(0.0, |kb| kb * 1024.0)
 }
@@ -80,12 +84,11 @@ fn main() {
     if weak {
         cfg.bundle.tubes_per_row *= ranks as u32;
     }
-    let mut b = build(&cfg, &ModelParams::paper_defaults()).expect("bundle");
-    let n = b.sim.elements.len();
+    let (mut b, part) = build_part(&cfg, &ModelParams::paper_defaults(), rank, ranks).expect("bundle");
+    let n = part.n_global;
     let sent = Arc::new(AtomicU64::new(0));
     let counting = Counting { inner: comm, sent: sent.clone() };
-    let slabs = Slabs::balanced(&b.sim.elements.pos, 0, ranks);
-    b.sim.decompose(Box::new(counting), Box::new(slabs));
+    b.sim.adopt_part(Box::new(counting), part).expect("the part fits");
     b.sim.run(50).expect("settling steps");
     let (s0, t0) = (sent.load(Ordering::Relaxed), Instant::now());
     b.sim.run(steps).expect("timed steps");
@@ -94,11 +97,14 @@ fn main() {
     let rebuild_ms = rebuild_ms(&mut b.sim, ms);
     let block = dem_core::BLOCK_ELEMENTS;
     let owned = b.sim.owned_blocks().iter().map(|&k| (n - k * block).min(block)).sum::<usize>();
+    let (rss, peak) = (status_bytes("VmRSS"), status_bytes("VmHWM"));
     let row = format!(
-        "{rank} {ranks} {n} {owned} {} {ms:.3} {:.1} {bytes:.0} {:.0} {rebuild_ms:.2}",
+        "{rank} {ranks} {n} {owned} {} {ms:.3} {:.1} {bytes:.0} {:.0} {:.1} {:.1} {rebuild_ms:.2}",
         b.sim.ghost_count(),
         ms * 1e6 / owned as f64,
-        rss_bytes() / owned as f64
+        rss / owned as f64,
+        rss / 1e6,
+        peak / 1e6
     );
     let world = MpiComm::world_comm();
     let rows = world.all_gather(row.as_bytes());
@@ -108,7 +114,7 @@ fn main() {
             if weak { " (weak: rows × ranks)" } else { "" },
             rayon::current_num_threads()
         );
-        println!("# rank ranks elements owned ghosts ms_per_step ns_per_element_step bytes_sent_per_step rss_B_per_owned_element rebuild_ms");
+        println!("# rank ranks elements owned ghosts ms_per_step ns_per_element_step bytes_sent_per_step rss_B_per_owned_element rss_MB peak_rss_MB rebuild_ms");
         for r in rows {
             println!("{}", String::from_utf8_lossy(&r));
         }

@@ -7,7 +7,8 @@ use dem_contacts::{
     ParallelBondState, VdwDashpotLaw, VdwLaw, ViscousParams,
 };
 use dem_contacts::{CrosslinkLaw, EndContactLaw, EvmBondLaw, ModeSlots, ParallelBondLaw};
-use dem_core::sim::View;
+use dem_core::domain::{Decomposition, Slabs};
+use dem_core::sim::{Part, View};
 use dem_core::{BodyState, BondLaw, BondList, BondSet, BondSetId, Elements, Simulation, StepParams, Vec3};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
@@ -74,10 +75,13 @@ pub struct Layout {
     pub grip_left: Vec<usize>,
     /// Right-grip element ids.
     pub grip_right: Vec<usize>,
-    /// Tube of each element (by element id).
-    pub tube_of: Vec<u32>,
-    /// Index of each element along its tube, 0 at the tube's first segment.
-    pub index_of: Vec<u32>,
+    /// Segments per tube.
+    pub segments_per_tube: usize,
+    /// Per row: the offset of its tube joints (its first tube has
+    /// `segments_per_tube − offset` segments when the offset is above 0).
+    pub row_offset: Vec<usize>,
+    /// Per row: the id of its first tube (tubes are numbered row by row).
+    pub row_first_tube: Vec<u32>,
 }
 
 impl Layout {
@@ -100,6 +104,25 @@ impl Layout {
     pub fn row_of(&self, id: usize) -> usize {
         id % self.rows
     }
+
+    /// Tube of element `id`.
+    pub fn tube_of(&self, id: usize) -> u32 {
+        let r = self.row_of(id);
+        self.row_first_tube[r] + tube_piece(id / self.rows, self.row_offset[r], self.segments_per_tube)
+    }
+
+    /// Index of element `id` along its tube, 0 at the tube's first segment.
+    pub fn index_of(&self, id: usize) -> u32 {
+        let (s, offset) = (self.segments_per_tube, self.row_offset[self.row_of(id)]);
+        ((id / self.rows + s - offset) % s) as u32
+    }
+}
+
+/// Which piece of its row segment `p` lies in (0 = a partial first tube
+/// when the row's joints are offset), for `s` segments per tube.
+fn tube_piece(p: usize, offset: usize, s: usize) -> u32 {
+    let first = u32::from(offset > 0);
+    ((p + s - offset) / s) as u32 - (1 - first)
 }
 
 /// Element id of segment `p` of row `r` in a bundle of `rows` rows.
@@ -173,8 +196,11 @@ struct Geometry {
     hex: Vec<(f64, f64, u32)>,
     rows: usize,
     per_row: usize,
-    tube_of: Vec<u32>,
-    index_of: Vec<u32>,
+    /// Segments per tube.
+    s: usize,
+    /// Per row: the offset of its tube joints, and its first tube's id.
+    offset: Vec<usize>,
+    first_tube: Vec<u32>,
     tubes: usize,
     /// Pairs of rows one spacing apart.
     adjacent: Vec<(usize, usize)>,
@@ -188,22 +214,13 @@ impl Geometry {
         let rows = hex.len();
         let s = b.segments_per_tube as usize;
         let per_row = s * b.tubes_per_row as usize;
-        let offsets = row_offsets(cfg, rows);
-        // Tube ids row by row (a row's first tube may be partial when offset).
-        let mut tube_of = vec![0u32; rows * per_row];
-        let mut index_of = vec![0u32; rows * per_row];
+        let offset = row_offsets(cfg, rows);
+        // Tubes are numbered row by row (a row's first tube may be partial when offset).
+        let mut first_tube = Vec::with_capacity(rows);
         let mut tubes = 0u32;
-        for (r, &offset) in offsets.iter().enumerate() {
-            let mut last_piece = usize::MAX;
-            for p in 0..per_row {
-                let piece = (p + s - offset) / s; // 0 = a partial first tube when offset > 0
-                if piece != last_piece {
-                    last_piece = piece;
-                    tubes += 1;
-                }
-                tube_of[element_id(rows, r, p)] = tubes - 1;
-                index_of[element_id(rows, r, p)] = ((p + s - offset) % s) as u32;
-            }
+        for &o in &offset {
+            first_tube.push(tubes);
+            tubes += tube_piece(per_row - 1, o, s) + 1;
         }
         let mut adjacent = Vec::new();
         for i in 0..rows {
@@ -214,22 +231,37 @@ impl Geometry {
                 }
             }
         }
-        Self { hex, rows, per_row, tube_of, index_of, tubes: tubes as usize, adjacent }
+        Self { hex, rows, per_row, s, offset, first_tube, tubes: tubes as usize, adjacent }
     }
 
     fn id(&self, r: usize, p: usize) -> usize {
         element_id(self.rows, r, p)
     }
 
-    /// Straight segments at rest along x, pushed in id order (slab by slab);
-    /// each row is a group, so the pair law leaves pairs within a row out.
-    fn elements(&self, params: &ModelParams) -> Elements {
-        let seg = &params.segment;
+    fn tube_of(&self, id: usize) -> u32 {
+        let r = id % self.rows;
+        self.first_tube[r] + tube_piece(id / self.rows, self.offset[r], self.s)
+    }
+
+    /// Element `id` as built: a straight segment at rest along x; its row
+    /// is its group, so the pair law leaves pairs within a row out.
+    fn element(&self, id: usize, params: &ModelParams) -> dem_core::ElementInit {
+        let (p, r) = (id / self.rows, id % self.rows);
+        let (y, z, _) = self.hex[r];
+        params.segment_at(Vec3::new(p as f64 * params.segment.length_a, y, z), Vec3::x(), r as u32)
+    }
+
+    /// The state of element `id` as built.
+    fn state(&self, id: usize, params: &ModelParams) -> BodyState {
+        let e = self.element(id, params);
+        BodyState::at_rest(e.pos, e.orient)
+    }
+
+    /// The elements `keep` takes, in id order (slab by slab).
+    fn elements(&self, params: &ModelParams, keep: &Keep) -> Elements {
         let mut el = Elements::new();
-        for p in 0..self.per_row {
-            for (r, &(y, z, _)) in self.hex.iter().enumerate() {
-                el.push(params.segment_at(Vec3::new(p as f64 * seg.length_a, y, z), Vec3::x(), r as u32));
-            }
+        for id in (0..self.rows * self.per_row).filter(|&id| keep.has(id)) {
+            el.push(self.element(id, params));
         }
         el
     }
@@ -239,10 +271,69 @@ impl Geometry {
         (0..self.rows).flat_map(move |r| {
             (0..self.per_row - 1).map(move |p| {
                 let (i, j) = (self.id(r, p), self.id(r, p + 1));
-                (i, j, self.tube_of[i] == self.tube_of[j])
+                (i, j, self.tube_of(i) == self.tube_of(j))
             })
         })
     }
+}
+
+/// Which elements a build makes: all, or the blocks of one rank.
+pub enum Keep {
+    /// Every element.
+    All,
+    /// The elements of the blocks `owner` gives to `rank`.
+    Rank {
+        /// Owner rank of every block of [`dem_core::BLOCK_ELEMENTS`] elements.
+        owner: Vec<u32>,
+        /// This rank.
+        rank: u32,
+    },
+}
+
+impl Keep {
+    fn has(&self, id: usize) -> bool {
+        match self {
+            Keep::All => true,
+            Keep::Rank { owner, rank } => owner[id / dem_core::BLOCK_ELEMENTS] == *rank,
+        }
+    }
+}
+
+/// A bond list as built, with the index of each kept bond in the whole list.
+struct Built<L: BondLaw> {
+    list: BondList<L>,
+    ids: Vec<u32>,
+    total: usize,
+}
+
+impl<L: BondLaw> Built<L> {
+    fn new(name: &str, law: L) -> Self {
+        Self { list: BondList::new(name, law), ids: Vec::new(), total: 0 }
+    }
+
+    /// The next bond of the whole list, (i, j) by global id; kept when it
+    /// touches an element `keep` takes.
+    fn push(&mut self, keep: &Keep, i: usize, j: usize, state: impl FnOnce() -> L::State) {
+        if keep.has(i) || keep.has(j) {
+            self.list.push(i, j, state());
+            self.ids.push(self.total as u32);
+        }
+        self.total += 1;
+    }
+
+    /// Adds the list to `sim` and its indices to `part`.
+    fn add_to(self, sim: &mut Simulation, part: &mut PartLists) -> BondSetId<L> {
+        part.ids.push(self.ids);
+        part.totals.push(self.total);
+        sim.add_bond_set(self.list)
+    }
+}
+
+/// The bond lists' indices in the whole run, in the order added.
+#[derive(Default)]
+struct PartLists {
+    ids: Vec<Vec<u32>>,
+    totals: Vec<usize>,
 }
 
 fn row_offsets(cfg: &RunConfig, rows: usize) -> Vec<usize> {
@@ -350,40 +441,38 @@ fn add_slots(sim: &mut Simulation) -> Slots {
 /// when `weak(i, j)`, else the normal one. Returns both lists' handles and the count.
 fn add_bond_pair<L: BondLaw + 'static>(
     sim: &mut Simulation,
-    g: &Geometry,
+    (g, params, keep): (&Geometry, &ModelParams, &Keep),
+    part: &mut PartLists,
     (normal, weakened): (L, L),
     weak: &dyn Fn(usize, usize) -> bool,
     state: fn(&BodyState, &BodyState) -> L::State,
 ) -> (BondSetId<L>, BondSetId<L>, usize) {
-    let mut lists = (BondList::new("tubes", normal), BondList::new("tubes_weakened", weakened));
+    let mut lists = (Built::new("tubes", normal), Built::new("tubes_weakened", weakened));
     let mut n = 0;
     for (i, j, same_tube) in g.neighbours_in_rows() {
         if same_tube {
-            let s = state(&sim.elements.state(i), &sim.elements.state(j));
-            if weak(i, j) { &mut lists.1 } else { &mut lists.0 }.push(i, j, s);
+            let list = if weak(i, j) { &mut lists.1 } else { &mut lists.0 };
+            list.push(keep, i, j, || state(&g.state(i, params), &g.state(j, params)));
             n += 1;
         }
     }
-    (sim.add_bond_set(lists.0), sim.add_bond_set(lists.1), n)
+    (lists.0.add_to(sim, part), lists.1.add_to(sim, part), n)
 }
 
 /// The intra-tube bonds of the configured law, weakened next to cross-links
 /// by `crosslinks.bond_weakening`; returns them and their count.
 fn add_tube_bonds(
     sim: &mut Simulation,
-    cfg: &RunConfig,
-    params: &ModelParams,
-    g: &Geometry,
+    (cfg, params, g, keep): (&RunConfig, &ModelParams, &Geometry, &Keep),
+    part: &mut PartLists,
     chosen: &[(usize, usize)],
     slots: ModeSlots,
 ) -> (TubeBonds, usize) {
-    let mut linked = vec![false; sim.elements.len()];
-    for &(i, j) in chosen {
-        linked[i] = true;
-        linked[j] = true;
-    }
+    let mut linked: Vec<usize> = chosen.iter().flat_map(|&(i, j)| [i, j]).collect();
+    linked.sort_unstable();
+    let is_linked = |e: usize| linked.binary_search(&e).is_ok();
     let w = cfg.crosslinks.bond_weakening;
-    let weak = |i: usize, j: usize| w < 1.0 && (linked[i] || linked[j]);
+    let weak = |i: usize, j: usize| w < 1.0 && (is_linked(i) || is_linked(j));
     match cfg.model.bond {
         BondChoice::Evm => {
             let p = params.evm_bond;
@@ -395,7 +484,7 @@ fn add_tube_bonds(
                 ..p
             };
             let laws = (EvmBondLaw { params: p, slots }, EvmBondLaw { params: wp, slots });
-            let (normal, weakened, n) = add_bond_pair(sim, g, laws, &weak, EvmState::new);
+            let (normal, weakened, n) = add_bond_pair(sim, (g, params, keep), part, laws, &weak, EvmState::new);
             (TubeBonds::Evm { normal, weakened }, n)
         }
         BondChoice::Parallel => {
@@ -408,7 +497,8 @@ fn add_tube_bonds(
                 ..p
             };
             let laws = (ParallelBondLaw { params: p, slots }, ParallelBondLaw { params: wp, slots });
-            let (normal, weakened, n) = add_bond_pair(sim, g, laws, &weak, ParallelBondState::new);
+            let (normal, weakened, n) =
+                add_bond_pair(sim, (g, params, keep), part, laws, &weak, ParallelBondState::new);
             (TubeBonds::Parallel { normal, weakened }, n)
         }
     }
@@ -418,8 +508,8 @@ fn add_tube_bonds(
 /// in a row; returns them and their count.
 fn add_end_contacts(
     sim: &mut Simulation,
-    params: &ModelParams,
-    g: &Geometry,
+    (params, g, keep): (&ModelParams, &Geometry, &Keep),
+    part: &mut PartLists,
     slot: usize,
 ) -> (BondSetId<EndContactLaw>, usize) {
     let law = EndContactLaw {
@@ -429,42 +519,47 @@ fn add_end_contacts(
         },
         slot,
     };
-    let mut ends = BondList::new("end_contacts", law);
+    let mut ends = Built::new("end_contacts", law);
     for (i, j, same_tube) in g.neighbours_in_rows() {
         if !same_tube {
-            ends.push(i, j, ());
+            ends.push(keep, i, j, || ());
         }
     }
-    let n = ends.pairs().len();
-    (sim.add_bond_set(ends), n)
+    let n = ends.total;
+    (ends.add_to(sim, part), n)
 }
 
 /// The cross-links, unstrained in the present state.
 fn add_crosslinks(
     sim: &mut Simulation,
-    xl: CrosslinkParams,
+    (params, g, keep): (&ModelParams, &Geometry, &Keep),
+    part: &mut PartLists,
+    (xl, slot): (CrosslinkParams, usize),
     chosen: &[(usize, usize)],
-    radius_a: f64,
-    slot: usize,
 ) -> BondSetId<CrosslinkLaw> {
-    let mut links = BondList::new("crosslinks", CrosslinkLaw { params: xl, slot });
+    let radius_a = params.segment.radius_a;
+    let mut links = Built::new("crosslinks", CrosslinkLaw { params: xl, slot });
     for &(i, j) in chosen {
-        links.push(i, j, CrosslinkState::new(&sim.elements.state(i), &sim.elements.state(j), radius_a));
+        links.push(keep, i, j, || CrosslinkState::new(&g.state(i, params), &g.state(j, params), radius_a));
     }
-    sim.add_bond_set(links)
+    links.add_to(sim, part)
 }
 
 /// The first and last `protocol.grip_layers` segments of every row, tagged
 /// "grip"; returns (left, right) element ids.
-fn set_grips(sim: &mut Simulation, cfg: &RunConfig, g: &Geometry) -> (Vec<usize>, Vec<usize>) {
+fn set_grips(sim: &mut Simulation, cfg: &RunConfig, g: &Geometry, keep: &Keep) -> (Vec<usize>, Vec<usize>) {
     let layers = cfg.protocol.grip_layers as usize;
     let (rows, per_row) = (g.rows, g.per_row);
     let left: Vec<usize> = (0..rows).flat_map(|r| (0..layers).map(move |p| element_id(rows, r, p))).collect();
     let right: Vec<usize> =
         (0..rows).flat_map(|r| (per_row - layers..per_row).map(move |p| element_id(rows, r, p))).collect();
     let grip = sim.elements.intern_tag("grip");
+    // The kept elements are stored in id order.
+    let stored: Vec<usize> = (0..rows * per_row).filter(|&id| keep.has(id)).collect();
     for &k in left.iter().chain(&right) {
-        sim.elements.tag[k] = grip;
+        if let Ok(l) = stored.binary_search(&k) {
+            sim.elements.tag[l] = grip;
+        }
     }
     (left, right)
 }
@@ -553,6 +648,50 @@ fn check_dashpot_step(cfg: &RunConfig, params: &ModelParams, g: &Geometry, cutof
 
 /// Assembles the bundle and its simulation.
 pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigError> {
+    build_kept(cfg, params, &Keep::All).map(|(b, _)| b)
+}
+
+/// One rank's part of the bundle [`build`] makes, for a run shared between
+/// `ranks` processes in slabs along the bundle axis with equal numbers of
+/// element blocks: the elements of its blocks, the bonds and cross-links
+/// touching them (the same, with the same random draws, as in the whole
+/// bundle), and what [`Simulation::adopt_part`] needs to set up the rest.
+/// Every rank computes the block centroids and the cross-link draws of
+/// the whole bundle (a centroid per 64 elements; 4 bytes per face-to-face
+/// pair while drawing) but stores only its part.
+pub fn build_part(
+    cfg: &RunConfig,
+    params: &ModelParams,
+    rank: usize,
+    ranks: usize,
+) -> Result<(Bundle, Part), ConfigError> {
+    cfg.validate()?;
+    let g = Geometry::new(cfg);
+    let n = g.rows * g.per_row;
+    let centroids: Vec<Vec3> = (0..n.div_ceil(dem_core::BLOCK_ELEMENTS))
+        .map(|b| {
+            let ids = b * dem_core::BLOCK_ELEMENTS..((b + 1) * dem_core::BLOCK_ELEMENTS).min(n);
+            let len = ids.len() as f64;
+            ids.map(|id| g.element(id, params).pos).sum::<Vec3>() / len
+        })
+        .collect();
+    let slabs = Slabs::balanced_centroids(&centroids, 0, ranks);
+    let owner: Vec<u32> = centroids.iter().map(|c| slabs.owner(c) as u32).collect();
+    let keep = Keep::Rank { owner: owner.clone(), rank: rank as u32 };
+    let (bundle, lists) = build_kept(cfg, params, &keep)?;
+    let part = Part {
+        n_global: n,
+        block_owner: owner,
+        bond_ids: lists.ids,
+        bond_totals: lists.totals,
+        total_mass: bundle.layout.total_mass,
+        decomposition: Box::new(slabs),
+    };
+    Ok((bundle, part))
+}
+
+/// The bundle's elements that `keep` takes, with the bonds touching them.
+fn build_kept(cfg: &RunConfig, params: &ModelParams, keep: &Keep) -> Result<(Bundle, PartLists), ConfigError> {
     cfg.validate()?;
     check_time_step(cfg, params)?;
     check_spacing(cfg, params)?;
@@ -561,17 +700,21 @@ pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigErro
     let vdw = vdw_law(cfg, params)?;
     check_rows_within_reach(cfg, params, &vdw)?;
     check_dashpot_step(cfg, params, &g, vdw.cutoff_a())?;
-    let mut sim = Simulation::new(g.elements(params), step_params(cfg, params, &vdw));
+    let mut sim = Simulation::new(g.elements(params, keep), step_params(cfg, params, &vdw));
     let slots = add_slots(&mut sim);
     let dashpot = ViscousParams { c_ev_fs_per_a2: cfg.model.viscous_c, c_rot_ev_fs: cfg.model.viscous_c_rot };
     sim.set_pair_law(Box::new(VdwDashpotLaw::new(vdw, dashpot, slots.vdw, different_groups)))
         .expect("the list cutoff is the law's");
-    let (bonds, n_bonds) = add_tube_bonds(&mut sim, cfg, params, &g, &chosen, slots.modes);
-    let (ends, n_ends) = add_end_contacts(&mut sim, params, &g, slots.end);
-    let links = add_crosslinks(&mut sim, crosslink_params(cfg, params), &chosen, params.segment.radius_a, slots.link);
-    let (grip_left, grip_right) = set_grips(&mut sim, cfg, &g);
+    let mut part = PartLists::default();
+    let (bonds, n_bonds) = add_tube_bonds(&mut sim, (cfg, params, &g, keep), &mut part, &chosen, slots.modes);
+    let (ends, n_ends) = add_end_contacts(&mut sim, (params, &g, keep), &mut part, slots.end);
+    let xl = (crosslink_params(cfg, params), slots.link);
+    let links = add_crosslinks(&mut sim, (params, &g, keep), &mut part, xl, &chosen);
+    let (grip_left, grip_right) = set_grips(&mut sim, cfg, &g, keep);
     let (n_ff, n_vdw) = link_bases(cfg, &g);
     let (t, r0) = (params.segment.length_a, cfg.bundle.spacing_a);
+    // Summed in id order over the whole bundle, as the whole build's elements are.
+    let total_mass = (0..g.rows * g.per_row).map(|id| g.element(id, params).mass).sum();
     let layout = Layout {
         tubes_per_side: cfg.bundle.tubes_per_side,
         rows: g.rows,
@@ -588,13 +731,14 @@ pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigErro
         crosslinks: chosen.len(),
         bonds: n_bonds,
         end_contacts: n_ends,
-        total_mass: sim.elements.total_mass(),
+        total_mass,
         grip_left,
         grip_right,
-        tube_of: g.tube_of,
-        index_of: g.index_of,
+        segments_per_tube: g.s,
+        row_offset: g.offset,
+        row_first_tube: g.first_tube,
     };
-    Ok(Bundle { sim, layout, sets: Sets { bonds, ends, links } })
+    Ok((Bundle { sim, layout, sets: Sets { bonds, ends, links } }, part))
 }
 
 /// The links' law parameters: the calibrated k_s and f_c with the run's α,
@@ -663,11 +807,11 @@ impl Specimen for BundleSpecimen {
 
     fn labels(&self) -> Vec<(&'static str, Vec<i32>)> {
         let l = &self.layout;
-        let n = l.tube_of.len();
+        let n = l.rows * l.per_row;
         vec![
-            ("tube", l.tube_of.iter().map(|&k| k as i32).collect()),
+            ("tube", (0..n).map(|i| l.tube_of(i) as i32).collect()),
             ("row", (0..n).map(|i| l.row_of(i) as i32).collect()),
-            ("index", l.index_of.iter().map(|&k| k as i32).collect()),
+            ("index", (0..n).map(|i| l.index_of(i) as i32).collect()),
         ]
     }
 

@@ -79,7 +79,7 @@ impl TensileTest {
         if dir.as_os_str().is_empty() {
             return Err(RunError::Input("the output folder is empty; give a folder".into()));
         }
-        check_frame_disk_use(&self.cfg, self.sim.global_len(), dir)?;
+        check_frame_disk_use(&self.cfg, self.whole_elements(), dir)?;
         dem_core::io::create_dir_no_link(dir)
             .map_err(|source| RunError::Io { path: dir.display().to_string(), source })?;
         self.lock = Some(lock(dir)?);

@@ -267,7 +267,7 @@ fn share_and_run(mut test: TensileTest, comm: Option<Box<dyn Comm>>, quiet: bool
     let lead = comm.as_ref().is_none_or(|c| c.rank() == 0);
     test.stop_on_signal = true;
     if let Some(c) = comm {
-        test.decompose(c);
+        test.decompose(c)?;
     }
     if !lead {
         return test.run_with(&mut []).map(|_| ());
@@ -349,7 +349,8 @@ fn main() -> ExitCode {
             .map_err(|e| (e, 2))
             .and_then(|(cfg, params, out)| {
                 set_threads(a.run.process.threads);
-                let t = TensileTest::new(cfg, params).map_err(refused)?;
+                let (rank, ranks) = comm.as_ref().map_or((0, 1), |c| (c.rank(), c.size()));
+                let t = TensileTest::new_part(cfg, params, rank, ranks).map_err(refused)?;
                 if lead {
                     t.with_output(&out).map_err(refused)
                 } else {

@@ -3,6 +3,7 @@
 //! line in [`SPECIMENS`] or [`LOADINGS`] (docs/architecture.md shows it).
 
 use cnt_calib::ModelParams;
+use dem_core::sim::Part;
 use dem_core::Simulation;
 
 use crate::config::{config_choices, ConfigError, RunConfig};
@@ -11,6 +12,11 @@ use crate::specimen::Specimen;
 
 /// Makes a specimen and its simulation from a run configuration.
 pub type MakeSpecimen = fn(&RunConfig, &ModelParams) -> Result<(Simulation, Box<dyn Specimen>), ConfigError>;
+
+/// Makes rank `rank`'s part of a specimen shared between `ranks`
+/// processes, with what [`Simulation::adopt_part`] needs.
+pub type MakePart =
+    fn(&RunConfig, &ModelParams, usize, usize) -> Result<(Simulation, Box<dyn Specimen>, Part), ConfigError>;
 
 /// A registered specimen: its `test.specimen` name, the `test.options`
 /// keys it takes and its maker.
@@ -21,6 +27,9 @@ pub struct SpecimenEntry {
     pub options: &'static [&'static str],
     /// Builds it.
     pub make: MakeSpecimen,
+    /// Builds one rank's part of it, if it can (otherwise every rank
+    /// builds it whole and keeps its part).
+    pub make_part: Option<MakePart>,
 }
 
 /// A registered loading mode: its `test.loading` name, the `test.options`
@@ -35,7 +44,8 @@ pub struct LoadingEntry {
 }
 
 /// Every specimen, the default first.
-pub const SPECIMENS: &[SpecimenEntry] = &[SpecimenEntry { name: "bundle", options: &[], make: bundle }];
+pub const SPECIMENS: &[SpecimenEntry] =
+    &[SpecimenEntry { name: "bundle", options: &[], make: bundle, make_part: Some(bundle_part) }];
 
 /// Every loading mode, the default first.
 pub const LOADINGS: &[LoadingEntry] = &[
@@ -47,6 +57,17 @@ fn bundle(cfg: &RunConfig, params: &ModelParams) -> Result<(Simulation, Box<dyn 
     let b = crate::assembly::build(cfg, params)?;
     let specimen = crate::assembly::BundleSpecimen { layout: b.layout, sets: b.sets, spacing_a: cfg.bundle.spacing_a };
     Ok((b.sim, Box::new(specimen)))
+}
+
+fn bundle_part(
+    cfg: &RunConfig,
+    params: &ModelParams,
+    rank: usize,
+    ranks: usize,
+) -> Result<(Simulation, Box<dyn Specimen>, Part), ConfigError> {
+    let (b, part) = crate::assembly::build_part(cfg, params, rank, ranks)?;
+    let specimen = crate::assembly::BundleSpecimen { layout: b.layout, sets: b.sets, spacing_a: cfg.bundle.spacing_a };
+    Ok((b.sim, Box::new(specimen), part))
 }
 
 fn names<T>(entries: &[T], name: fn(&T) -> &'static str) -> Vec<String> {
@@ -93,6 +114,23 @@ pub fn validate(cfg: &RunConfig) -> Result<(), ConfigError> {
 pub fn build_specimen(cfg: &RunConfig, params: &ModelParams) -> Result<(Simulation, Box<dyn Specimen>), ConfigError> {
     validate(cfg)?;
     (specimen_entry(cfg)?.make)(cfg, params)
+}
+
+/// Rank `rank`'s part of the specimen `cfg` describes when it can build
+/// parts ([`SpecimenEntry::make_part`]), else the whole specimen.
+#[allow(clippy::type_complexity)]
+pub fn build_specimen_part(
+    cfg: &RunConfig,
+    params: &ModelParams,
+    rank: usize,
+    ranks: usize,
+) -> Result<(Simulation, Box<dyn Specimen>, Option<Part>), ConfigError> {
+    validate(cfg)?;
+    let entry = specimen_entry(cfg)?;
+    match entry.make_part {
+        Some(make) => make(cfg, params, rank, ranks).map(|(sim, s, part)| (sim, s, Some(part))),
+        None => (entry.make)(cfg, params).map(|(sim, s)| (sim, s, None)),
+    }
 }
 
 /// Makes the loading mode `cfg` names.

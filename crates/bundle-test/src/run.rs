@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use cnt_calib::ModelParams;
+use dem_core::sim::Part;
 use dem_core::units::{ev_per_mass_unit_to_kj_per_kg, EV_PER_A_IN_NN};
 use dem_core::Simulation;
 
@@ -21,7 +22,7 @@ use crate::observables::{modulus, peak, peak_reached, temperature_rise_k, SlipRe
 use crate::provenance;
 use crate::records::LoadStart;
 pub use crate::records::{ProtocolState, RelaxReport, RelaxSample, Sample, Stage, Summary};
-use crate::registry::{build_loading, build_specimen};
+use crate::registry::{build_loading, build_specimen, build_specimen_part};
 use crate::specimen::Specimen;
 
 /// A change of the protocol's stage, made between steps.
@@ -71,6 +72,8 @@ pub struct TensileTest {
     /// ([`crate::interrupt`]), with a checkpoint. Ranks of a shared run
     /// agree every [`SIGNAL_CHECK_STEPS`] steps, so all stop at one step.
     pub stop_on_signal: bool,
+    /// This rank's part as built, until [`TensileTest::decompose`] adopts it.
+    part: Option<Part>,
 }
 
 /// Something that follows a run step by step (checkpoints, frames, forks,
@@ -89,6 +92,28 @@ impl TensileTest {
     /// Assembles a new test.
     pub fn new(cfg: RunConfig, params: ModelParams) -> Result<Self, RunError> {
         let (sim, specimen) = build_specimen(&cfg, &params)?;
+        Self::of(cfg, params, sim, specimen, None)
+    }
+
+    /// Assembles rank `rank`'s part of a new test to be shared between
+    /// `ranks` processes ([`TensileTest::decompose`] then sets up the
+    /// rest), or the whole test when `ranks` is 1 or the specimen cannot
+    /// build parts.
+    pub fn new_part(cfg: RunConfig, params: ModelParams, rank: usize, ranks: usize) -> Result<Self, RunError> {
+        if ranks == 1 {
+            return Self::new(cfg, params);
+        }
+        let (sim, specimen, part) = build_specimen_part(&cfg, &params, rank, ranks)?;
+        Self::of(cfg, params, sim, specimen, part)
+    }
+
+    fn of(
+        cfg: RunConfig,
+        params: ModelParams,
+        sim: Simulation,
+        specimen: Box<dyn Specimen>,
+        part: Option<Part>,
+    ) -> Result<Self, RunError> {
         let loading = build_loading(&cfg)?;
         Ok(Self {
             cfg,
@@ -113,6 +138,7 @@ impl TensileTest {
             lock: None,
             progress: false,
             stop_on_signal: false,
+            part,
         })
     }
 
@@ -186,9 +212,14 @@ impl TensileTest {
     /// stores and steps its own part, and all hold the same samples and
     /// summary. Rank 0 writes the outputs: it alone receives the whole run
     /// for a frame, checkpoint or stage change, and keeps the slip reference.
-    pub fn decompose(&mut self, comm: Box<dyn dem_core::domain::Comm>) {
-        let slabs = dem_core::domain::Slabs::balanced(&self.sim.elements.pos, 0, comm.size());
-        self.sim.decompose(comm, Box::new(slabs));
+    pub fn decompose(&mut self, comm: Box<dyn dem_core::domain::Comm>) -> Result<(), RunError> {
+        match self.part.take() {
+            Some(part) => self.sim.adopt_part(comm, part)?,
+            None => {
+                let slabs = dem_core::domain::Slabs::balanced(&self.sim.elements.pos, 0, comm.size());
+                self.sim.decompose(comm, Box::new(slabs));
+            }
+        }
         if self.sim.rank().0 != 0 {
             if let Some(load) = self.state.load.as_mut() {
                 load.slip = SlipReference::default();
@@ -196,6 +227,12 @@ impl TensileTest {
         }
         // The frame of the present state, written before the first step.
         self.gather_whole();
+        Ok(())
+    }
+
+    /// Elements of the whole run (also of a part not yet adopted).
+    pub fn whole_elements(&self) -> usize {
+        self.part.as_ref().map_or_else(|| self.sim.global_len(), |p| p.n_global)
     }
 
     /// Estimated total steps of the whole test.

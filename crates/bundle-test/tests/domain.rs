@@ -3,24 +3,34 @@
 //! drifts along its axis (blocks change ranks) and its grips pull it apart
 //! fast enough that bonds break.
 
+use bundle_test::assembly::{build_part, Layout};
 use bundle_test::{build, RunConfig};
 use cnt_calib::ModelParams;
-use dem_core::domain::{Slabs, ThreadComm};
+use dem_core::domain::{Comm, Slabs, ThreadComm};
 use dem_core::{Dof, Simulation};
 
-fn pulled_bundle() -> Simulation {
+fn pulled_config() -> RunConfig {
     let mut cfg = RunConfig::small();
     cfg.bundle.tubes_per_side = 3;
     cfg.crosslinks.gamma = 0.5;
-    let b = build(&cfg, &ModelParams::paper_defaults()).unwrap();
-    let mut sim = b.sim;
-    // A drift along the axis carries blocks across the slab boundaries.
+    cfg
+}
+
+fn pulled_bundle() -> Simulation {
+    let b = build(&pulled_config(), &ModelParams::paper_defaults()).unwrap();
+    pull(b.sim, &b.layout)
+}
+
+/// A drift along the axis, which carries blocks across the slab
+/// boundaries, with the grips driven apart; on the elements `sim` stores.
+fn pull(mut sim: Simulation, layout: &Layout) -> Simulation {
     for v in &mut sim.elements.vel {
         v.x += 0.03;
     }
-    for (ids, v) in [(&b.layout.grip_left, 0.03 - 0.01), (&b.layout.grip_right, 0.03 + 0.01)] {
-        for &g in ids {
-            sim.elements.trans_dof[g][0] = Dof::Driven(v);
+    for (ids, v) in [(&layout.grip_left, 0.03 - 0.01), (&layout.grip_right, 0.03 + 0.01)] {
+        let stored: Vec<usize> = ids.iter().filter_map(|&g| sim.local_index(g)).collect();
+        for l in stored {
+            sim.elements.trans_dof[l][0] = Dof::Driven(v);
         }
     }
     sim
@@ -159,5 +169,36 @@ fn a_checkpoint_of_two_ranks_resumes_on_one_or_three_with_the_same_bits() {
     };
     for (r, got) in on_ranks(3, &restore, &|sim| stages(sim, 2)).iter().enumerate() {
         assert!(got == &reference[2..], "rank {r} of 3 resumed differently");
+    }
+}
+
+#[test]
+fn parts_built_on_each_rank_step_as_the_whole_bundle() {
+    let reference = stages(&mut pulled_bundle(), 2);
+    for ranks in [2, 3] {
+        let comms = ThreadComm::group(ranks);
+        let got: Vec<(Vec<Vec<u64>>, usize)> = std::thread::scope(|s| {
+            let handles: Vec<_> = comms
+                .into_iter()
+                .map(|c| {
+                    s.spawn(move || {
+                        let (b, part) =
+                            build_part(&pulled_config(), &ModelParams::paper_defaults(), c.rank(), ranks).unwrap();
+                        let built = b.sim.elements.len();
+                        let mut sim = b.sim;
+                        sim.adopt_part(Box::new(c), part).unwrap();
+                        let mut sim = pull(sim, &b.layout);
+                        (stages(&mut sim, 2), built)
+                    })
+                })
+                .collect();
+            handles.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        let whole = pulled_bundle().elements.len();
+        assert_eq!(got.iter().map(|g| g.1).sum::<usize>(), whole, "{ranks} ranks: the parts are not the whole");
+        for (r, (st, built)) in got.iter().enumerate() {
+            assert!(*built < whole, "rank {r} of {ranks} built {built} of {whole} elements");
+            assert!(st == &reference, "{ranks} ranks, rank {r}: a part-built run differs from the whole bundle's");
+        }
     }
 }

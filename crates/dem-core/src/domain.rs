@@ -55,7 +55,13 @@ pub struct Slabs {
 impl Slabs {
     /// Slabs along `axis` holding equal numbers of the blocks of `pos`.
     pub fn balanced(pos: &[Vec3], axis: usize, ranks: usize) -> Self {
-        let mut c: Vec<f64> = block_centroids(pos).iter().map(|c| c[axis]).collect();
+        Self::balanced_centroids(&block_centroids(pos), axis, ranks)
+    }
+
+    /// Slabs along `axis` holding equal numbers of the blocks whose
+    /// centroids (Å) are `centroids`.
+    pub fn balanced_centroids(centroids: &[Vec3], axis: usize, ranks: usize) -> Self {
+        let mut c: Vec<f64> = centroids.iter().map(|c| c[axis]).collect();
         c.sort_by(f64::total_cmp);
         let bounds = (1..ranks)
             .map(|r| {

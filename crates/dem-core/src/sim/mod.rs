@@ -36,6 +36,7 @@ mod reduce;
 mod snapshot;
 mod view;
 
+pub use ranks::Part;
 pub use view::View;
 
 use crate::exact::{add_energies_exact, energies_value, ExactEnergies, ExactSum};

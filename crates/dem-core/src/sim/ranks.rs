@@ -8,7 +8,7 @@
 //! undivided list, so chunks, breaks and the broken log follow that order.
 
 use super::view::{Gather, WholeView};
-use super::{Broken, Simulation, StepParts};
+use super::{Broken, SimError, Simulation, StepParts};
 use crate::domain::{
     block_centroids, ghost_lists, new_owners, pack_full, pack_state, unpack_full, unpack_state, Comm, Decomposition,
     Domain, Packer, Unpacker,
@@ -16,6 +16,26 @@ use crate::domain::{
 use crate::exact::ExactSum;
 use crate::interaction::BondSource;
 use crate::{Vec3, BLOCK_ELEMENTS};
+
+/// One rank's part of a run, built without the rest: what
+/// [`Simulation::adopt_part`] needs beside the part's elements and bonds.
+pub struct Part {
+    /// Elements of the whole run.
+    pub n_global: usize,
+    /// Owner rank of every block of [`BLOCK_ELEMENTS`] elements of the
+    /// whole run, as `decomposition` gives it from the block's centroid.
+    pub block_owner: Vec<u32>,
+    /// Per bond list (in the order added): the index in the whole run's
+    /// list of each bond of the part's list (ascending).
+    pub bond_ids: Vec<Vec<u32>>,
+    /// Per bond list: its bonds in the whole run.
+    pub bond_totals: Vec<usize>,
+    /// Mass of the whole run, eV·fs²/Å² (summed in global id order, as
+    /// [`crate::Elements::total_mass`] of the whole run sums).
+    pub total_mass: f64,
+    /// Which rank a block goes to at each neighbour rebuild.
+    pub decomposition: Box<dyn Decomposition>,
+}
 
 /// `ids` as ascending, distinct global ids.
 fn sorted_ids(ids: &[usize]) -> Vec<u32> {
@@ -165,6 +185,57 @@ impl Simulation {
         } else {
             self.invalidate();
         }
+    }
+
+    /// Makes this simulation one rank's part of a decomposed run from the
+    /// part alone, as a specimen builder makes it without the rest
+    /// (a collective call: every rank calls it with its own part, and then
+    /// all step together). The simulation holds the elements of this
+    /// rank's blocks (those `part.block_owner` gives it) in ascending
+    /// global id, and bond lists of the bonds touching them, by global
+    /// element ids, numbered in the whole run by `part.bond_ids`. It then
+    /// steps as [`Simulation::decompose`] of the whole run would.
+    pub fn adopt_part(&mut self, comm: Box<dyn Comm>, part: Part) -> Result<(), SimError> {
+        let me = comm.rank() as u32;
+        let size = comm.size();
+        let held: Vec<u32> =
+            (0..part.block_owner.len() as u32).filter(|&b| part.block_owner[b as usize] == me).collect();
+        let mut d = Domain {
+            comm,
+            decomp: part.decomposition,
+            n_global: part.n_global,
+            held,
+            block_owner: part.block_owner,
+            owned: Vec::new(),
+            active: Vec::new(),
+            owned_runs: Vec::new(),
+            active_ids: Vec::new(),
+            send: vec![Vec::new(); size],
+            recv: vec![Vec::new(); size],
+            bond_ids: part.bond_ids,
+            bond_totals: part.bond_totals,
+            total_mass: part.total_mass,
+        };
+        let stored = d.stored_len(&d.held);
+        if stored != self.elements.len() || d.bond_ids.len() != self.bonds.len() {
+            return Err(SimError::Setup(format!(
+                "a part of {} elements and {} bond lists does not fit its blocks of {stored} elements and {} numbered bond lists",
+                self.elements.len(),
+                self.bonds.len(),
+                d.bond_ids.len()
+            )));
+        }
+        d.set_owned();
+        let mut inflow = BondInflow::new(self.bonds.len());
+        for (s, list) in self.bonds.iter().enumerate() {
+            for (m, (&(i, j), &k)) in list.pairs().iter().zip(&d.bond_ids[s]).enumerate() {
+                inflow.entries[s].push(BondEntry { k, i, j, src: BondSource::Kept(m as u32) });
+            }
+        }
+        self.domain = Some(Box::new(d));
+        self.set_up_ghosts(false, inflow);
+        self.invalidate();
+        Ok(())
     }
 
     fn domain(&self) -> &Domain {
