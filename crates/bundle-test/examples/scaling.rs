@@ -8,7 +8,9 @@
 //! Rank 0 prints, per rank: elements owned, ghosts, ms per step, ns per
 //! element-step, bytes sent per step, resident memory per element, the
 //! resident memory while stepping and its peak over the whole process
-//! (assembly included), MB, and the time of one neighbour rebuild.
+//! (assembly included), MB, the time of one neighbour rebuild, and what
+//! an output costs: the time of gathering the whole run at rank 0, of its
+//! checkpoint image there, the image's size and the peak after it.
 //! Threads per rank: RAYON_NUM_THREADS.
 
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -98,13 +100,23 @@ fn main() {
     let block = dem_core::BLOCK_ELEMENTS;
     let owned = b.sim.owned_blocks().iter().map(|&k| (n - k * block).min(block)).sum::<usize>();
     let (rss, peak) = (status_bytes("VmRSS"), status_bytes("VmHWM"));
+    // What a frame or a checkpoint costs: the whole run gathered at rank 0,
+    // and there the checkpoint's byte image.
+    let t0 = Instant::now();
+    b.sim.sync_view_at(0, &[]);
+    let gather_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let t0 = Instant::now();
+    let image = if rank == 0 { b.sim.state_bytes(&[]).expect("a checkpoint image").len() } else { 0 };
+    let image_ms = t0.elapsed().as_secs_f64() * 1e3;
     let row = format!(
-        "{rank} {ranks} {n} {owned} {} {ms:.3} {:.1} {bytes:.0} {:.0} {:.1} {:.1} {rebuild_ms:.2}",
+        "{rank} {ranks} {n} {owned} {} {ms:.3} {:.1} {bytes:.0} {:.0} {:.1} {:.1} {rebuild_ms:.2} {gather_ms:.1} {image_ms:.1} {:.1} {:.1}",
         b.sim.ghost_count(),
         ms * 1e6 / owned as f64,
         rss / owned as f64,
         rss / 1e6,
-        peak / 1e6
+        peak / 1e6,
+        image as f64 / 1e6,
+        status_bytes("VmHWM") / 1e6
     );
     let world = MpiComm::world_comm();
     let rows = world.all_gather(row.as_bytes());
@@ -114,7 +126,7 @@ fn main() {
             if weak { " (weak: rows × ranks)" } else { "" },
             rayon::current_num_threads()
         );
-        println!("# rank ranks elements owned ghosts ms_per_step ns_per_element_step bytes_sent_per_step rss_B_per_owned_element rss_MB peak_rss_MB rebuild_ms");
+        println!("# rank ranks elements owned ghosts ms_per_step ns_per_element_step bytes_sent_per_step rss_B_per_owned_element rss_MB peak_rss_MB rebuild_ms gather_at_0_ms checkpoint_image_ms checkpoint_MB peak_rss_after_gather_MB");
         for r in rows {
             println!("{}", String::from_utf8_lossy(&r));
         }

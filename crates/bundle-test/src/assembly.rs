@@ -370,12 +370,11 @@ fn place_crosslinks(cfg: &RunConfig, g: &Geometry) -> Result<Vec<(usize, usize)>
     let apothem = cfg.bundle.spacing_a * 3f64.sqrt() / 2.0;
     let in_shell =
         |r: usize| c.profile != LinkProfile::Shell || ((n - 1.0 - g.hex[r].2 as f64) * apothem) < c.shell_depth_a;
-    let mut candidates: Vec<(usize, usize)> = Vec::new();
-    for &(i, j) in &g.adjacent {
-        if in_shell(i) && in_shell(j) {
-            candidates.extend((0..g.per_row).map(|p| (g.id(i, p), g.id(j, p))));
-        }
-    }
+    // Candidates by number (4 bytes each): adjacent pair a of the shell's
+    // pairs at segment p is a × per_row + p.
+    let pairs: Vec<(usize, usize)> = g.adjacent.iter().copied().filter(|&(i, j)| in_shell(i) && in_shell(j)).collect();
+    let count = pairs.len() * g.per_row;
+    let mut candidates: Vec<u32> = (0..u32::try_from(count).expect("face-to-face pairs fit 32 bits")).collect();
     if n_links > candidates.len() {
         return Err(ConfigError {
             key: "crosslinks.gamma".into(),
@@ -390,7 +389,11 @@ fn place_crosslinks(cfg: &RunConfig, g: &Geometry) -> Result<Vec<(usize, usize)>
     }
     let mut rng = ChaCha8Rng::seed_from_u64(c.seed);
     candidates.shuffle(&mut rng);
-    let mut chosen: Vec<(usize, usize)> = candidates.into_iter().take(n_links).collect();
+    let pair = |k: u32| {
+        let (a, p) = (k as usize / g.per_row, k as usize % g.per_row);
+        (g.id(pairs[a].0, p), g.id(pairs[a].1, p))
+    };
+    let mut chosen: Vec<(usize, usize)> = candidates[..n_links].iter().map(|&k| pair(k)).collect();
     chosen.sort_unstable();
     Ok(chosen)
 }

@@ -18,7 +18,23 @@ pub struct MpiComm(());
 /// (dropping it finalises MPI). None when MPI is already initialised.
 pub fn init() -> Option<(Universe, MpiComm)> {
     let (universe, _) = mpi::initialize_with_threading(mpi::Threading::Funneled)?;
+    return_freed_buffers();
     Some((universe, MpiComm(())))
+}
+
+/// Has glibc give every freed block of 128 KiB or more back to the system.
+/// A rank allocates its messages anew at every step and rebuild; with
+/// glibc's default, which raises that threshold as large blocks are
+/// freed, those blocks stay resident after use and a rank's resident set
+/// grew by 40 to 80 MB over its data on the fibre (docs/scaling.md).
+#[allow(unsafe_code)]
+fn return_freed_buffers() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets allocator parameters, under glibc's own lock.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 128 << 10);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 128 << 10);
+    }
 }
 
 impl MpiComm {
