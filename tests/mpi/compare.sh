@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # A small tensile test on one process, then under mpirun on 1, 2 and 3
 # ranks: every result file must be the same bytes (summary.json apart from
-# its timing, command line, thread and rank keys). Then a run on 2 ranks is
+# its timing, command line, thread and rank keys), and the element frames,
+# written in per-rank pieces by a shared run, the same datasets. Then a run on 2 ranks is
 # killed after a checkpoint and resumed on 3: the same bytes again.
 #   tests/mpi/compare.sh BUNDLE_TEST_BINARY_BUILT_WITH_MPI OUTPUT_FOLDER
 set -euo pipefail
@@ -13,12 +14,19 @@ export RAYON_NUM_THREADS=1
 "$bin" tension --preset small --config "$cfg" --out "$out/single" --force --quiet > /dev/null
 mpi="mpirun --allow-run-as-root --oversubscribe -x RAYON_NUM_THREADS"
 
-# Every file of run $1 equals run $2's.
+# Python with pyvista, for the element frames a shared run writes in
+# per-rank pieces (.ci/run makes this environment first).
+python=${PYTHON:-target/viewers-venv/bin/python}
+
+# Every file of run $1 equals run $2's; the element frames, which a shared
+# run writes as per-rank pieces, are compared as datasets.
 same() {
-    (cd "$1" && find . -type f ! -name summary.json ! -name log.txt ! -name checkpoint.bin | sort) |
+    (cd "$1" && find . -type f ! -name summary.json ! -name log.txt ! -name checkpoint.bin \
+        ! -path './vtk/elements_*' ! -name elements.pvd | sort) |
         while read -r f; do
             cmp "$1/$f" "$2/$f"
         done
+    "$python" tests/mpi/same_elements.py "$1" "$2"
     python3 - "$1/summary.json" "$2/summary.json" <<'PY'
 import json, sys
 skip = {"wall_seconds", "ms_per_step", "inherited_wall_seconds", "command_line", "threads"}

@@ -810,11 +810,15 @@ impl Specimen for BundleSpecimen {
 
     fn labels(&self) -> Vec<(&'static str, Vec<i32>)> {
         let l = &self.layout;
-        let n = l.rows * l.per_row;
+        self.labels_of(&(0..l.rows * l.per_row).collect::<Vec<_>>())
+    }
+
+    fn labels_of(&self, ids: &[usize]) -> Vec<(&'static str, Vec<i32>)> {
+        let l = &self.layout;
         vec![
-            ("tube", (0..n).map(|i| l.tube_of(i) as i32).collect()),
-            ("row", (0..n).map(|i| l.row_of(i) as i32).collect()),
-            ("index", (0..n).map(|i| l.index_of(i) as i32).collect()),
+            ("tube", ids.iter().map(|&i| l.tube_of(i) as i32).collect()),
+            ("row", ids.iter().map(|&i| l.row_of(i) as i32).collect()),
+            ("index", ids.iter().map(|&i| l.index_of(i) as i32).collect()),
         ]
     }
 

@@ -270,7 +270,9 @@ fn share_and_run(mut test: TensileTest, comm: Option<Box<dyn Comm>>, quiet: bool
         test.decompose(c)?;
     }
     if !lead {
-        return test.run_with(&mut []).map(|_| ());
+        // Without the output folder every output is off but this rank's
+        // pieces of the element frames.
+        return test.run().map(|_| ());
     }
     finish(test, quiet)
 }
@@ -354,13 +356,20 @@ fn main() -> ExitCode {
                 if lead {
                     t.with_output(&out).map_err(refused)
                 } else {
+                    let mut t = t;
+                    t.pieces_into(&out);
                     Ok(t)
                 }
             })
             .map(|t| (t, a.run.process.quiet)),
         Cmd::Resume(a) => {
             set_threads(a.threads);
-            TensileTest::resume_as(&a.dir, lead).map_err(refused).map(|t| (t, a.quiet))
+            TensileTest::resume_as(&a.dir, lead).map_err(refused).map(|mut t| {
+                if !lead {
+                    t.pieces_into(&a.dir);
+                }
+                (t, a.quiet)
+            })
         }
         Cmd::Config { preset } => {
             return match RunConfig::preset(preset) {

@@ -1,8 +1,7 @@
 //! Observables: the modulus fit, peak, slip vectors, temperature rise.
 
 use dem_core::units::{EV_IN_J, MASS_UNIT_IN_KG};
-use dem_core::Vec3;
-use serde::{Deserialize, Serialize};
+use dem_core::{Elements, Vec3};
 
 /// CNT heat capacity used for the temperature rise, J/(kg K) (the paper).
 pub const CNT_HEAT_CAPACITY_J_PER_KG_K: f64 = 710.0;
@@ -57,57 +56,34 @@ pub fn temperature_rise_k(dissipated_ev: f64, mass: f64) -> f64 {
     dissipated_ev * EV_IN_J / (mass * MASS_UNIT_IN_KG * CNT_HEAT_CAPACITY_J_PER_KG_K)
 }
 
-/// Reference for the slip vector (the paper's eq. 1): each element's neighbours
-/// and positions at the start of loading.
-#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
-pub struct SlipReference {
-    /// CSR offsets into `neighbours`.
-    pub start: Vec<u32>,
-    /// Neighbour ids.
-    pub neighbours: Vec<u32>,
-    /// Positions at the start of loading, Å.
-    pub positions: Vec<Vec3>,
-}
-
-impl SlipReference {
-    /// Neighbours = every element within `range_a` at the reference state.
-    pub fn new(pos: &[Vec3], range_a: f64) -> Self {
-        let pairs = dem_core::neighbour::cell_list_pairs(pos, range_a, &|_, _| true);
-        let n = pos.len();
-        let mut lists = vec![Vec::new(); n];
-        for (i, j) in pairs {
-            lists[i as usize].push(j);
-            lists[j as usize].push(i);
-        }
-        let mut start = vec![0u32];
-        let mut neighbours = Vec::new();
-        for l in &mut lists {
-            l.sort_unstable();
-            neighbours.extend_from_slice(l);
-            start.push(neighbours.len() as u32);
-        }
-        Self { start, neighbours, positions: pos.to_vec() }
+/// The slip vector (the paper's eq. 1) of each element `among` (local
+/// indices into `el`, ascending by global id): δ_i = (1/λ_i) Σ_j (X_ij −
+/// x_ij), over the λ_i elements j within `range_a` of i at the anchor
+/// positions X (the start of loading), x the present positions, X_ij and
+/// x_ij the differences x_j − x_i, Å; zero for an element without
+/// neighbours. Exact for the elements whose neighbours are all `among`
+/// (on a rank: its own, when `among` holds its ghosts too).
+pub fn slip_vectors(el: &Elements, among: &[u32], range_a: f64) -> Vec<Vec3> {
+    let pairs = dem_core::neighbour::cell_list_pairs_among(&el.anchor, Some(among), range_a, &|_, _| true);
+    let mut lists: Vec<Vec<u32>> = vec![Vec::new(); el.len()];
+    for (i, j) in pairs {
+        lists[i as usize].push(j);
+        lists[j as usize].push(i);
     }
-
-    /// δ_i = (1/λ_i) Σ_j (X_ij − x_ij), X initial and x current differences x_j − x_i, Å.
-    pub fn slip(&self, pos: &[Vec3]) -> Vec<Vec3> {
-        (0..pos.len())
-            .map(|i| {
-                let nb = &self.neighbours[self.start[i] as usize..self.start[i + 1] as usize];
-                if nb.is_empty() {
-                    return Vec3::zeros();
-                }
-                let sum: Vec3 = nb
-                    .iter()
-                    .map(|&j| {
-                        let j = j as usize;
-                        (self.positions[j] - self.positions[i]) - (pos[j] - pos[i])
-                    })
-                    .sum();
-                sum / nb.len() as f64
-            })
-            .collect()
-    }
+    let (x0, x) = (&el.anchor, &el.pos);
+    among
+        .iter()
+        .map(|&i| {
+            let i = i as usize;
+            let nb = &mut lists[i];
+            nb.sort_unstable();
+            if nb.is_empty() {
+                return Vec3::zeros();
+            }
+            let sum: Vec3 = nb.iter().map(|&j| (x0[j as usize] - x0[i]) - (x[j as usize] - x[i])).sum();
+            sum / nb.len() as f64
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -138,13 +114,31 @@ mod tests {
             .map(|k| Vec3::new(k as f64 * 13.56, 0.0, 0.0))
             .chain((0..10).map(|k| Vec3::new(k as f64 * 13.56, 17.1, 0.0)))
             .collect();
-        let r = SlipReference::new(&pos, 20.0);
-        let moved: Vec<Vec3> = pos.iter().map(|p| p + Vec3::new(5.0, 1.0, 0.0)).collect();
-        assert!(r.slip(&moved).iter().all(|d| d.norm() < 1e-12));
-        let slid: Vec<Vec3> = pos.iter().map(|p| if p.y > 1.0 { p + Vec3::new(3.0, 0.0, 0.0) } else { *p }).collect();
-        let d = r.slip(&slid);
+        let mut el = Elements::new();
+        for &p in &pos {
+            el.push(dem_core::ElementInit {
+                pos: p,
+                orient: dem_core::Quat::identity(),
+                mass: 1.0,
+                inertia: Vec3::repeat(1.0),
+                group: 0,
+            });
+        }
+        el.anchor.clone_from(&el.pos);
+        let all: Vec<u32> = (0..20).collect();
+        let slip_at = |el: &mut Elements, f: &dyn Fn(&Vec3) -> Vec3| {
+            el.pos = pos.iter().map(f).collect();
+            slip_vectors(el, &all, 20.0)
+        };
+        assert!(slip_at(&mut el, &|p| p + Vec3::new(5.0, 1.0, 0.0)).iter().all(|d| d.norm() < 1e-12));
+        let d = slip_at(&mut el, &|p| if p.y > 1.0 { p + Vec3::new(3.0, 0.0, 0.0) } else { *p });
         // δ = (1/λ)Σ(X − x): the upper row moved +x, so the lower element sees −x.
         assert!(d[5].x < -0.5 && d[15].x > 0.5);
+        // Among a part, an element whose neighbours are all there has the same slip.
+        let part: Vec<u32> = (0..8).chain(10..18).collect();
+        let inner = slip_vectors(&el, &part, 20.0);
+        assert_eq!(inner[3], d[3]);
+        assert_eq!(inner[8 + 3], d[13]);
     }
 
     #[test]

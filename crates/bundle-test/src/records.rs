@@ -4,8 +4,6 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::observables::SlipReference;
-
 /// Protocol stage.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Stage {
@@ -106,7 +104,6 @@ pub(crate) struct LoadStart {
     pub(crate) grips_a: [f64; 2],
     pub(crate) length_a: f64,
     pub(crate) energies: [f64; 5], // tube strain, crosslink, vdw, end, kinetic
-    pub(crate) slip: SlipReference,
 }
 
 /// Everything of the protocol that a checkpoint must carry.

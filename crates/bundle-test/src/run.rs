@@ -18,7 +18,7 @@ use crate::assembly::BundleSpecimen;
 use crate::config::RunConfig;
 pub use crate::error::RunError;
 use crate::loading::Loading;
-use crate::observables::{modulus, peak, peak_reached, temperature_rise_k, SlipReference};
+use crate::observables::{modulus, peak, peak_reached, slip_vectors, temperature_rise_k};
 use crate::provenance;
 use crate::records::LoadStart;
 pub use crate::records::{ProtocolState, RelaxReport, RelaxSample, Sample, Stage, Summary};
@@ -74,6 +74,9 @@ pub struct TensileTest {
     pub stop_on_signal: bool,
     /// This rank's part as built, until [`TensileTest::decompose`] adopts it.
     part: Option<Part>,
+    /// Where a rank without the output folder writes its pieces of the
+    /// element frames (the output folder of a shared run).
+    piece_dir: Option<PathBuf>,
 }
 
 /// Something that follows a run step by step (checkpoints, frames, forks,
@@ -139,6 +142,7 @@ impl TensileTest {
             progress: false,
             stop_on_signal: false,
             part,
+            piece_dir: None,
         })
     }
 
@@ -159,12 +163,10 @@ impl TensileTest {
             grips_a: self.loading.grip_coordinates_a(sim, sp.grips()),
             length_a: sp.gauge_length_a(&sim.view()),
             energies: self.energies(),
-            // Slip is an output: only the rank that writes keeps its reference.
-            slip: match sim.view() {
-                v if v.is_whole() => SlipReference::new(&v.elements.pos, sp.slip_range_a()),
-                _ => SlipReference::default(),
-            },
         });
+        // Slip is measured from here: every element (and every ghost's copy) keeps its place.
+        let el = &mut self.sim.elements;
+        el.anchor.clone_from(&el.pos);
     }
 
     /// The specimen when it is the bundle, for outputs only the bundle has.
@@ -218,11 +220,6 @@ impl TensileTest {
             None => {
                 let slabs = dem_core::domain::Slabs::balanced(&self.sim.elements.pos, 0, comm.size());
                 self.sim.decompose(comm, Box::new(slabs));
-            }
-        }
-        if self.sim.rank().0 != 0 {
-            if let Some(load) = self.state.load.as_mut() {
-                load.slip = SlipReference::default();
             }
         }
         // The frame of the present state, written before the first step.
@@ -603,9 +600,25 @@ impl TensileTest {
         }
     }
 
-    /// Slip vectors of every element against the start of loading, Å.
+    /// Slip vectors of every element against the start of loading, Å
+    /// (from a whole view; None before loading).
     pub fn slip(&self) -> Option<Vec<dem_core::Vec3>> {
-        self.state.load.as_ref().map(|l| l.slip.slip(&self.sim.view().elements.pos))
+        self.state.load.as_ref()?;
+        let view = self.sim.view();
+        let all: Vec<u32> = (0..view.elements.len() as u32).collect();
+        Some(slip_vectors(view.elements, &all, self.specimen.slip_range_a()))
+    }
+
+    /// Slip vectors of this rank's own elements (the ranges of
+    /// [`Simulation::owned_ranges`], in order) against the start of
+    /// loading, Å: from its own elements and ghosts, which hold every
+    /// neighbour within the slip range. None before loading.
+    pub fn own_slip(&self) -> Option<Vec<dem_core::Vec3>> {
+        self.state.load.as_ref()?;
+        let held = self.sim.held_ids();
+        let slip = slip_vectors(&self.sim.elements, &held, self.specimen.slip_range_a());
+        let mut own = self.sim.owned_ranges().into_iter().flatten().peekable();
+        Some(held.iter().zip(slip).filter(|(&l, _)| own.next_if_eq(&(l as usize)).is_some()).map(|(_, d)| d).collect())
     }
 
     /// The step loading starts at (after relaxation and equilibration):
@@ -628,6 +641,18 @@ impl TensileTest {
     /// The output folder, if any.
     pub fn out_dir(&self) -> Option<&Path> {
         self.out_dir.as_deref()
+    }
+
+    /// Has this rank of a shared run, which does not hold the output
+    /// folder `dir`, write its own pieces of the element frames into it.
+    pub fn pieces_into(&mut self, dir: &Path) {
+        self.piece_dir = Some(dir.to_path_buf());
+    }
+
+    /// The folder this rank writes its pieces of the element frames into:
+    /// the output folder, or the one [`TensileTest::pieces_into`] gave.
+    pub fn piece_dir(&self) -> Option<&Path> {
+        self.out_dir.as_deref().or(self.piece_dir.as_deref())
     }
 }
 

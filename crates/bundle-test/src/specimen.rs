@@ -55,6 +55,11 @@ pub trait Specimen: Send + Sync {
     fn element_shape(&self) -> (f64, f64);
     /// Integer labels per element for frames and `slip.csv`: (name, one value per element).
     fn labels(&self) -> Vec<(&'static str, Vec<i32>)>;
+    /// [`Specimen::labels`] of the elements with global ids `ids` only
+    /// (a rank's piece of a frame); the default picks them from the whole.
+    fn labels_of(&self, ids: &[usize]) -> Vec<(&'static str, Vec<i32>)> {
+        self.labels().into_iter().map(|(name, v)| (name, ids.iter().map(|&i| v[i]).collect())).collect()
+    }
     /// The force chains of the present state of `sim`.
     fn chains(&self, sim: &Simulation) -> Vec<Chain>;
     /// Counts for the summary.

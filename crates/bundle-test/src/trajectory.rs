@@ -13,7 +13,7 @@ use std::time::Instant;
 
 use dem_core::gsd::{Gsd, Topology};
 use dem_core::vtk::PolyData;
-use dem_core::Vec3;
+use dem_core::{Elements, Vec3};
 
 use crate::error::RunError;
 use crate::folder::{append, write};
@@ -79,30 +79,34 @@ impl Trajectory {
     /// Writes the frame of the present step (once), and the `.pvd` lists
     /// if `LIST_EVERY_S` has passed since they were last written or `last`.
     fn frame(&mut self, t: &TensileTest, last: bool) -> Result<(), RunError> {
-        let Some(dir) = t.out_dir() else { return Ok(()) };
+        let Some(dir) = t.piece_dir() else { return Ok(()) };
         let step = t.sim.step;
         let vtk = dir.join("vtk");
+        let (rank, ranks) = t.sim.rank();
         if self.last_written != Some(step) {
             dem_core::io::create_subdir_no_link(&vtk)
                 .map_err(|source| RunError::Io { path: vtk.display().to_string(), source })?;
-            // What several files show, computed once for the frame.
-            let (e, chains) = (per_element(t), t.specimen.chains(&t.sim));
-            write(&vtk.join(format!("elements_{step:09}.vtp")), &elements_vtp(t, &e))?;
-            write(&vtk.join(format!("chains_{step:09}.vtp")), &chains_vtp(t, &chains))?;
-            if let Some(tubes) = tubes_vtp(t) {
-                write(&vtk.join(format!("tubes_{step:09}.vtp")), &tubes)?;
+            if ranks > 1 {
+                // Each rank writes its own elements; rank 0 lists the pieces.
+                let own = Shown::own(t);
+                let piece = elements_frame(t, &own, &per_element(t, &own, t.own_slip()));
+                write(&vtk.join(piece_name(step, rank)), &piece.to_vtp())?;
+                if t.out_dir().is_some() {
+                    let pieces: Vec<String> = (0..ranks).map(|r| piece_name(step, r)).collect();
+                    write(
+                        &vtk.join(format!("elements_{step:09}.pvtp")),
+                        &dem_core::vtk::parallel_file(&piece, &pieces),
+                    )?;
+                }
             }
-            if self.dump {
-                append(&dir.join("dump.lammpstrj"), &lammps_frame(t, &e))?;
-            }
-            if let Some(g) = self.gsd.as_mut() {
-                let path = dir.join("trajectory.gsd");
-                g.append(&gsd_frame(t, &e, &chains))
-                    .map_err(|source| RunError::Io { path: path.display().to_string(), source })?;
+            if t.out_dir().is_some() {
+                self.whole_frame(t, dir, ranks == 1)?;
             }
             self.last_written = Some(step);
         }
-        if last || self.lists_written.is_none_or(|w| w.elapsed().as_secs_f64() >= LIST_EVERY_S) {
+        if t.out_dir().is_some()
+            && (last || self.lists_written.is_none_or(|w| w.elapsed().as_secs_f64() >= LIST_EVERY_S))
+        {
             for kind in ["elements", "chains", "tubes"].into_iter().take(if self.tubes { 3 } else { 2 }) {
                 write(&vtk.join(format!("{kind}.pvd")), &collection(&vtk, kind, t)?)?;
             }
@@ -110,6 +114,37 @@ impl Trajectory {
         }
         Ok(())
     }
+
+    /// The files of a frame made from the whole run (on one process or
+    /// rank 0): the elements (`with_elements`: not written in pieces), the
+    /// chains, the tubes, the dump and the GSD frame.
+    fn whole_frame(&mut self, t: &TensileTest, dir: &Path, with_elements: bool) -> Result<(), RunError> {
+        let (step, vtk) = (t.sim.step, dir.join("vtk"));
+        // What several files show, computed once for the frame.
+        let whole = Shown::whole(t);
+        let (e, chains) = (per_element(t, &whole, t.slip()), t.specimen.chains(&t.sim));
+        if with_elements {
+            write(&vtk.join(format!("elements_{step:09}.vtp")), &elements_frame(t, &whole, &e).to_vtp())?;
+        }
+        write(&vtk.join(format!("chains_{step:09}.vtp")), &chains_vtp(t, &chains))?;
+        if let Some(tubes) = tubes_vtp(t) {
+            write(&vtk.join(format!("tubes_{step:09}.vtp")), &tubes)?;
+        }
+        if self.dump {
+            append(&dir.join("dump.lammpstrj"), &lammps_frame(t, &e))?;
+        }
+        if let Some(g) = self.gsd.as_mut() {
+            let path = dir.join("trajectory.gsd");
+            g.append(&gsd_frame(t, &e, &chains))
+                .map_err(|source| RunError::Io { path: path.display().to_string(), source })?;
+        }
+        Ok(())
+    }
+}
+
+/// File of rank `rank`'s piece of the element frame at `step`.
+fn piece_name(step: u64, rank: usize) -> String {
+    format!("elements_{step:09}_p{rank}.vtp")
 }
 
 impl Observer for Trajectory {
@@ -149,20 +184,24 @@ fn strain_percent(t: &TensileTest) -> f64 {
     }
 }
 
-/// The `.pvd` collection of every `KIND_STEP.vtp` frame in `vtk`, by step.
+/// The `.pvd` collection of every `KIND_STEP.vtp` frame in `vtk` (or
+/// `KIND_STEP.pvtp`, a frame written in pieces), by step.
 fn collection(vtk: &Path, kind: &str, t: &TensileTest) -> Result<String, RunError> {
     let io = |source| RunError::Io { path: vtk.display().to_string(), source };
-    let mut steps: Vec<u64> = std::fs::read_dir(vtk)
+    let mut frames: Vec<(u64, String)> = std::fs::read_dir(vtk)
         .map_err(io)?
         .flatten()
         .filter_map(|e| {
             let name = e.file_name().to_string_lossy().into_owned();
-            name.strip_prefix(&format!("{kind}_"))?.strip_suffix(".vtp")?.parse().ok()
+            let rest = name.strip_prefix(&format!("{kind}_"))?;
+            let step = rest.strip_suffix(".vtp").or_else(|| rest.strip_suffix(".pvtp"))?.parse().ok()?;
+            Some((step, name))
         })
         .collect();
-    steps.sort_unstable();
-    let files: Vec<(f64, String)> =
-        steps.iter().map(|&step| (t.time_ps_at(step), format!("{kind}_{step:09}.vtp"))).collect();
+    // One file per step, the whole one first.
+    frames.sort_unstable_by(|a, b| a.0.cmp(&b.0).then(a.1.len().cmp(&b.1.len())));
+    frames.dedup_by_key(|f| f.0);
+    let files: Vec<(f64, String)> = frames.into_iter().map(|(step, f)| (t.time_ps_at(step), f)).collect();
     Ok(dem_core::vtk::collection(files.iter().map(|(time, f)| (*time, f.as_str()))))
 }
 
@@ -176,20 +215,46 @@ fn with_strain(mut f: PolyData, t: &TensileTest) -> PolyData {
 /// Particle roles, the types of the GSD and LAMMPS frames (ids from 0).
 const ROLES: [&str; 3] = ["free", "grip", "row_end"];
 
-/// Role of each element: 1 grip, 2 a gauge end of a row (not a grip), else 0.
-fn roles(t: &TensileTest) -> Vec<u32> {
-    let el = t.sim.view().elements;
-    let grip = el.tag_id("grip");
-    let mut role: Vec<u32> = el.tag.iter().map(|&g| u32::from(Some(g) == grip)).collect();
-    for e in t.specimen.probes() {
-        if role[e] == 0 {
-            role[e] = 2;
-        }
-    }
-    role
+/// The elements one frame file shows: indices into `el`, ascending, with
+/// their global ids, and the intact links as pairs of indices into `el`.
+struct Shown<'a> {
+    el: &'a Elements,
+    ids: Vec<usize>,
+    global: Vec<usize>,
+    links: &'a [(u32, u32)],
 }
 
-/// What every element frame carries beyond position and orientation.
+impl<'a> Shown<'a> {
+    /// Every element, from the whole run's view (one process, or rank 0).
+    fn whole(t: &'a TensileTest) -> Self {
+        let view = t.sim.view();
+        let ids: Vec<usize> = (0..view.elements.len()).collect();
+        let links = t.specimen.links().map_or(&[][..], |k| view.bond_set(k).pairs());
+        Self { el: view.elements, global: ids.clone(), ids, links }
+    }
+
+    /// This rank's own elements, from its storage.
+    fn own(t: &'a TensileTest) -> Self {
+        let ids: Vec<usize> = t.sim.owned_ranges().into_iter().flatten().collect();
+        let links = t.specimen.links().map_or(&[][..], |k| t.sim.bond_set(k).pairs());
+        Self { el: &t.sim.elements, global: ids.iter().map(|&l| t.sim.global_id(l)).collect(), ids, links }
+    }
+}
+
+/// Role of each shown element: 1 grip, 2 a gauge end of a row (not a grip), else 0.
+fn roles(t: &TensileTest, shown: &Shown) -> Vec<u32> {
+    let grip = shown.el.tag_id("grip");
+    let probes = t.specimen.probes();
+    let role = |(&i, g): (&usize, &usize)| match () {
+        _ if Some(shown.el.tag[i]) == grip => 1,
+        _ if probes.binary_search(g).is_ok() => 2,
+        _ => 0,
+    };
+    shown.ids.iter().zip(&shown.global).map(role).collect()
+}
+
+/// What every element frame carries beyond position and orientation, per
+/// shown element.
 struct PerElement {
     slip: Vec<Vec3>,
     links: Vec<i32>,
@@ -199,39 +264,40 @@ struct PerElement {
     role: Vec<u32>,
 }
 
-fn per_element(t: &TensileTest) -> PerElement {
-    let el = t.sim.view().elements;
-    let n = el.len();
-    let mut links = vec![0i32; n];
-    for &(i, j) in t.specimen.links().map_or(&[][..], |k| t.sim.view().bond_set(k).pairs()) {
-        links[i as usize] += 1;
-        links[j as usize] += 1;
+fn per_element(t: &TensileTest, shown: &Shown, slip: Option<Vec<Vec3>>) -> PerElement {
+    let el = shown.el;
+    let mut count = vec![0i32; el.len()];
+    for &(i, j) in shown.links {
+        count[i as usize] += 1;
+        count[j as usize] += 1;
     }
-    let force = (0..n).map(|i| el.force[i] - el.force_local[i] + el.pair_force[i]).collect();
-    let slip = t.slip().unwrap_or_else(|| vec![Vec3::zeros(); n]);
-    PerElement { slip, links, force, role: roles(t) }
+    let links = shown.ids.iter().map(|&i| count[i]).collect();
+    let force = shown.ids.iter().map(|&i| el.force[i] - el.force_local[i] + el.pair_force[i]).collect();
+    let slip = slip.unwrap_or_else(|| vec![Vec3::zeros(); shown.ids.len()]);
+    PerElement { slip, links, force, role: roles(t, shown) }
 }
 
-/// The elements as [`dem_core::vtk::elements_frame`] gives them (points
-/// with axis, length and radius for a cylinder glyph, velocities, tags),
-/// with slip, intact cross-links, interaction force, the specimen's labels
-/// (for the bundle: tube, row, index along the tube), the grip flag and
-/// the role (0 free, 1 grip, 2 row end).
-fn elements_vtp(t: &TensileTest, e: &PerElement) -> String {
-    let el = t.sim.view().elements;
-    let (length, radius) = t.specimen.element_shape();
-    let mut f = with_strain(dem_core::vtk::elements_frame(&t.sim, length, radius, time_ps(t)), t);
-    f.point_vec3s("slip_A", e.slip.iter())
+/// The shown elements as [`dem_core::vtk::elements_piece`] gives them
+/// (points with axis, length and radius for a cylinder glyph, velocities,
+/// tags), with the global `id`, slip, intact cross-links, interaction
+/// force, the specimen's labels (for the bundle: tube, row, index along
+/// the tube), the grip flag and the role (0 free, 1 grip, 2 row end).
+fn elements_frame(t: &TensileTest, shown: &Shown, e: &PerElement) -> PolyData {
+    let el = shown.el;
+    let piece = dem_core::vtk::elements_piece(el, &shown.ids, t.specimen.element_shape(), (time_ps(t), t.sim.step));
+    let mut f = with_strain(piece, t);
+    f.point_i32s("id", shown.global.iter().map(|&g| g as i32))
+        .point_vec3s("slip_A", e.slip.iter())
         .point_f64s("slip_magnitude_A", 1, e.slip.iter().map(|d| d.norm()))
         .point_i32s("crosslinks", e.links.iter().copied())
         .point_f64s("force_nN", 3, e.force.iter().flat_map(|v| [v.x, v.y, v.z]).map(nn));
-    for (name, values) in t.specimen.labels() {
+    for (name, values) in t.specimen.labels_of(&shown.global) {
         f.point_i32s(name, values.into_iter());
     }
     let grip = el.tag_id("grip");
-    f.point_i32s("grip", el.tag.iter().map(|&g| i32::from(Some(g) == grip)))
+    f.point_i32s("grip", shown.ids.iter().map(|&i| i32::from(Some(el.tag[i]) == grip)))
         .point_i32s("role", e.role.iter().map(|&r| r as i32));
-    f.to_vtp()
+    f
 }
 
 /// The specimen's force chains ([`crate::specimen::Specimen::chains`]) as

@@ -8,8 +8,9 @@ pub const MAGIC: &[u8; 8] = b"CNTDEMCK";
 /// version-1 bundle checkpoint would put every element in the wrong place;
 /// 3: elements carry one group id instead of tube, row and index;
 /// 4: bundle-test's samples hold the grip forces in nN; 5: the pair law's
-/// held force, the step's place in its cycle and `StepParams::pair_every`).
-pub const VERSION: u32 = 5;
+/// held force, the step's place in its cycle and `StepParams::pair_every`;
+/// 6: elements carry an anchor position).
+pub const VERSION: u32 = 6;
 const HEADER: usize = 8 + 4 + 8 + 8;
 
 /// 64-bit FNV-1a hash.

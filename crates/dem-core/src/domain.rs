@@ -415,11 +415,11 @@ pub(crate) fn unpack_record(u: &mut Unpacker, el: &mut Elements, e: usize) {
 }
 
 /// The whole of an element: its record, what it is (mass, inertia, group,
-/// tag), its loads and constraints; for a rank that did not hold it.
+/// tag), its loads, anchor and constraints; for a rank that did not hold it.
 pub(crate) fn pack_full(p: &mut Packer, el: &Elements, e: usize) {
     pack_record(p, el, e);
     p.f64(el.mass[e]);
-    for v in [&el.inertia, &el.applied_force, &el.applied_torque] {
+    for v in [&el.inertia, &el.applied_force, &el.applied_torque, &el.anchor] {
         p.vec3(&v[e]);
     }
     for d in el.trans_dof[e].iter().chain(&el.rot_dof[e]) {
@@ -438,7 +438,7 @@ pub(crate) fn pack_full(p: &mut Packer, el: &Elements, e: usize) {
 pub(crate) fn unpack_full(u: &mut Unpacker, el: &mut Elements, e: usize) {
     unpack_record(u, el, e);
     el.mass[e] = u.f64();
-    for v in [&mut el.inertia, &mut el.applied_force, &mut el.applied_torque] {
+    for v in [&mut el.inertia, &mut el.applied_force, &mut el.applied_torque, &mut el.anchor] {
         v[e] = u.vec3();
     }
     let mut dof = || match (u.u32(), u.f64()) {

@@ -129,6 +129,10 @@ pub struct Elements {
     pub reaction_force: Vec<Vec3>,
     /// Mean constraint torque over the last step on constrained DOFs, eV.
     pub reaction_torque: Vec<Vec3>,
+    /// A position the caller records for each element, Å, kept with it
+    /// (bundle-test: the position at the start of loading, from which slip
+    /// is measured); zero until set.
+    pub anchor: Vec<Vec3>,
     /// Group id of each element ([`ElementInit::group`]).
     pub group: Vec<u32>,
     /// Tag id (into `tag_names`); 0 is the empty tag.
@@ -175,6 +179,7 @@ impl Elements {
             &mut self.reaction_torque,
             &mut self.applied_force,
             &mut self.applied_torque,
+            &mut self.anchor,
         ] {
             v.push(Vec3::zeros());
         }
@@ -216,6 +221,7 @@ impl Elements {
             rot_dof: pick(&self.rot_dof, from, [Dof::Free; 3]),
             reaction_force: pick(&self.reaction_force, from, z),
             reaction_torque: pick(&self.reaction_torque, from, z),
+            anchor: pick(&self.anchor, from, z),
             group: pick(&self.group, from, 0),
             tag: pick(&self.tag, from, 0),
             tag_names: self.tag_names.clone(),

@@ -19,6 +19,9 @@ pub struct PolyData {
     cell: String,
     point_vectors: Option<String>,
     cell_scalars: Option<String>,
+    /// Name, VTK type and components of each point array, in order (for
+    /// the parallel file that lists pieces).
+    point_arrays: Vec<(String, &'static str, usize)>,
 }
 
 impl PolyData {
@@ -57,6 +60,7 @@ impl PolyData {
             self.point_vectors = Some(name.to_string());
         }
         self.point += &f64s(name, components, v);
+        self.point_arrays.push((name.to_string(), "Float64", components));
         self
     }
 
@@ -68,6 +72,7 @@ impl PolyData {
     /// Adds an integer point array.
     pub fn point_i32s(&mut self, name: &str, v: impl Iterator<Item = i32>) -> &mut Self {
         self.point += &i32s(name, v);
+        self.point_arrays.push((name.to_string(), "Int32", 1));
         self
     }
 
@@ -131,6 +136,24 @@ impl PolyData {
     }
 }
 
+/// The `.pvtp` file that makes the `.vtp` files `pieces` (names relative
+/// to it) one dataset, with the point arrays of `like`, a piece of them:
+/// ParaView and VTK's readers load the pieces together.
+pub fn parallel_file(like: &PolyData, pieces: &[String]) -> String {
+    let mut s = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"PPolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<PPolyData GhostLevel=\"0\">\n");
+    let v = like.point_vectors.as_ref().map_or(String::new(), |v| format!(" Vectors=\"{v}\""));
+    let _ = writeln!(s, "<PPointData{v}>");
+    for (name, ty, c) in &like.point_arrays {
+        let _ = writeln!(s, "<PDataArray type=\"{ty}\" Name=\"{name}\" NumberOfComponents=\"{c}\"/>");
+    }
+    s += "</PPointData>\n<PPoints>\n<PDataArray type=\"Float64\" Name=\"position_A\" NumberOfComponents=\"3\"/>\n</PPoints>\n";
+    for p in pieces {
+        let _ = writeln!(s, "<Piece Source=\"{p}\"/>");
+    }
+    s += "</PPolyData>\n</VTKFile>\n";
+    s
+}
+
 /// A `.pvd` collection listing `frames` as (time, file name relative to
 /// the collection), in the order given.
 pub fn collection<'a>(frames: impl Iterator<Item = (f64, &'a str)>) -> String {
@@ -149,17 +172,29 @@ pub fn collection<'a>(frames: impl Iterator<Item = (f64, &'a str)>) -> String {
 /// (ps, `time_ps`) and `step`. Add arrays to it before writing.
 pub fn elements_frame(sim: &Simulation, length_a: f64, radius_a: f64, time_ps: f64) -> PolyData {
     let view = sim.view();
-    let el = view.elements;
-    let n = el.len();
-    let axes: Vec<Vec3> = el.orient.iter().map(body_x_axis).collect();
-    let mut f = PolyData::vertices(&el.pos);
-    f.field_f64("TimeValue", time_ps).field_i64("step", sim.step as i64);
+    let ids: Vec<usize> = (0..view.elements.len()).collect();
+    elements_piece(view.elements, &ids, (length_a, radius_a), (time_ps, sim.step))
+}
+
+/// [`elements_frame`] of the elements `ids` of `el` (one rank's piece of
+/// a frame): cylinders of `(length, radius)` (Å), at `(time, step)` (ps).
+pub fn elements_piece(
+    el: &crate::Elements,
+    ids: &[usize],
+    (length_a, radius_a): (f64, f64),
+    (time_ps, step): (f64, u64),
+) -> PolyData {
+    let n = ids.len();
+    let pos: Vec<Vec3> = ids.iter().map(|&i| el.pos[i]).collect();
+    let axes: Vec<Vec3> = ids.iter().map(|&i| body_x_axis(&el.orient[i])).collect();
+    let mut f = PolyData::vertices(&pos);
+    f.field_f64("TimeValue", time_ps).field_i64("step", step as i64);
     f.point_vec3s("axis", axes.iter())
         .point_f64s("length_A", 1, std::iter::repeat_n(length_a, n))
         .point_f64s("radius_A", 1, std::iter::repeat_n(radius_a, n))
-        .point_vec3s("velocity_A_per_fs", el.vel.iter())
-        .point_vec3s("angular_velocity_rad_per_fs", el.omega.iter())
-        .point_i32s("tag", el.tag.iter().map(|&t| i32::from(t)));
+        .point_vec3s("velocity_A_per_fs", ids.iter().map(|&i| &el.vel[i]))
+        .point_vec3s("angular_velocity_rad_per_fs", ids.iter().map(|&i| &el.omega[i]))
+        .point_i32s("tag", ids.iter().map(|&i| i32::from(el.tag[i])));
     f
 }
 

@@ -250,6 +250,20 @@ impl Simulation {
         }
     }
 
+    /// Global id of the element at index `l` of [`Simulation::elements`].
+    pub fn global_id(&self, l: usize) -> usize {
+        self.domain.as_deref().map_or(l, |d| d.global(l))
+    }
+
+    /// Local indices of the elements this rank keeps current, its own and
+    /// its ghosts, ascending (every element when not decomposed).
+    pub fn held_ids(&self) -> Vec<u32> {
+        match self.domain.as_deref() {
+            Some(d) => d.active_ids.clone(),
+            None => (0..self.elements.len() as u32).collect(),
+        }
+    }
+
     /// Ghosts held by this rank: other ranks' elements it keeps current.
     pub fn ghost_count(&self) -> usize {
         self.domain.as_ref().map_or(0, |d| d.recv.iter().map(Vec::len).sum())
