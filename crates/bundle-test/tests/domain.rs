@@ -202,3 +202,14 @@ fn parts_built_on_each_rank_step_as_the_whole_bundle() {
         }
     }
 }
+
+#[test]
+fn a_part_that_does_not_fit_its_blocks_is_refused_by_name() {
+    // Rank 1's part, adopted as rank 0 of a 1-rank run: rank 0's blocks hold other elements.
+    let (b, part) = build_part(&pulled_config(), &ModelParams::paper_defaults(), 1, 2).unwrap();
+    let built = b.sim.elements.len();
+    let mut sim = b.sim;
+    let comm = ThreadComm::group(1).pop().unwrap();
+    let e = sim.adopt_part(Box::new(comm), part).unwrap_err().to_string();
+    assert!(e.starts_with(&format!("a part of {built} elements does not fit its blocks of ")), "{e}");
+}

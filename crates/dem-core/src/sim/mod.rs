@@ -243,7 +243,7 @@ pub struct Simulation {
     /// This rank's part when the run is decomposed ([`crate::domain`]).
     pub(crate) domain: Option<Box<Domain>>,
     /// What was gathered from every rank for reading at this step.
-    view: Option<Box<view::WholeView>>,
+    view: Option<Box<view::Gathered>>,
     plan: ReductionPlan,
     acc: Vec<Acc>,
     /// Steps done in the present cycle of [`StepParams::pair_every`] steps.

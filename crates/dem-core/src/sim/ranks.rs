@@ -7,7 +7,7 @@
 //! the bonds that touch its own elements; each bond keeps its index in the
 //! undivided list, so chunks, breaks and the broken log follow that order.
 
-use super::view::{Gather, WholeView};
+use super::view::{Gather, Gathered};
 use super::{Broken, SimError, Simulation, StepParts};
 use crate::domain::{
     block_centroids, ghost_lists, new_owners, pack_full, pack_state, unpack_full, unpack_state, Comm, Decomposition,
@@ -35,6 +35,30 @@ pub struct Part {
     pub total_mass: f64,
     /// Which rank a block goes to at each neighbour rebuild.
     pub decomposition: Box<dyn Decomposition>,
+}
+
+/// A rank's domain for the run `part` describes, storing the blocks `held`
+/// (global ids, ascending); its ownership is set, its ghosts not yet.
+fn domain_of(comm: Box<dyn Comm>, part: Part, held: Vec<u32>) -> Domain {
+    let size = comm.size();
+    let mut d = Domain {
+        comm,
+        decomp: part.decomposition,
+        n_global: part.n_global,
+        held,
+        block_owner: part.block_owner,
+        owned: Vec::new(),
+        active: Vec::new(),
+        owned_runs: Vec::new(),
+        active_ids: Vec::new(),
+        send: vec![Vec::new(); size],
+        recv: vec![Vec::new(); size],
+        bond_ids: part.bond_ids,
+        bond_totals: part.bond_totals,
+        total_mass: part.total_mass,
+    };
+    d.set_owned();
+    d
 }
 
 /// `ids` as ascending, distinct global ids.
@@ -156,25 +180,16 @@ impl Simulation {
         }
         let pos = if resumed { self.neighbours.reference_positions() } else { &self.elements.pos };
         let block_owner: Vec<u32> = block_centroids(pos).iter().map(|c| decomp.owner(c) as u32).collect();
-        let size = comm.size();
-        let mut d = Domain {
-            comm,
-            decomp,
+        let part = Part {
             n_global: n,
-            held: (0..block_owner.len() as u32).collect(),
-            block_owner,
-            owned: Vec::new(),
-            active: Vec::new(),
-            owned_runs: Vec::new(),
-            active_ids: Vec::new(),
-            send: vec![Vec::new(); size],
-            recv: vec![Vec::new(); size],
             bond_ids: self.bonds.iter().map(|b| (0..b.pairs().len() as u32).collect()).collect(),
             bond_totals: self.bonds.iter().map(|b| b.pairs().len()).collect(),
             total_mass: self.elements.total_mass(),
+            decomposition: decomp,
+            block_owner,
         };
-        d.set_owned();
-        self.domain = Some(Box::new(d));
+        let all = (0..part.block_owner.len() as u32).collect();
+        self.domain = Some(Box::new(domain_of(comm, part, all)));
         let mut inflow = BondInflow::new(self.bonds.len());
         self.keep_bonds_of_mine(&mut inflow);
         let mine = self.domain().my_blocks();
@@ -197,35 +212,18 @@ impl Simulation {
     /// steps as [`Simulation::decompose`] of the whole run would.
     pub fn adopt_part(&mut self, comm: Box<dyn Comm>, part: Part) -> Result<(), SimError> {
         let me = comm.rank() as u32;
-        let size = comm.size();
-        let held: Vec<u32> =
-            (0..part.block_owner.len() as u32).filter(|&b| part.block_owner[b as usize] == me).collect();
-        let mut d = Domain {
-            comm,
-            decomp: part.decomposition,
-            n_global: part.n_global,
-            held,
-            block_owner: part.block_owner,
-            owned: Vec::new(),
-            active: Vec::new(),
-            owned_runs: Vec::new(),
-            active_ids: Vec::new(),
-            send: vec![Vec::new(); size],
-            recv: vec![Vec::new(); size],
-            bond_ids: part.bond_ids,
-            bond_totals: part.bond_totals,
-            total_mass: part.total_mass,
-        };
+        let held = (0..part.block_owner.len() as u32).filter(|&b| part.block_owner[b as usize] == me).collect();
+        let d = domain_of(comm, part, held);
         let stored = d.stored_len(&d.held);
-        if stored != self.elements.len() || d.bond_ids.len() != self.bonds.len() {
+        let numbered = d.bond_ids.iter().map(Vec::len).eq(self.bonds.iter().map(|b| b.pairs().len()));
+        if stored != self.elements.len() || !numbered {
+            let have: Vec<usize> = self.bonds.iter().map(|b| b.pairs().len()).collect();
+            let numbers: Vec<usize> = d.bond_ids.iter().map(Vec::len).collect();
             return Err(SimError::Setup(format!(
-                "a part of {} elements and {} bond lists does not fit its blocks of {stored} elements and {} numbered bond lists",
-                self.elements.len(),
-                self.bonds.len(),
-                d.bond_ids.len()
+                "a part of {} elements does not fit its blocks of {stored}, or its bond lists of {have:?} bonds do not fit their numbers {numbers:?}",
+                self.elements.len()
             )));
         }
-        d.set_owned();
         let mut inflow = BondInflow::new(self.bonds.len());
         for (s, list) in self.bonds.iter().enumerate() {
             for (m, (&(i, j), &k)) in list.pairs().iter().zip(&d.bond_ids[s]).enumerate() {
@@ -389,10 +387,10 @@ impl Simulation {
     }
 
     /// The whole run from every rank's [`Simulation::whole_message`].
-    fn whole_view_from(&self, got: &[Vec<u8>], origin: Gather) -> WholeView {
+    fn whole_view_from(&self, got: &[Vec<u8>], origin: Gather) -> Gathered {
         let n = self.domain().n_global;
         let with_ref = got.first().is_some_and(|m| m.get(..4) == Some(&1u32.to_le_bytes()[..]));
-        let mut view = WholeView {
+        let mut view = Gathered {
             origin,
             ids: None,
             elements: self.elements.select(&vec![None; n]),
@@ -430,8 +428,8 @@ impl Simulation {
     }
 
     /// The elements `want` from every rank's [`Simulation::probe_message`].
-    fn probe_view_from(&self, want: Vec<u32>, got: &[Vec<u8>], origin: Gather) -> WholeView {
-        let mut view = WholeView {
+    fn probe_view_from(&self, want: Vec<u32>, got: &[Vec<u8>], origin: Gather) -> Gathered {
+        let mut view = Gathered {
             origin,
             elements: self.elements.select(&vec![None; want.len()]),
             ids: None,

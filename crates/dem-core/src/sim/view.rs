@@ -19,7 +19,7 @@ pub(crate) enum Gather {
 }
 
 /// Elements (and, for a whole view, bonds) gathered from every rank at one step.
-pub(crate) struct WholeView {
+pub(crate) struct Gathered {
     /// The call that gathered it.
     pub(crate) origin: Gather,
     /// Global ids of the elements held, ascending; None: every element, at its global id.
@@ -32,7 +32,7 @@ pub(crate) struct WholeView {
     pub(crate) step: u64,
 }
 
-impl WholeView {
+impl Gathered {
     /// Reads a count of element records (global id, full record and, with
     /// `with_ref`, reference position) into the places `at` gives.
     pub(crate) fn read_elements(&mut self, u: &mut Unpacker, at: impl Fn(u32) -> Option<usize>, with_ref: bool) {
