@@ -210,10 +210,12 @@ impl TensileTest {
 
     /// Shares the run between the ranks of `comm` ([`dem_core::domain`]):
     /// slabs along the bundle axis with equal numbers of element blocks.
-    /// Every rank must build the same test and call this; each then
-    /// stores and steps its own part, and all hold the same samples and
-    /// summary. Rank 0 writes the outputs: it alone receives the whole run
-    /// for a frame, checkpoint or stage change, and keeps the slip reference.
+    /// Every rank must build the same test (or its part, with
+    /// [`TensileTest::new_part`]) and call this; each then stores and
+    /// steps its own part, and all hold the same samples and summary.
+    /// Rank 0 writes the outputs but each rank's pieces of the element
+    /// frames: it alone receives the whole run for a frame, checkpoint or
+    /// stage change.
     pub fn decompose(&mut self, comm: Box<dyn dem_core::domain::Comm>) -> Result<(), RunError> {
         match self.part.take() {
             Some(part) => self.sim.adopt_part(comm, part)?,
