@@ -323,17 +323,28 @@ impl TensileTest {
         self.sim.sync_view_at(0, &self.specimen.probes());
     }
 
+    /// Makes the grips and row ends current on every rank (a collective
+    /// call when decomposed; a no-op when this step's view holds them).
+    fn gather_probes(&mut self) {
+        self.sim.sync_elements(&self.specimen.probes());
+    }
+
     /// What reads the elements' states after this step: a trajectory
-    /// frame, a checkpoint or a stage change reads them all, a sample only
-    /// the grips and the row ends. A decomposed run makes those current on
-    /// every rank first. Every rank answers the same, with or without output.
+    /// frame (the trajectory's steps: every `vtk_every` and the start of
+    /// loading) or a checkpoint reads them all, a stage change or a sample
+    /// only the grips and the row ends. A decomposed run makes those
+    /// current first. Every rank answers the same, with or without output.
     fn reads_now(&self) -> Reads {
         let n = self.cfg.protocol.steps();
         let step = self.sim.step;
         let every = |k: u64| k > 0 && step.is_multiple_of(k);
-        if every(n.vtk_every) || every(n.checkpoint_every) || self.due_transition().is_some() {
+        let frame = n.vtk_every > 0 && (every(n.vtk_every) || step == self.load_start_step());
+        if frame || every(n.checkpoint_every) {
             Reads::All
-        } else if every(n.sample_every) || self.state.stage_step.is_multiple_of(n.sample_every) {
+        } else if self.due_transition().is_some()
+            || every(n.sample_every)
+            || self.state.stage_step.is_multiple_of(n.sample_every)
+        {
             Reads::Probes
         } else {
             Reads::Nothing
@@ -358,12 +369,12 @@ impl TensileTest {
     /// loading); true if one was made.
     fn next_stage_if_due(&mut self) -> bool {
         let Some(t) = self.due_transition() else { return false };
-        // A transition reads the whole run (a no-op when it is here already).
-        self.gather_whole();
+        // A transition reads the grips and row ends (a no-op when they are here already).
+        self.gather_probes();
         match t {
             Transition::StartRelax => {
                 self.sim.refresh();
-                self.gather_whole();
+                self.gather_probes();
                 let e = self.energies();
                 self.state.relax_start =
                     Some((self.specimen.gauge_length_a(&self.sim.view()), e[0], self.sim.ledger.potential_total()));

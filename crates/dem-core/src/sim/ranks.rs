@@ -328,13 +328,13 @@ impl Simulation {
     /// Gathers the elements with global ids `ids` into this rank's view,
     /// without bonds (a collective call, like [`Simulation::sync_view`], for
     /// reading a few elements, such as a test's grips). A no-op when not
-    /// decomposed.
+    /// decomposed, or when this step's view was gathered for them already.
     pub fn sync_elements(&mut self, ids: &[usize]) {
         let want = sorted_ids(ids);
-        let origin = Gather::Elements(want.clone());
-        if self.domain.is_none() || self.has_view(&origin) {
+        if self.domain.is_none() || self.view.as_ref().is_some_and(|v| v.step == self.step && v.origin.covers(&want)) {
             return;
         }
+        let origin = Gather::Elements(want.clone());
         let got = self.domain().comm.all_gather(&self.probe_message(&want));
         self.view = Some(Box::new(self.probe_view_from(want, &got, origin)));
     }

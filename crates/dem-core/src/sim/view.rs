@@ -18,6 +18,18 @@ pub(crate) enum Gather {
     AtRoot(usize, Vec<u32>),
 }
 
+impl Gather {
+    /// Whether every rank's view from this call holds the elements `want`
+    /// (ascending): the same answer on every rank, as it reads the call
+    /// alone, not what this rank received.
+    pub(crate) fn covers(&self, want: &[u32]) -> bool {
+        match self {
+            Gather::All => true,
+            Gather::Elements(ids) | Gather::AtRoot(_, ids) => want.iter().all(|g| ids.binary_search(g).is_ok()),
+        }
+    }
+}
+
 /// Elements (and, for a whole view, bonds) gathered from every rank at one step.
 pub(crate) struct Gathered {
     /// The call that gathered it.
@@ -116,5 +128,20 @@ impl Simulation {
             }
             _ => panic!("a decomposed run is read after Simulation::sync_view or sync_elements at the same step"),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Gather;
+
+    #[test]
+    fn a_gather_covers_the_ids_every_rank_received() {
+        assert!(Gather::All.covers(&[0, 7, 1_000_000]));
+        assert!(Gather::Elements(vec![1, 3, 5]).covers(&[3, 5]));
+        assert!(!Gather::Elements(vec![1, 3, 5]).covers(&[2]));
+        // The root holds everything, the other ranks only the ids: only those count.
+        assert!(Gather::AtRoot(0, vec![4, 9]).covers(&[9]));
+        assert!(!Gather::AtRoot(0, vec![4, 9]).covers(&[4, 5]));
     }
 }
