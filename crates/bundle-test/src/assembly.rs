@@ -107,8 +107,7 @@ impl Layout {
 
     /// Tube of element `id`.
     pub fn tube_of(&self, id: usize) -> u32 {
-        let r = self.row_of(id);
-        self.row_first_tube[r] + tube_piece(id / self.rows, self.row_offset[r], self.segments_per_tube)
+        tube_of(id, self.rows, self.segments_per_tube, (&self.row_offset, &self.row_first_tube))
     }
 
     /// Index of element `id` along its tube, 0 at the tube's first segment.
@@ -123,6 +122,13 @@ impl Layout {
 fn tube_piece(p: usize, offset: usize, s: usize) -> u32 {
     let first = u32::from(offset > 0);
     ((p + s - offset) / s) as u32 - (1 - first)
+}
+
+/// Tube of element `id` of a bundle of `rows` rows and `s` segments per
+/// tube, from each row's joint offset and first tube.
+fn tube_of(id: usize, rows: usize, s: usize, (offset, first_tube): (&[usize], &[u32])) -> u32 {
+    let r = id % rows;
+    first_tube[r] + tube_piece(id / rows, offset[r], s)
 }
 
 /// Element id of segment `p` of row `r` in a bundle of `rows` rows.
@@ -238,11 +244,6 @@ impl Geometry {
         element_id(self.rows, r, p)
     }
 
-    fn tube_of(&self, id: usize) -> u32 {
-        let r = id % self.rows;
-        self.first_tube[r] + tube_piece(id / self.rows, self.offset[r], self.s)
-    }
-
     /// Element `id` as built: a straight segment at rest along x; its row
     /// is its group, so the pair law leaves pairs within a row out.
     fn element(&self, id: usize, params: &ModelParams) -> dem_core::ElementInit {
@@ -268,17 +269,18 @@ impl Geometry {
 
     /// Consecutive segments (i, j) of row `r`, and whether they are of one tube.
     fn neighbours_in_rows(&self) -> impl Iterator<Item = (usize, usize, bool)> + '_ {
+        let tube = move |e| tube_of(e, self.rows, self.s, (&self.offset, &self.first_tube));
         (0..self.rows).flat_map(move |r| {
             (0..self.per_row - 1).map(move |p| {
                 let (i, j) = (self.id(r, p), self.id(r, p + 1));
-                (i, j, self.tube_of(i) == self.tube_of(j))
+                (i, j, tube(i) == tube(j))
             })
         })
     }
 }
 
 /// Which elements a build makes: all, or the blocks of one rank.
-pub enum Keep {
+enum Keep {
     /// Every element.
     All,
     /// The elements of the blocks `owner` gives to `rank`.

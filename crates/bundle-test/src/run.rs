@@ -214,8 +214,8 @@ impl TensileTest {
     /// [`TensileTest::new_part`]) and call this; each then stores and
     /// steps its own part, and all hold the same samples and summary.
     /// Rank 0 writes the outputs but each rank's pieces of the element
-    /// frames: it alone receives the whole run for a frame, checkpoint or
-    /// stage change.
+    /// frames: it alone receives the whole run for a frame, a checkpoint
+    /// and the end.
     pub fn decompose(&mut self, comm: Box<dyn dem_core::domain::Comm>) -> Result<(), RunError> {
         match self.part.take() {
             Some(part) => self.sim.adopt_part(comm, part)?,
@@ -295,7 +295,7 @@ impl TensileTest {
         self.state.stage_step += 1;
         match self.reads_now() {
             Reads::All => self.gather_whole(),
-            Reads::Probes => self.sim.sync_elements(&self.specimen.probes()),
+            Reads::Probes => self.gather_probes(),
             Reads::Nothing => {}
         }
         let settling = matches!(self.state.stage, Stage::Relax | Stage::Equilibrate);

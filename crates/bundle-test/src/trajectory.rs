@@ -198,7 +198,7 @@ fn collection(vtk: &Path, kind: &str, t: &TensileTest) -> Result<String, RunErro
             Some((step, name))
         })
         .collect();
-    // One file per step, the whole one first.
+    // One file per step (the .vtp where a resume left both).
     frames.sort_unstable_by(|a, b| a.0.cmp(&b.0).then(a.1.len().cmp(&b.1.len())));
     frames.dedup_by_key(|f| f.0);
     let files: Vec<(f64, String)> = frames.into_iter().map(|(step, f)| (t.time_ps_at(step), f)).collect();
@@ -245,10 +245,12 @@ impl<'a> Shown<'a> {
 fn roles(t: &TensileTest, shown: &Shown) -> Vec<u32> {
     let grip = shown.el.tag_id("grip");
     let probes = t.specimen.probes();
-    let role = |(&i, g): (&usize, &usize)| match () {
-        _ if Some(shown.el.tag[i]) == grip => 1,
-        _ if probes.binary_search(g).is_ok() => 2,
-        _ => 0,
+    let role = |(&i, g): (&usize, &usize)| {
+        if Some(shown.el.tag[i]) == grip {
+            1
+        } else {
+            u32::from(probes.binary_search(g).is_ok()) * 2
+        }
     };
     shown.ids.iter().zip(&shown.global).map(role).collect()
 }

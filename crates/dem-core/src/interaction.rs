@@ -355,8 +355,6 @@ pub trait BondSet: Send + Sync {
     fn pairs(&self) -> &[(u32, u32)];
     /// Evaluates bonds `start..start + out.len()` as [`BondLaw::eval_many`] does.
     fn eval_range(&self, elements: &Elements, start: usize, energy: &mut [Energies], out: &mut [(PairOut, bool)]);
-    /// Evaluates the bonds at indices `ks` as [`BondLaw::eval_many`] does.
-    fn eval_indices(&self, elements: &Elements, ks: &[u32], energy: &mut [Energies], out: &mut [(PairOut, bool)]);
     /// Removes the bonds at the ascending indices `ks` and adds `log` (the
     /// bonds that broke, with global element ids) to the broken log.
     fn remove(&mut self, ks: &[usize], log: &[BrokenBond]);
@@ -445,11 +443,6 @@ impl<L: BondLaw> BondSet for BondList<L> {
     fn eval_range(&self, elements: &Elements, start: usize, energy: &mut [Energies], out: &mut [(PairOut, bool)]) {
         let r = start..start + out.len();
         self.law.eval_many(elements, &self.pairs[r.clone()], &self.states[r], energy, out);
-    }
-    fn eval_indices(&self, elements: &Elements, ks: &[u32], energy: &mut [Energies], out: &mut [(PairOut, bool)]) {
-        let pairs: Vec<(u32, u32)> = ks.iter().map(|&k| self.pairs[k as usize]).collect();
-        let states: Vec<L::State> = ks.iter().map(|&k| self.states[k as usize].clone()).collect();
-        self.law.eval_many(elements, &pairs, &states, energy, out);
     }
     fn remove(&mut self, ks: &[usize], log: &[BrokenBond]) {
         self.broken.extend_from_slice(log);

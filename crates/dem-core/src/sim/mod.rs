@@ -549,7 +549,7 @@ impl Simulation {
     /// 1e12 Å, where the grid's cell count would overflow).
     fn rebuild_if_needed(&mut self) -> Result<(), &'static str> {
         // Decomposed, a rank looks at its own elements only: the others' are stale here.
-        let runs = self.own_runs();
+        let runs = self.owned_ranges();
         let pos = &self.elements.pos;
         let mut due = self.neighbours.max_displacement_in(pos, &runs) > 0.5 * self.neighbours.skin;
         let representable = |p: &Vec3| p.iter().all(|c| c.abs() < 1e12);
@@ -742,15 +742,9 @@ impl Simulation {
     }
 
     /// This rank's elements as ascending ranges of indices into
-    /// [`Simulation::elements`] (all elements when not decomposed).
+    /// [`Simulation::elements`], runs of whole blocks (all elements when
+    /// not decomposed): the element loops of a step run over these only.
     pub fn owned_ranges(&self) -> Vec<std::ops::Range<usize>> {
-        self.own_runs()
-    }
-
-    /// This rank's elements as ascending runs of whole blocks (all
-    /// elements when not decomposed): the element loops of a step run over
-    /// these only.
-    fn own_runs(&self) -> Vec<std::ops::Range<usize>> {
         match self.domain.as_deref() {
             Some(d) => d.owned_runs.clone(),
             None => std::iter::once(0..self.elements.len()).collect(),
@@ -770,7 +764,7 @@ impl Simulation {
     /// Local damping of this rank's elements.
     fn apply_local_damping(&mut self) {
         let alpha = self.params.local_damping;
-        let runs = self.own_runs();
+        let runs = self.owned_ranges();
         let el = &mut self.elements;
         for r in runs {
             (
@@ -795,7 +789,7 @@ impl Simulation {
     /// only the free ones.
     fn apply_local_damping_held(&mut self) {
         let alpha = self.params.local_damping;
-        let runs = self.own_runs();
+        let runs = self.owned_ranges();
         let el = &mut self.elements;
         for r in runs {
             let resultant = (&mut el.force[r.clone()], &mut el.torque[r.clone()]);
@@ -818,7 +812,7 @@ impl Simulation {
         let split = self.params.rotation == RotationScheme::SplitRk4;
         let chunk = BLOCK_ELEMENTS;
         let isa = self.isa;
-        let runs = self.own_runs();
+        let runs = self.owned_ranges();
         let el = &mut self.elements;
         let total = level == Level::Total;
         let (force, torque) = if total { (&el.force, &el.torque) } else { (&el.pair_force, &el.pair_torque) };
@@ -912,7 +906,7 @@ impl Simulation {
         let split = self.params.rotation == RotationScheme::SplitRk4;
         let chunk = BLOCK_ELEMENTS;
         let isa = self.isa;
-        let runs = self.own_runs();
+        let runs = self.owned_ranges();
         let el = &mut self.elements;
         let mut flows: Vec<Flows> = Vec::new();
         for r in runs {
@@ -968,7 +962,7 @@ impl Simulation {
         let el = &self.elements;
         let b = BLOCK_ELEMENTS;
         let mut parts: Vec<(f64, f64)> = Vec::new();
-        for r in self.own_runs() {
+        for r in self.owned_ranges() {
             parts.par_extend((r.start / b..r.end.div_ceil(b)).into_par_iter().map(|c| {
                 (c * b..((c + 1) * b).min(r.end))
                     .fold((0.0, 0.0), |acc, i| (acc.0 + el.kinetic_translational(i), acc.1 + el.kinetic_rotational(i)))
@@ -1043,17 +1037,9 @@ fn eval_bond_chunk(
     for (r, run) in local.chunks(RUN).enumerate() {
         let (eb, outs) = (&mut eb[..run.len()], &mut outs[..run.len()]);
         eb.fill([0.0; MAX_ENERGY_SLOTS]);
-        let ks: &[u32] = match &chunk.ks {
-            None => &[],
-            Some(ks) => &ks[r * RUN..r * RUN + run.len()],
-        };
-        if chunk.ks.is_none() {
-            set.eval_range(el, chunk.start + r * RUN, eb, outs);
-        } else {
-            set.eval_indices(el, ks, eb, outs);
-        }
+        set.eval_range(el, chunk.start + r * RUN, eb, outs);
         for (m, (&(li, lj), (out, is_broken))) in run.iter().zip(outs.iter()).enumerate() {
-            let k = if chunk.ks.is_none() { chunk.start + r * RUN + m } else { ks[m] as usize };
+            let k = chunk.start + r * RUN + m;
             if *is_broken {
                 broken.push((chunk.set as u32, k as u32, eb[m].iter().sum()));
             } else {

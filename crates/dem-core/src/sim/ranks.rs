@@ -14,7 +14,7 @@ use crate::domain::{
     Domain, Packer, Unpacker,
 };
 use crate::exact::ExactSum;
-use crate::interaction::BondSource;
+use crate::interaction::{BondSet, BondSource};
 use crate::{Vec3, BLOCK_ELEMENTS};
 
 /// One rank's part of a run, built without the rest: what
@@ -125,6 +125,15 @@ impl BondInflow {
     fn pairs(&self) -> Vec<(u32, u32)> {
         self.entries.iter().flatten().map(|b| (b.i, b.j)).collect()
     }
+
+    /// Makes `list` (list `set`) hold this inflow's bonds of it, with their
+    /// element ids mapped by `id`.
+    fn install(&self, set: usize, list: &mut dyn BondSet, id: impl Fn(u32) -> u32) {
+        let entries = &self.entries[set];
+        let pairs = entries.iter().map(|e| (id(e.i), id(e.j))).collect();
+        let sources: Vec<BondSource> = entries.iter().map(|e| e.src).collect();
+        list.reassemble(pairs, &sources, &self.packs[set]).expect("the bonds and their states fit");
+    }
 }
 
 /// Every rank's parts of a step, merged: exact sums added, breaking
@@ -193,7 +202,7 @@ impl Simulation {
         let mut inflow = BondInflow::new(self.bonds.len());
         self.keep_bonds_of_mine(&mut inflow);
         let mine = self.domain().my_blocks();
-        self.relayout(mine, &[]);
+        self.relayout(mine, &[], false);
         self.set_up_ghosts(resumed, inflow);
         if resumed {
             self.relist();
@@ -279,15 +288,6 @@ impl Simulation {
         match self.domain.as_deref() {
             Some(d) => d.local(g),
             None => (g < self.elements.len()).then_some(g),
-        }
-    }
-
-    /// Whether the element with global id `g` is this rank's own (every
-    /// element when not decomposed).
-    pub fn owns(&self, g: usize) -> bool {
-        match self.domain.as_deref() {
-            Some(d) => d.local(g).is_some_and(|l| d.owned[l]),
-            None => g < self.elements.len(),
         }
     }
 
@@ -406,15 +406,12 @@ impl Simulation {
             inflow.read(&mut u);
         }
         inflow.settle();
-        let mut bonds = Vec::with_capacity(self.bonds.len());
-        for (s, list) in self.bonds.iter().enumerate() {
+        let bonds = self.bonds.iter().enumerate().map(|(s, list)| {
             let mut b = list.cloned_empty();
-            let pairs = inflow.entries[s].iter().map(|e| (e.i, e.j)).collect();
-            let sources: Vec<BondSource> = inflow.entries[s].iter().map(|e| e.src).collect();
-            b.reassemble(pairs, &sources, &inflow.packs[s]).expect("the ranks' bonds make one list");
-            bonds.push(b);
-        }
-        view.bonds = Some(bonds);
+            inflow.install(s, b.as_mut(), |g| g);
+            b
+        });
+        view.bonds = Some(bonds.collect());
         view
     }
 
@@ -494,10 +491,10 @@ impl Simulation {
 
     /// Stores the blocks `held` (global ids, ascending): elements kept from
     /// the present storage, placeholders elsewhere, and then the full
-    /// records of `messages` (each written by
-    /// [`Simulation::pack_elements`] without reference positions, followed
-    /// by anything) put in place. Returns each message's unread rest.
-    fn relayout<'a>(&mut self, held: Vec<u32>, messages: &'a [Vec<u8>]) -> Vec<Unpacker<'a>> {
+    /// records of `messages` (each written by [`Simulation::pack_elements`],
+    /// with reference positions when `with_ref`, followed by anything) put
+    /// in place. Returns each message's unread rest.
+    fn relayout<'a>(&mut self, held: Vec<u32>, messages: &'a [Vec<u8>], with_ref: bool) -> Vec<Unpacker<'a>> {
         let mut d = self.domain.take().expect("a decomposed simulation");
         let from = d.carried(&held);
         self.elements = self.elements.select(&from);
@@ -513,6 +510,9 @@ impl Simulation {
                 for _ in 0..u.u32() {
                     let l = d.local(u.u32() as usize).expect("a record of a block stored here");
                     unpack_full(&mut u, &mut self.elements, l);
+                    if with_ref {
+                        at[l] = u.vec3();
+                    }
                 }
                 u
             })
@@ -594,7 +594,7 @@ impl Simulation {
         let mut inflow = BondInflow::new(self.bonds.len());
         self.keep_bonds_of_mine(&mut inflow);
         let mine = self.domain().my_blocks();
-        for mut u in self.relayout(mine, &got) {
+        for mut u in self.relayout(mine, &got, false) {
             inflow.read(&mut u);
         }
         self.set_up_ghosts(false, inflow);
@@ -610,18 +610,17 @@ impl Simulation {
         let d = self.domain();
         let pos = if by_reference { self.neighbours.reference_positions() } else { &self.elements.pos };
         let send = ghost_lists(d, pos, &inflow.pairs(), width);
-        let with_ref = by_reference;
         let out: Vec<Vec<u8>> = send
             .iter()
             .map(|ids| {
                 let local: Vec<usize> = ids.iter().map(|&g| d.local(g as usize).expect("an own element")).collect();
                 let mut p = Packer::default();
-                self.pack_elements(&mut p, &local, with_ref);
+                self.pack_elements(&mut p, &local, by_reference);
                 p.0
             })
             .collect();
         let got = d.comm.all_to_all(out);
-        let record = full_record_bytes() + if with_ref { 24 } else { 0 };
+        let record = full_record_bytes() + if by_reference { 24 } else { 0 };
         let recv_g: Vec<Vec<u32>> = got
             .iter()
             .map(|m| {
@@ -639,17 +638,15 @@ impl Simulation {
         held.extend(recv_g.iter().flatten().map(|&g| g / BLOCK_ELEMENTS as u32));
         held.sort_unstable();
         held.dedup();
-        self.relayout_with_ghosts(held, &got, with_ref);
+        self.relayout(held, &got, by_reference);
         let mut d = self.domain.take().expect("a decomposed simulation");
-        let local = |g: &u32| d.local(*g as usize).expect("a stored element") as u32;
-        let to_local =
-            |lists: &[Vec<u32>]| -> Vec<Vec<u32>> { lists.iter().map(|ids| ids.iter().map(local).collect()).collect() };
+        let local = |g: u32| d.local(g as usize).expect("a stored element") as u32;
+        let to_local = |lists: &[Vec<u32>]| -> Vec<Vec<u32>> {
+            lists.iter().map(|ids| ids.iter().map(|&g| local(g)).collect()).collect()
+        };
         let (send, recv) = (to_local(&send), to_local(&recv_g));
         for (s, list) in self.bonds.iter_mut().enumerate() {
-            let entries = &inflow.entries[s];
-            let pairs = entries.iter().map(|e| (local(&e.i), local(&e.j))).collect();
-            let sources: Vec<BondSource> = entries.iter().map(|e| e.src).collect();
-            list.reassemble(pairs, &sources, &inflow.packs[s]).expect("a rank's bonds are stored");
+            inflow.install(s, list.as_mut(), local);
         }
         d.bond_ids = inflow.entries.iter().map(|es| es.iter().map(|e| e.k).collect()).collect();
         (d.send, d.recv) = (send, recv);
@@ -657,25 +654,13 @@ impl Simulation {
         self.domain = Some(d);
         self.csr_dirty = true;
     }
+}
 
-    /// [`Simulation::relayout`] for ghost records, which carry reference
-    /// positions when `with_ref`.
-    fn relayout_with_ghosts(&mut self, held: Vec<u32>, messages: &[Vec<u8>], with_ref: bool) {
-        if !with_ref {
-            self.relayout(held, messages);
-            return;
-        }
-        self.relayout(held, &[]);
-        let d = self.domain.take().expect("a decomposed simulation");
-        let at = self.neighbours.reference_positions_mut();
-        for m in messages {
-            let mut u = Unpacker::new(m);
-            for _ in 0..u.u32() {
-                let l = d.local(u.u32() as usize).expect("a ghost's block is stored");
-                unpack_full(&mut u, &mut self.elements, l);
-                at[l] = u.vec3();
-            }
-        }
-        self.domain = Some(d);
+#[cfg(test)]
+mod tests {
+    /// docs/scaling.md gives this size: a ghost's first message.
+    #[test]
+    fn a_full_record_is_528_bytes() {
+        assert_eq!(super::full_record_bytes(), 528);
     }
 }

@@ -26,14 +26,12 @@ pub(super) struct ReductionPlan {
     pub(super) bond_chunks: Vec<BondChunk>,
 }
 
-/// A chunk of a bond list: `len` bonds from `start`, or, when decomposed,
-/// the bonds `ks` of that run that touch this rank's elements.
+/// A chunk of a bond list: its `len` stored bonds from `start`.
 #[derive(Clone, Debug, Default)]
 pub(super) struct BondChunk {
     pub(super) set: usize,
     pub(super) start: usize,
     pub(super) len: usize,
-    pub(super) ks: Option<Vec<u32>>,
 }
 
 /// Gives each chunk its dense block of accumulators.
@@ -110,11 +108,7 @@ impl Simulation {
             pb.chunk(pair_list[w[0] as usize..w[1] as usize].iter().copied());
         }
         for c in &bond_chunks {
-            let pairs = self.bonds[c.set].pairs();
-            match &c.ks {
-                None => pb.chunk(pairs[c.start..c.start + c.len].iter().copied()),
-                Some(ks) => pb.chunk(ks.iter().map(|&k| pairs[k as usize])),
-            }
+            pb.chunk(self.bonds[c.set].pairs()[c.start..c.start + c.len].iter().copied());
         }
         pb.plan.bond_chunks = bond_chunks;
         let (mut plan, owners) = (pb.plan, pb.owners);
@@ -151,7 +145,7 @@ impl Simulation {
             match self.domain.as_deref() {
                 None => {
                     for start in (0..n).step_by(chunk) {
-                        out.push(BondChunk { set, start, len: chunk.min(n - start), ks: None });
+                        out.push(BondChunk { set, start, len: chunk.min(n - start) });
                     }
                 }
                 Some(d) => {
@@ -160,7 +154,7 @@ impl Simulation {
                     while start < n {
                         let c = ids[start] as usize / chunk;
                         let len = ids[start..].partition_point(|&k| k as usize / chunk == c);
-                        out.push(BondChunk { set, start, len, ks: None });
+                        out.push(BondChunk { set, start, len });
                         start += len;
                     }
                 }
@@ -175,7 +169,7 @@ impl Simulation {
         let acc = &self.acc;
         let start = &self.plan.slot_start;
         let slots = &self.plan.slots;
-        let runs = self.own_runs();
+        let runs = self.owned_ranges();
         let el = &mut self.elements;
         let (fa, ta) = (&el.applied_force, &el.applied_torque);
         for r in runs {
@@ -219,7 +213,7 @@ impl Simulation {
         let start = &self.plan.slot_start;
         let slots = &self.plan.slots;
         let pair_end = self.plan.block_start[self.plan.pair_starts.len() - 1];
-        let runs = self.own_runs();
+        let runs = self.owned_ranges();
         let el = &mut self.elements;
         let (fa, ta) = (&el.applied_force, &el.applied_torque);
         for r in runs {
