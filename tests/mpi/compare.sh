@@ -2,8 +2,10 @@
 # A small tensile test on one process, then under mpirun on 1, 2 and 3
 # ranks: every result file must be the same bytes (summary.json apart from
 # its timing, command line, thread and rank keys), and the element frames,
-# written in per-rank pieces by a shared run, the same datasets. Then a run on 2 ranks is
-# killed after a checkpoint and resumed on 3: the same bytes again.
+# written in per-rank pieces by a shared run, the same datasets. Then runs
+# on 2 ranks, whose checkpoints are in per-rank pieces, are killed and
+# resumed on 3, and stopped by SIGTERM and resumed on one process: the same
+# bytes again.
 #   tests/mpi/compare.sh BUNDLE_TEST_BINARY_BUILT_WITH_MPI OUTPUT_FOLDER
 set -euo pipefail
 bin=$1
@@ -21,7 +23,7 @@ python=${PYTHON:-target/viewers-venv/bin/python}
 # Every file of run $1 equals run $2's; the element frames, which a shared
 # run writes as per-rank pieces, are compared as datasets.
 same() {
-    (cd "$1" && find . -type f ! -name summary.json ! -name log.txt ! -name checkpoint.bin \
+    (cd "$1" && find . -type f ! -name summary.json ! -name log.txt ! -name checkpoint.bin ! -path './checkpoint.pieces/*' \
         ! -path './vtk/elements_*' ! -name elements.pvd | sort) |
         while read -r f; do
             cmp "$1/$f" "$2/$f"
@@ -60,7 +62,7 @@ echo "killed on 2 ranks, resumed on 3: every result file equals the uninterrupte
 
 # SIGTERM to every rank (what a scheduler sends before its time limit):
 # all stop at one step with a checkpoint, exit 143 and say so once;
-# resumed on 3 ranks, the same bytes again.
+# resumed on one process from the 2 ranks' pieces, the same bytes again.
 rm -rf "$out/stopped"
 $mpi -np 2 "$bin" tension --preset small --config "$cfg" --out "$out/stopped" --quiet > /dev/null 2> "$out/stop.err" &
 launcher=$!
@@ -74,9 +76,9 @@ wait "$launcher" || code=$?
 [ "$code" -eq 143 ] || { echo "SIGTERM on 2 ranks: exit $code, want 143"; cat "$out/stop.err"; exit 1; }
 [ "$(grep -c "stopped by SIGTERM" "$out/stop.err")" -eq 1 ] || { echo "SIGTERM: not one message"; cat "$out/stop.err"; exit 1; }
 [ ! -f "$out/stopped/summary.json" ] || { echo "the run ended before SIGTERM"; exit 1; }
-$mpi -np 3 "$bin" resume "$out/stopped" --quiet > /dev/null
+"$bin" resume "$out/stopped" --quiet > /dev/null
 same "$out/whole" "$out/stopped"
-echo "SIGTERM to 2 ranks: all stopped at one step with a checkpoint, exit 143; resumed on 3: every result file equals the uninterrupted run's"
+echo "SIGTERM to 2 ranks: all stopped at one step with a checkpoint, exit 143; resumed on one process: every result file equals the uninterrupted run's"
 
 # A refusal only rank 0 sees (its output folder holds a finished run, or
 # another run holds the folder's lock) ends every rank within seconds, with

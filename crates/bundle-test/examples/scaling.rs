@@ -1,6 +1,6 @@
 //! Scaling of a decomposed run under MPI:
 //!
-//! `mpirun -np R scaling PRESET STEPS [weak]`
+//! `mpirun -np R scaling PRESET STEPS [weak|strong] [FOLDER]`
 //!
 //! builds each rank's part of the preset (with `weak`, R times as many
 //! tubes per row, so each rank keeps the one-rank size) in slabs along
@@ -9,8 +9,11 @@
 //! element-step, bytes sent per step, resident memory per element, the
 //! resident memory while stepping and its peak over the whole process
 //! (assembly included), MB, the time of one neighbour rebuild, and what
-//! an output costs: the time of gathering the whole run at rank 0, of its
-//! checkpoint image there, the image's size and the peak after it.
+//! outputs cost: the time of a checkpoint in pieces (into FOLDER, by
+//! default target/scaling-checkpoint), the rank's piece size, the time of
+//! reading its part back, and the time of gathering the whole run at rank 0
+//! (what frames other than the element pieces need), each with the peak
+//! after it.
 //! Threads per rank: RAYON_NUM_THREADS.
 
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -81,6 +84,7 @@ fn main() {
     let preset = args.get(1).map_or("paper", |s| s.as_str());
     let steps: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(200);
     let weak = args.get(3).is_some_and(|s| s == "weak");
+    let dir = std::path::PathBuf::from(args.get(4).map_or("target/scaling-checkpoint", |s| s.as_str()));
     let (rank, ranks) = (comm.rank(), comm.size());
     let mut cfg = RunConfig::preset(preset).expect("preset");
     if weak {
@@ -100,22 +104,33 @@ fn main() {
     let block = dem_core::BLOCK_ELEMENTS;
     let owned = b.sim.owned_blocks().iter().map(|&k| (n - k * block).min(block)).sum::<usize>();
     let (rss, peak) = (status_bytes("VmRSS"), status_bytes("VmHWM"));
-    // What a frame or a checkpoint costs: the whole run gathered at rank 0,
-    // and there the checkpoint's byte image.
+    // What a checkpoint costs: every rank writes its piece, and rank 0 the
+    // head; then every rank reads its part back, and the peak after each.
+    let head = dir.join("checkpoint.bin");
+    let t0 = Instant::now();
+    b.sim.save_checkpoint(&head, &[]).expect("a checkpoint in pieces");
+    let save_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let piece = dem_core::sim::pieces_dir(&head).join(format!("step{}_rank{rank}.bin", b.sim.step));
+    let piece_mb = std::fs::metadata(&piece).map_or(0.0, |m| m.len() as f64 / 1e6);
+    let peak_saved = status_bytes("VmHWM");
+    let t0 = Instant::now();
+    let slabs = |c: &[dem_core::Vec3]| Box::new(dem_core::domain::Slabs::balanced_centroids(c, 0, ranks)) as _;
+    b.sim.load_checkpoint_part(Box::new(MpiComm::world_comm()), &head, slabs).expect("the checkpoint reads back");
+    let restore_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let peak_restored = status_bytes("VmHWM");
+    // What a frame of chains, tubes, GSD or dump still costs: the whole run gathered at rank 0.
     let t0 = Instant::now();
     b.sim.sync_view_at(0, &[]);
     let gather_ms = t0.elapsed().as_secs_f64() * 1e3;
-    let t0 = Instant::now();
-    let image = if rank == 0 { b.sim.state_bytes(&[]).expect("a checkpoint image").len() } else { 0 };
-    let image_ms = t0.elapsed().as_secs_f64() * 1e3;
     let row = format!(
-        "{rank} {ranks} {n} {owned} {} {ms:.3} {:.1} {bytes:.0} {:.0} {:.1} {:.1} {rebuild_ms:.2} {gather_ms:.1} {image_ms:.1} {:.1} {:.1}",
+        "{rank} {ranks} {n} {owned} {} {ms:.3} {:.1} {bytes:.0} {:.0} {:.1} {:.1} {rebuild_ms:.2} {save_ms:.1} {piece_mb:.1} {:.1} {restore_ms:.1} {:.1} {gather_ms:.1} {:.1}",
         b.sim.ghost_count(),
         ms * 1e6 / owned as f64,
         rss / owned as f64,
         rss / 1e6,
         peak / 1e6,
-        image as f64 / 1e6,
+        peak_saved / 1e6,
+        peak_restored / 1e6,
         status_bytes("VmHWM") / 1e6
     );
     let world = MpiComm::world_comm();
@@ -126,7 +141,7 @@ fn main() {
             if weak { " (weak: rows × ranks)" } else { "" },
             rayon::current_num_threads()
         );
-        println!("# rank ranks elements owned ghosts ms_per_step ns_per_element_step bytes_sent_per_step rss_B_per_owned_element rss_MB peak_rss_MB rebuild_ms gather_at_0_ms checkpoint_image_ms checkpoint_MB peak_rss_after_gather_MB");
+        println!("# rank ranks elements owned ghosts ms_per_step ns_per_element_step bytes_sent_per_step rss_B_per_owned_element rss_MB peak_rss_MB rebuild_ms checkpoint_ms piece_MB peak_rss_after_checkpoint_MB restore_ms peak_rss_after_restore_MB gather_at_0_ms peak_rss_after_gather_MB");
         for r in rows {
             println!("{}", String::from_utf8_lossy(&r));
         }

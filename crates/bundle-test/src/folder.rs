@@ -11,7 +11,11 @@ use serde::{Deserialize, Serialize};
 use crate::config::RunConfig;
 use crate::error::RunError;
 use crate::records::ProtocolState;
-use crate::run::TensileTest;
+use crate::run::{Start, TensileTest};
+
+/// The checkpoint's head in a run folder; its pieces are in
+/// [`dem_core::sim::pieces_dir`] of it.
+pub const CHECKPOINT: &str = "checkpoint.bin";
 
 /// What a checkpoint stores besides the simulation: the run's identity and
 /// its protocol state.
@@ -100,12 +104,14 @@ impl TensileTest {
     /// a checkpoint of another run: the configuration and parameters it was
     /// computed with must be the folder's, and the error names what differs.
     pub fn resume(dir: &Path) -> Result<Self, RunError> {
-        Self::resume_as(dir, true)
+        Self::resume_as(dir, 0, 1)
     }
 
-    /// [`TensileTest::resume`] for one rank of an MPI run: the `lead`
-    /// (rank 0) takes the folder as its output; the others read it only.
-    pub fn resume_as(dir: &Path, lead: bool) -> Result<Self, RunError> {
+    /// [`TensileTest::resume`] for rank `rank` of an MPI run of `ranks`:
+    /// rank 0 takes the folder as its output; the others read it only.
+    /// With several ranks each builds its part, and
+    /// [`TensileTest::decompose`] then reads its part of the checkpoint.
+    pub fn resume_as(dir: &Path, rank: usize, ranks: usize) -> Result<Self, RunError> {
         let read = |name: &str| {
             let p = dir.join(name);
             std::fs::read_to_string(&p).map_err(|e| RunError::Input(format!("{}: {e}", p.display())))
@@ -113,18 +119,19 @@ impl TensileTest {
         let cfg = RunConfig::from_toml_over(&RunConfig::default(), &read("config.toml")?)?;
         let params =
             ModelParams::from_toml(&read("params.toml")?).map_err(|e| RunError::Input(format!("params.toml: {e}")))?;
-        if !dir.join("checkpoint.bin").exists() {
+        let head = dir.join(CHECKPOINT);
+        if !head.exists() {
             return Err(RunError::Input(format!(
-                "{}: no checkpoint.bin yet: the run stopped before its first checkpoint (protocol.checkpoint_every_ps = {} ps); start it again with the same `bundle-test tension` command and --force (the folder's config.toml and params.toml hold its settings)",
+                "{}: no {CHECKPOINT} yet: the run stopped before its first checkpoint (protocol.checkpoint_every_ps = {} ps); start it again with the same `bundle-test tension` command and --force (the folder's config.toml and params.toml hold its settings)",
                 dir.display(),
                 dem_core::limits::number(cfg.protocol.checkpoint_every_ps),
             )));
         }
-        let mut t = Self::new(cfg, params)?;
         // A checkpoint that does not load is bad input, like a bad file.
-        let user = t.sim.load_checkpoint(&dir.join("checkpoint.bin")).map_err(|e| RunError::Input(e.to_string()))?;
+        let user = dem_core::sim::checkpoint_user(&head).map_err(|e| RunError::Input(e.to_string()))?;
         let (saved, _): (CheckpointUser, usize) = bincode::serde::decode_from_slice(&user, bincode::config::standard())
             .map_err(|e| RunError::Input(format!("checkpoint protocol state: {e}")))?;
+        let mut t = Self::new_part(cfg, params, rank, ranks)?;
         let here = t.identity();
         for (file, then, now) in
             [("config.toml", &saved.config_toml, &here.0), ("params.toml", &saved.params_toml, &here.1)]
@@ -137,8 +144,13 @@ impl TensileTest {
                 )));
             }
         }
+        if ranks == 1 {
+            t.sim.load_checkpoint(&head).map_err(|e| RunError::Input(e.to_string()))?;
+        } else {
+            t.start = Some(Start::Checkpoint(head));
+        }
         t.state = saved.state;
-        if lead {
+        if rank == 0 {
             t.lock = Some(lock(dir)?);
             dem_core::io::remove_stale_temporaries(dir);
             dem_core::io::remove_stale_temporaries(&dir.join("vtk"));
@@ -152,14 +164,16 @@ impl TensileTest {
         (toml::to_string_pretty(&self.cfg).expect("a validated config serialises"), self.params.to_toml())
     }
 
-    /// Saves a checkpoint (if an output folder is set), with the run's identity.
+    /// Saves a checkpoint (if an output folder is set), with the run's
+    /// identity: on every rank of a shared run (a collective call), each
+    /// writing its piece and rank 0 the head.
     pub fn checkpoint(&self) -> Result<(), RunError> {
-        let Some(dir) = &self.out_dir else { return Ok(()) };
+        let Some(dir) = self.piece_dir() else { return Ok(()) };
         let (config_toml, params_toml) = self.identity();
         let user = CheckpointUser { config_toml, params_toml, state: self.state.clone() };
         let bytes = bincode::serde::encode_to_vec(&user, bincode::config::standard())
             .map_err(|e| RunError::Input(format!("encoding protocol state: {e}")))?;
-        self.sim.save_checkpoint(&dir.join("checkpoint.bin"), &bytes)?;
+        self.sim.save_checkpoint(&dir.join(CHECKPOINT), &bytes)?;
         Ok(())
     }
 }
@@ -234,8 +248,19 @@ pub fn remove_previous_run(dir: &Path) -> Result<(), RunError> {
         }
         _ => Ok(()),
     };
-    for name in ["dump.lammpstrj", "trajectory.gsd", "checkpoint.bin", "summary.json"] {
+    for name in ["dump.lammpstrj", "trajectory.gsd", CHECKPOINT, "summary.json"] {
         gone(&dir.join(name))?;
+    }
+    let pieces = dem_core::sim::pieces_dir(&dir.join(CHECKPOINT));
+    if dem_core::io::check_folder_or_absent(&pieces)
+        .map_err(|e| RunError::Input(format!("{}: {e}", pieces.display())))?
+    {
+        for e in std::fs::read_dir(&pieces)
+            .map_err(|source| RunError::Io { path: pieces.display().to_string(), source })?
+            .flatten()
+        {
+            gone(&e.path())?;
+        }
     }
     let Ok(entries) = std::fs::read_dir(&vtk) else { return Ok(()) };
     for e in entries.flatten() {

@@ -364,7 +364,8 @@ fn main() -> ExitCode {
             .map(|t| (t, a.run.process.quiet)),
         Cmd::Resume(a) => {
             set_threads(a.threads);
-            TensileTest::resume_as(&a.dir, lead).map_err(refused).map(|mut t| {
+            let (rank, ranks) = comm.as_ref().map_or((0, 1), |c| (c.rank(), c.size()));
+            TensileTest::resume_as(&a.dir, rank, ranks).map_err(refused).map(|mut t| {
                 if !lead {
                     t.pieces_into(&a.dir);
                 }

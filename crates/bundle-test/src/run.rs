@@ -45,6 +45,14 @@ enum Reads {
     All,
 }
 
+/// Where a rank's part of a shared run comes from.
+pub(crate) enum Start {
+    /// Built by the specimen's part builder.
+    Part(Part),
+    /// Read from the checkpoint whose head is this file.
+    Checkpoint(PathBuf),
+}
+
 /// Steps between the ranks' checks for a stop signal (one small
 /// all-gather each; every rank reaches the same step numbers).
 pub const SIGNAL_CHECK_STEPS: u64 = 10;
@@ -72,8 +80,9 @@ pub struct TensileTest {
     /// ([`crate::interrupt`]), with a checkpoint. Ranks of a shared run
     /// agree every [`SIGNAL_CHECK_STEPS`] steps, so all stop at one step.
     pub stop_on_signal: bool,
-    /// This rank's part as built, until [`TensileTest::decompose`] adopts it.
-    part: Option<Part>,
+    /// What this rank starts from when [`TensileTest::decompose`] shares
+    /// the run: its part as built, or a checkpoint to read its part of.
+    pub(crate) start: Option<Start>,
     /// Where a rank without the output folder writes its pieces of the
     /// element frames (the output folder of a shared run).
     piece_dir: Option<PathBuf>,
@@ -107,7 +116,7 @@ impl TensileTest {
             return Self::new(cfg, params);
         }
         let (sim, specimen, part) = build_specimen_part(&cfg, &params, rank, ranks)?;
-        Self::of(cfg, params, sim, specimen, part)
+        Self::of(cfg, params, sim, specimen, part.map(Start::Part))
     }
 
     fn of(
@@ -115,7 +124,7 @@ impl TensileTest {
         params: ModelParams,
         sim: Simulation,
         specimen: Box<dyn Specimen>,
-        part: Option<Part>,
+        start: Option<Start>,
     ) -> Result<Self, RunError> {
         let loading = build_loading(&cfg)?;
         Ok(Self {
@@ -141,7 +150,7 @@ impl TensileTest {
             lock: None,
             progress: false,
             stop_on_signal: false,
-            part,
+            start,
             piece_dir: None,
         })
     }
@@ -214,11 +223,18 @@ impl TensileTest {
     /// [`TensileTest::new_part`]) and call this; each then stores and
     /// steps its own part, and all hold the same samples and summary.
     /// Rank 0 writes the outputs but each rank's pieces of the element
-    /// frames: it alone receives the whole run for a frame, a checkpoint
-    /// and the end.
+    /// frames and of the checkpoints: it alone receives the whole run for
+    /// a frame and the end.
     pub fn decompose(&mut self, comm: Box<dyn dem_core::domain::Comm>) -> Result<(), RunError> {
-        match self.part.take() {
-            Some(part) => self.sim.adopt_part(comm, part)?,
+        match self.start.take() {
+            Some(Start::Part(part)) => self.sim.adopt_part(comm, part)?,
+            Some(Start::Checkpoint(head)) => {
+                let ranks = comm.size();
+                let slabs =
+                    |c: &[dem_core::Vec3]| Box::new(dem_core::domain::Slabs::balanced_centroids(c, 0, ranks)) as _;
+                // A checkpoint that does not load is bad input, like a bad file.
+                self.sim.load_checkpoint_part(comm, &head, slabs).map_err(|e| RunError::Input(e.to_string()))?;
+            }
             None => {
                 let slabs = dem_core::domain::Slabs::balanced(&self.sim.elements.pos, 0, comm.size());
                 self.sim.decompose(comm, Box::new(slabs));
@@ -231,7 +247,10 @@ impl TensileTest {
 
     /// Elements of the whole run (also of a part not yet adopted).
     pub fn whole_elements(&self) -> usize {
-        self.part.as_ref().map_or_else(|| self.sim.global_len(), |p| p.n_global)
+        match &self.start {
+            Some(Start::Part(p)) => p.n_global,
+            _ => self.sim.global_len(),
+        }
     }
 
     /// Estimated total steps of the whole test.
@@ -331,15 +350,15 @@ impl TensileTest {
 
     /// What reads the elements' states after this step: a trajectory
     /// frame (the trajectory's steps: every `vtk_every` and the start of
-    /// loading) or a checkpoint reads them all, a stage change or a sample
-    /// only the grips and the row ends. A decomposed run makes those
+    /// loading) reads them all, a stage change or a sample only the grips
+    /// and the row ends (a checkpoint is written by every rank in pieces). A decomposed run makes those
     /// current first. Every rank answers the same, with or without output.
     fn reads_now(&self) -> Reads {
         let n = self.cfg.protocol.steps();
         let step = self.sim.step;
         let every = |k: u64| k > 0 && step.is_multiple_of(k);
         let frame = n.vtk_every > 0 && (every(n.vtk_every) || step == self.load_start_step());
-        if frame || every(n.checkpoint_every) {
+        if frame {
             Reads::All
         } else if self.due_transition().is_some()
             || every(n.sample_every)
@@ -547,7 +566,6 @@ impl TensileTest {
 
     /// Writes a checkpoint at this step and the error that says how to resume.
     fn stop_for(&mut self, signal: i32) -> RunError {
-        self.gather_whole();
         let dir = self.out_dir.as_ref().map_or(String::new(), |d| d.display().to_string());
         match self.checkpoint() {
             Ok(()) => RunError::Interrupted { signal, step: self.sim.step, dir },

@@ -149,27 +149,70 @@ fn on_ranks<T: Send>(
     })
 }
 
+/// A checkpoint saved in pieces by 2 ranks resumes on one process and on
+/// 3 ranks with the undivided run's bits; the 3 ranks each read and store
+/// only their part, and a corrupt piece is refused on every rank.
 #[test]
-fn a_checkpoint_of_two_ranks_resumes_on_one_or_three_with_the_same_bits() {
+fn a_checkpoint_in_pieces_of_two_ranks_resumes_on_one_or_three_with_the_same_bits() {
+    let dir = std::env::temp_dir().join(format!("bt-pieces-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let head = dir.join("checkpoint.bin");
     let reference = run_stages(&mut pulled_bundle());
     let images = on_ranks(2, &|_| {}, &|sim| {
         sim.run(1200).unwrap();
+        sim.save_checkpoint(&head, b"protocol").unwrap();
         sim.sync_view();
         sim.state_bytes(&[]).unwrap()
     });
-    assert!(images.iter().all(|i| i == &images[0]), "the ranks' images differ");
-    let image = &images[0];
-    // One process.
+    let pieces = std::fs::read_dir(dem_core::sim::pieces_dir(&head)).unwrap().count();
+    assert_eq!(pieces, 2, "2 ranks wrote {pieces} pieces");
+    // One process: every block, and the same whole state as the ranks gathered.
     let mut one = pulled_bundle();
-    one.restore_bytes(image).unwrap();
+    assert_eq!(one.load_checkpoint(&head).unwrap(), b"protocol");
+    assert!(one.state_bytes(&[]).unwrap() == images[0], "the pieces restore another state than the ranks held");
     assert!(stages(&mut one, 2) == reference[2..], "one process resumed differently");
-    // Three ranks, set up from the image's last rebuild.
-    let restore = |sim: &mut Simulation| {
-        sim.restore_bytes(image).unwrap();
+    // Three ranks.
+    let on_three = |check: &(dyn Fn(&mut Simulation) -> Vec<Vec<u64>> + Sync)| {
+        let comms = ThreadComm::group(3);
+        std::thread::scope(|s| {
+            let handles: Vec<_> = comms
+                .into_iter()
+                .map(|c| {
+                    let head = &head;
+                    s.spawn(move || {
+                        let mut sim = pulled_bundle();
+                        let slabs = |c: &[dem_core::Vec3]| Box::new(Slabs::balanced_centroids(c, 0, 3)) as _;
+                        let r = sim.load_checkpoint_part(Box::new(c), head, slabs).map(|user| {
+                            assert_eq!(user, b"protocol");
+                            let stored = (sim.elements.len(), sim.global_len());
+                            (check(&mut sim), stored)
+                        });
+                        r.map_err(|e| e.to_string())
+                    })
+                })
+                .collect();
+            handles.into_iter().map(|h| h.join().unwrap()).collect::<Vec<_>>()
+        })
     };
-    for (r, got) in on_ranks(3, &restore, &|sim| stages(sim, 2)).iter().enumerate() {
-        assert!(got == &reference[2..], "rank {r} of 3 resumed differently");
+    let got = on_three(&|sim| stages(sim, 2));
+    for (r, g) in got.iter().enumerate() {
+        let (st, (stored, whole)) = g.as_ref().unwrap();
+        assert!(st == &reference[2..], "rank {r} of 3 resumed differently");
+        if r != 1 {
+            assert!(stored < whole, "rank {r} of 3 stores {stored} of {whole} elements");
+        }
     }
+    // A flipped byte in one piece: every rank refuses, naming the piece.
+    let piece = std::fs::read_dir(dem_core::sim::pieces_dir(&head)).unwrap().next().unwrap().unwrap().path();
+    let mut bytes = std::fs::read(&piece).unwrap();
+    bytes[100] ^= 1;
+    std::fs::write(&piece, &bytes).unwrap();
+    for g in on_three(&|_| Vec::new()) {
+        let e = g.unwrap_err();
+        assert!(e.contains("checksum mismatch"), "{e}");
+    }
+    assert!(one.load_checkpoint(&head).unwrap_err().to_string().contains("checksum"));
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]

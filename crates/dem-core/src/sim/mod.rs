@@ -31,11 +31,13 @@ use serde::{Deserialize, Serialize};
 
 use crate::domain::Domain;
 
+mod pieces;
 mod ranks;
 mod reduce;
 mod snapshot;
 mod view;
 
+pub use pieces::{checkpoint_user, pieces_dir};
 pub use ranks::Part;
 pub use view::View;
 

@@ -39,7 +39,7 @@ pub struct Part {
 
 /// A rank's domain for the run `part` describes, storing the blocks `held`
 /// (global ids, ascending); its ownership is set, its ghosts not yet.
-fn domain_of(comm: Box<dyn Comm>, part: Part, held: Vec<u32>) -> Domain {
+pub(super) fn domain_of(comm: Box<dyn Comm>, part: Part, held: Vec<u32>) -> Domain {
     let size = comm.size();
     let mut d = Domain {
         comm,
@@ -95,12 +95,12 @@ pub(crate) struct BondInflow {
 }
 
 impl BondInflow {
-    fn new(sets: usize) -> Self {
+    pub(super) fn new(sets: usize) -> Self {
         Self { entries: vec![Vec::new(); sets], packs: vec![Vec::new(); sets] }
     }
 
     /// Adds the bonds of one message (written by [`Simulation::pack_bonds`]).
-    fn read(&mut self, u: &mut Unpacker) {
+    pub(super) fn read(&mut self, u: &mut Unpacker) {
         for set in 0..self.entries.len() {
             let p = self.packs[set].len() as u32;
             let n = u.u32();
@@ -114,7 +114,7 @@ impl BondInflow {
 
     /// Sorts each list's entries by their index in the undivided list and
     /// keeps one of each.
-    fn settle(&mut self) {
+    pub(super) fn settle(&mut self) {
         for e in &mut self.entries {
             e.sort_by_key(|b| b.k);
             e.dedup_by_key(|b| b.k);
@@ -128,7 +128,7 @@ impl BondInflow {
 
     /// Makes `list` (list `set`) hold this inflow's bonds of it, with their
     /// element ids mapped by `id`.
-    fn install(&self, set: usize, list: &mut dyn BondSet, id: impl Fn(u32) -> u32) {
+    pub(super) fn install(&self, set: usize, list: &mut dyn BondSet, id: impl Fn(u32) -> u32) {
         let entries = &self.entries[set];
         let pairs = entries.iter().map(|e| (id(e.i), id(e.j))).collect();
         let sources: Vec<BondSource> = entries.iter().map(|e| e.src).collect();
@@ -443,12 +443,11 @@ impl Simulation {
 
     /// Writes the count and the global id and full record of each local
     /// element `ids` (with its reference position when `with_ref`).
-    fn pack_elements(&self, p: &mut Packer, ids: &[usize], with_ref: bool) {
-        let d = self.domain();
+    pub(super) fn pack_elements(&self, p: &mut Packer, ids: &[usize], with_ref: bool) {
         let at = self.neighbours.reference_positions();
         p.u32(ids.len() as u32);
         for &l in ids {
-            p.u32(d.global(l) as u32);
+            p.u32(self.global_id(l) as u32);
             pack_full(p, &self.elements, l);
             if with_ref {
                 p.vec3(&at[l]);
@@ -458,16 +457,15 @@ impl Simulation {
 
     /// Writes, per bond list, the bonds `ks[set]` (stored indices): each
     /// one's undivided index and global elements, then their states.
-    fn pack_bonds(&self, p: &mut Packer, ks: &[Vec<u32>]) {
-        let d = self.domain();
+    pub(super) fn pack_bonds(&self, p: &mut Packer, ks: &[Vec<u32>]) {
         for (s, ks) in ks.iter().enumerate() {
             let pairs = self.bonds[s].pairs();
             p.u32(ks.len() as u32);
             for &k in ks {
                 let (i, j) = pairs[k as usize];
-                p.u32(d.bond_ids[s][k as usize]);
-                p.u32(d.global(i as usize) as u32);
-                p.u32(d.global(j as usize) as u32);
+                p.u32(self.domain.as_deref().map_or(k, |d| d.bond_ids[s][k as usize]));
+                p.u32(self.global_id(i as usize) as u32);
+                p.u32(self.global_id(j as usize) as u32);
             }
             p.bytes(&self.bonds[s].pack_states(ks).expect("bond states encode"));
         }
@@ -494,13 +492,19 @@ impl Simulation {
     /// records of `messages` (each written by [`Simulation::pack_elements`],
     /// with reference positions when `with_ref`, followed by anything) put
     /// in place. Returns each message's unread rest.
-    fn relayout<'a>(&mut self, held: Vec<u32>, messages: &'a [Vec<u8>], with_ref: bool) -> Vec<Unpacker<'a>> {
+    pub(super) fn relayout<'a>(
+        &mut self,
+        held: Vec<u32>,
+        messages: &'a [Vec<u8>],
+        with_ref: bool,
+    ) -> Vec<Unpacker<'a>> {
         let mut d = self.domain.take().expect("a decomposed simulation");
         let from = d.carried(&held);
         self.elements = self.elements.select(&from);
         let at = self.neighbours.reference_positions_mut();
-        if !at.is_empty() {
-            *at = from.iter().map(|k| k.map_or(Vec3::zeros(), |k| at[k as usize])).collect();
+        // Storage that had no reference positions (a restore) gets them from `messages`.
+        if with_ref || !at.is_empty() {
+            *at = from.iter().map(|k| k.and_then(|k| at.get(k as usize).copied()).unwrap_or_default()).collect();
         }
         d.held = held;
         let rests = messages
@@ -604,7 +608,7 @@ impl Simulation {
     /// positions of the last rebuild (`by_reference`) or the present ones,
     /// stores the ghosts' blocks and full records, and stores the bonds of
     /// `inflow` in local indices.
-    fn set_up_ghosts(&mut self, by_reference: bool, mut inflow: BondInflow) {
+    pub(super) fn set_up_ghosts(&mut self, by_reference: bool, mut inflow: BondInflow) {
         inflow.settle();
         let width = self.params().cutoff_a + self.params().skin_a;
         let d = self.domain();

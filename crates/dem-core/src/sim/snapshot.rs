@@ -1,10 +1,11 @@
-//! The whole state of a simulation as a checksummed byte image, and
-//! checkpoints: saved and restored bit for bit.
+//! The whole state of a simulation as one checksummed byte image, saved
+//! and restored bit for bit in memory (checkpoint files are written in
+//! pieces: [`super::pieces`]).
 
 use serde::{Deserialize, Serialize};
 
-use super::{SimError, Simulation, StepParams};
-use crate::{checkpoint, io, Elements, Ledger, VerletList};
+use super::{Simulation, StepParams};
+use crate::{checkpoint, Elements, Ledger, VerletList};
 
 #[derive(Serialize, Deserialize)]
 struct Snapshot {
@@ -24,7 +25,7 @@ struct Snapshot {
 
 impl Simulation {
     /// The full state (and the caller's `user` bytes) as a checksummed
-    /// byte image: what [`Simulation::save_checkpoint`] writes to a file.
+    /// byte image, such as a run forked in memory restores.
     /// When decomposed, it is the whole run's, from the view that
     /// [`Simulation::sync_view`] gathered at this step (call it first, on
     /// every rank), and the same bytes on every rank.
@@ -87,20 +88,5 @@ impl Simulation {
         self.view = None;
         self.relist();
         Ok(snap.user)
-    }
-
-    /// Saves the full state (and the caller's `user` bytes) to `path`, atomically.
-    pub fn save_checkpoint(&self, path: &std::path::Path, user: &[u8]) -> Result<(), SimError> {
-        let bytes =
-            self.state_bytes(user).map_err(|msg| SimError::Checkpoint { path: path.display().to_string(), msg })?;
-        io::atomic_write(path, &bytes).map_err(|source| SimError::Io { path: path.display().to_string(), source })
-    }
-
-    /// Restores a state saved by [`Simulation::save_checkpoint`] into a
-    /// simulation built with the same laws and bond lists; returns the user bytes.
-    pub fn load_checkpoint(&mut self, path: &std::path::Path) -> Result<Vec<u8>, SimError> {
-        let p = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|source| SimError::Io { path: p.clone(), source })?;
-        self.restore_bytes(&bytes).map_err(|msg| SimError::Checkpoint { path: p, msg })
     }
 }
