@@ -44,6 +44,14 @@ for np in 1 2 3; do
     echo "mpirun -np $np: every result file equals the single-process run's"
 done
 
+# Frames off: a shared run writes the same result files without ever
+# gathering the whole run (its final frame is the element pieces alone).
+cfg=tests/mpi/no_frames.toml
+"$bin" tension --preset small --config "$cfg" --out "$out/single-nf" --force --quiet > /dev/null
+$mpi -np 3 "$bin" tension --preset small --config "$cfg" --out "$out/np3-nf" --force --quiet > /dev/null
+same "$out/np3-nf" "$out/single-nf"
+echo "frames off, mpirun -np 3: every result file equals the single-process run's"
+
 # Kill and resume on another rank count.
 cfg=tests/mpi/resume.toml
 "$bin" tension --preset small --config "$cfg" --out "$out/whole" --force --quiet > /dev/null

@@ -171,6 +171,16 @@ pub enum TubeBonds {
     },
 }
 
+impl TubeBonds {
+    /// The indices of the two lists in the simulation: normal, weakened.
+    pub fn ids(&self) -> [usize; 2] {
+        match *self {
+            TubeBonds::Parallel { normal, weakened } => [normal.into(), weakened.into()],
+            TubeBonds::Evm { normal, weakened } => [normal.into(), weakened.into()],
+        }
+    }
+}
+
 /// An assembled bundle.
 pub struct Bundle {
     /// The simulation.
@@ -870,8 +880,7 @@ pub fn bond_axial_forces(sim: &Simulation, bonds: TubeBonds) -> Vec<(usize, usiz
             for list in [view.bonds(normal), view.bonds(weakened)] {
                 for (&(i, j), st) in list.pairs().iter().zip(list.states()) {
                     let (i, j) = (i as usize, j as usize);
-                    let o = dem_contacts::parallel_bond(&list.law.params, st, &el.state(i), &el.state(j));
-                    out.push((i, j, Some(o.forces.force_i.dot(&(el.orient[i] * Vec3::x())))));
+                    out.push((i, j, Some(axial_force(list, st, el, i, j))));
                 }
             }
         }
@@ -880,6 +889,34 @@ pub fn bond_axial_forces(sim: &Simulation, bonds: TubeBonds) -> Vec<(usize, usiz
                 out.extend(list.pairs().iter().map(|&(i, j)| (i as usize, j as usize, None)));
             }
         }
+    }
+    out
+}
+
+/// The axial force of bond (i, j) of `list` with state `st`, eV/Å (the
+/// pull on i along i's axis).
+fn axial_force(list: &BondList<ParallelBondLaw>, st: &ParallelBondState, el: &Elements, i: usize, j: usize) -> f64 {
+    let o = dem_contacts::parallel_bond(&list.law.params, st, &el.state(i), &el.state(j));
+    o.forces.force_i.dot(&(el.orient[i] * Vec3::x()))
+}
+
+/// [`bond_axial_forces`] of the intra-tube bonds this rank stores whose
+/// first element is its own, from its storage: each bond's index in the
+/// whole run's normal list followed by its weakened list, its elements'
+/// local indices, and its axial force (eV/Å). Empty for EVM bonds.
+pub fn own_bond_axial_forces(sim: &Simulation, bonds: TubeBonds) -> Vec<(u64, usize, usize, f64)> {
+    let TubeBonds::Parallel { normal, weakened } = bonds else { return Vec::new() };
+    let el = &sim.elements;
+    let (mut out, mut base) = (Vec::new(), 0);
+    for id in [normal, weakened] {
+        let list = sim.bonds(id);
+        for (m, (&(i, j), st)) in list.pairs().iter().zip(list.states()).enumerate() {
+            let (i, j) = (i as usize, j as usize);
+            if sim.is_own(i) {
+                out.push((base + sim.bond_index(id.into(), m) as u64, i, j, axial_force(list, st, el, i, j)));
+            }
+        }
+        base += sim.intact_bonds(id) as u64;
     }
     out
 }

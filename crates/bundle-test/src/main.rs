@@ -261,8 +261,9 @@ fn set_threads(n: Option<usize>) {
 }
 
 /// A tensile test shared between the ranks of `comm` when there are
-/// several: rank 0 writes the outputs (its test has the output folder), the
-/// others only compute.
+/// several: rank 0 writes the outputs (its test has the output folder);
+/// the others write their pieces of the element frames and checkpoints,
+/// and send their parts of the result files.
 fn share_and_run(mut test: TensileTest, comm: Option<Box<dyn Comm>>, quiet: bool) -> Result<(), RunError> {
     let lead = comm.as_ref().is_none_or(|c| c.rank() == 0);
     test.stop_on_signal = true;
@@ -271,8 +272,9 @@ fn share_and_run(mut test: TensileTest, comm: Option<Box<dyn Comm>>, quiet: bool
     }
     if !lead {
         // Without the output folder every output is off but this rank's
-        // pieces of the element frames.
-        return test.run().map(|_| ());
+        // pieces and its part of the result files.
+        test.run()?;
+        return bundle_test::results::share_results(&test);
     }
     finish(test, quiet)
 }

@@ -8,7 +8,7 @@
 use std::fmt::Write;
 use std::path::Path;
 
-use crate::assembly::bond_axial_forces;
+use crate::assembly::own_bond_axial_forces;
 use crate::error::RunError;
 use crate::folder::{append, write_in};
 use crate::records::{RelaxSample, Sample, Summary};
@@ -211,31 +211,118 @@ pub fn summary_table(s: &Summary, dir: &Path) -> String {
     t
 }
 
-/// Writes every result file into `dir`.
+/// Writes every result file into `dir`. In a shared run rank 0 calls it
+/// and every other rank [`share_results`] at the same point: slip.csv, the
+/// slip map and the force chains are made from every rank's own elements
+/// and bonds, which rank 0 receives in order a part at a time.
 pub fn write_results(t: &TensileTest, dir: &Path, summary: &Summary) -> Result<(), RunError> {
+    ordered_results(t, Some(dir))?;
     for (f, name) in CURVES.iter().enumerate() {
         write_in(dir, name, &curve_csv(t, f))?;
     }
-    if let Some(slip) = t.slip() {
-        let el = t.sim.view().elements;
-        let labels = t.specimen.labels();
-        let names: String = labels.iter().map(|(name, _)| format!("{name},")).collect();
-        let mut sl = format!("element,{names}x_A,slip_x_A,slip_y_A,slip_z_A,slip_A\n");
-        for (i, d) in slip.iter().enumerate() {
-            let values: String = labels.iter().map(|(_, v)| format!("{},", v[i])).collect();
-            let _ = writeln!(sl, "{i},{values}{:.4},{:.5},{:.5},{:.5},{:.5}", el.pos[i].x, d.x, d.y, d.z, d.norm());
-        }
-        write_in(dir, "slip.csv", &sl)?;
-    }
     write_in(dir, "stress_strain.svg", &stress_strain_plot(t, summary))?;
     write_in(dir, "energy.svg", &energy_plot(t))?;
-    for (name, svg) in [("slip.svg", slip_map(t)), ("chains.svg", chains_by_row(t))] {
-        if !svg.is_empty() {
-            write_in(dir, name, &svg)?;
-        }
-    }
     write_in(dir, "summary.json", &serde_json::to_string_pretty(summary).expect("summary serialises"))?;
     Ok(())
+}
+
+/// A shared run's rank other than 0: its part of [`write_results`] (a
+/// collective call), sending its elements and bonds to rank 0.
+pub fn share_results(t: &TensileTest) -> Result<(), RunError> {
+    ordered_results(t, None)
+}
+
+/// slip.csv (after loading began), slip.svg and chains.svg (the bundle),
+/// into `dir` at rank 0 (None on the other ranks, which only send).
+fn ordered_results(t: &TensileTest, dir: Option<&Path>) -> Result<(), RunError> {
+    let files = [("slip.csv", slip_csv(t)), ("slip.svg", slip_map_parts(t)), ("chains.svg", chains_parts(t))];
+    for (name, parts) in files {
+        if let Some(parts) = parts {
+            parts.write(&t.sim, dir.map(|d| d.join(name)).as_deref())?;
+        }
+    }
+    Ok(())
+}
+
+/// A file made from every rank's records: `head` and `tail` (rank 0's)
+/// around the records of all ranks in key order (keys below `keys`, each
+/// given by the rank that owns what it describes).
+struct Ordered {
+    head: String,
+    records: Vec<(u64, Vec<u8>)>,
+    keys: u64,
+    tail: String,
+}
+
+/// Keys per round of [`Ordered`] records: rank 0 holds about 25 MB of them
+/// at a time.
+const WINDOW_KEYS: u64 = 1 << 18;
+
+impl Ordered {
+    /// The file of `head`, `records` (in any order) and `tail`.
+    fn new(head: String, mut records: Vec<(u64, Vec<u8>)>, keys: u64, tail: String) -> Self {
+        records.sort_unstable_by_key(|r| r.0);
+        Self { head, records, keys, tail }
+    }
+
+    /// Writes the file `path` atomically at rank 0, whose `path` is Some
+    /// (a collective call when decomposed: the other ranks send).
+    fn write(self, sim: &dem_core::Simulation, path: Option<&Path>) -> Result<(), RunError> {
+        let mut file = path.map(|p| {
+            let mut f = dem_core::io::AtomicFile::create(p)?;
+            f.write(self.head.as_bytes()).map(|()| f)
+        });
+        let sent = sim.records_to_root(0, (self.keys, WINDOW_KEYS), &self.records, |r| match &mut file {
+            Some(Ok(f)) => f.write(r),
+            _ => Ok(()),
+        });
+        let (Some(path), Some(file)) = (path, file) else { return Ok(()) };
+        let done = file.and_then(|mut f| {
+            sent?;
+            f.write(self.tail.as_bytes())?;
+            f.finish()
+        });
+        done.map_err(|source| RunError::Io { path: path.display().to_string(), source })
+    }
+
+    /// The file's text, at rank 0 (a collective call when decomposed).
+    fn text(self, sim: &dem_core::Simulation) -> String {
+        let mut s = self.head.into_bytes();
+        let _ = sim.records_to_root(0, (self.keys, WINDOW_KEYS), &self.records, |r| {
+            s.extend_from_slice(r);
+            Ok::<(), ()>(())
+        });
+        s.extend_from_slice(self.tail.as_bytes());
+        String::from_utf8(s).expect("records of text")
+    }
+}
+
+/// This rank's own elements: their local indices and global ids, ascending.
+fn own_elements(t: &TensileTest) -> (Vec<usize>, Vec<usize>) {
+    let local: Vec<usize> = t.sim.owned_ranges().into_iter().flatten().collect();
+    let global = local.iter().map(|&l| t.sim.global_id(l)).collect();
+    (local, global)
+}
+
+/// slip.csv: every element's labels, x and slip vector against the start
+/// of loading, Å (None before loading).
+fn slip_csv(t: &TensileTest) -> Option<Ordered> {
+    let slip = t.own_slip()?;
+    let (local, global) = own_elements(t);
+    let labels = t.specimen.labels_of(&global);
+    let names: String = labels.iter().map(|(name, _)| format!("{name},")).collect();
+    let el = &t.sim.elements;
+    let records = (0..local.len())
+        .map(|m| {
+            let values: String = labels.iter().map(|(_, v)| format!("{},", v[m])).collect();
+            let (g, d) = (global[m], slip[m]);
+            let x = el.pos[local[m]].x;
+            let line = format!("{g},{values}{x:.4},{:.5},{:.5},{:.5},{:.5}\n", d.x, d.y, d.z, d.norm());
+            (g as u64, line.into_bytes())
+        })
+        .collect();
+    let head = format!("element,{names}x_A,slip_x_A,slip_y_A,slip_z_A,slip_A\n");
+    Some(Ordered::new(head, records, t.sim.global_len() as u64, String::new()))
 }
 
 /// Stress against strain, with the window E was fitted over (shaded), the
@@ -294,35 +381,46 @@ pub fn energy_plot(t: &TensileTest) -> String {
 /// Slip-vector magnitude of every element as a picture: one strip per row,
 /// x along the bundle axis, colour from white (0) to dark red (max), with
 /// the maximum in the title (the paper's Fig. 3, above). Empty for a
-/// specimen other than the bundle, or before loading.
+/// specimen other than the bundle, or before loading. A collective call
+/// when decomposed (the picture at rank 0).
 pub fn slip_map(t: &TensileTest) -> String {
-    let (Some(slip), Some(b)) = (t.slip(), t.bundle()) else { return String::new() };
+    slip_map_parts(t).map_or(String::new(), |p| p.text(&t.sim))
+}
+
+/// [`slip_map`] as this rank's records: one cell per element, in the order
+/// row by row (a row's first cell carries its label).
+fn slip_map_parts(t: &TensileTest) -> Option<Ordered> {
+    let (Some(slip), Some(b)) = (t.own_slip(), t.bundle()) else { return None };
     let l = &b.layout;
-    let el = t.sim.view().elements;
-    let max = slip.iter().map(|d| d.norm()).fold(1e-12, f64::max);
+    let (local, global) = own_elements(t);
+    let el = &t.sim.elements;
+    let max = t.sim.max_across_ranks(slip.iter().map(|d| d.norm()).fold(1e-12, f64::max));
     let (w, rh, ml, mt) = (900.0, 10.0, 60.0, 40.0);
     let xmax = l.nominal_length_a;
     let h = mt + rh * l.rows as f64 + 50.0;
-    let mut s = String::new();
-    s.push_str(&crate::svg::svg_open(w, h));
+    let mut head = crate::svg::svg_open(w, h);
     let _ = writeln!(
-        s,
+        head,
         r#"<text x="{}" y="20" text-anchor="start">slip magnitude |δ| per element, γ = {}, seed {} (max {:.2} Å)</text>"#,
         ml, t.cfg.crosslinks.gamma, t.cfg.crosslinks.seed, max
     );
     let cw = (w - ml - 20.0) / l.per_row as f64;
-    for r in 0..l.rows {
-        let _ = writeln!(
-            s,
-            r#"<text x="{}" y="{}" text-anchor="end" font-size="9">row {r}</text>"#,
-            ml - 4.0,
-            mt + rh * (r as f64 + 0.8)
-        );
-        for p in 0..l.per_row {
-            let i = l.id(r, p);
-            let f = (slip[i].norm() / max).clamp(0.0, 1.0);
+    let records = (0..local.len())
+        .map(|m| {
+            let (i, e) = (global[m], local[m]);
+            let (r, p) = (l.row_of(i), i / l.rows);
+            let mut s = String::new();
+            if p == 0 {
+                let _ = writeln!(
+                    s,
+                    r#"<text x="{}" y="{}" text-anchor="end" font-size="9">row {r}</text>"#,
+                    ml - 4.0,
+                    mt + rh * (r as f64 + 0.8)
+                );
+            }
+            let f = (slip[m].norm() / max).clamp(0.0, 1.0);
             let (cr, cg, cb) = (255.0 - 116.0 * f, 255.0 * (1.0 - f), 255.0 * (1.0 - f));
-            let x = ml + (el.pos[i].x / xmax).clamp(0.0, 1.2) * (w - ml - 20.0);
+            let x = ml + (el.pos[e].x / xmax).clamp(0.0, 1.2) * (w - ml - 20.0);
             let _ = writeln!(
                 s,
                 r#"<rect x="{x:.1}" y="{:.1}" width="{:.2}" height="{}" fill="rgb({:.0},{:.0},{:.0})"/>"#,
@@ -333,12 +431,14 @@ pub fn slip_map(t: &TensileTest) -> String {
                 cg,
                 cb
             );
-        }
-    }
-    x_axis_nm(&mut s, ml, w - 20.0, mt + rh * l.rows as f64 + 2.0, xmax);
-    colour_bar(&mut s, w - 20.0 - 200.0, 26.0, max);
-    s.push_str("</svg>\n");
-    s
+            ((r * l.per_row + p) as u64, s.into_bytes())
+        })
+        .collect();
+    let mut tail = String::new();
+    x_axis_nm(&mut tail, ml, w - 20.0, mt + rh * l.rows as f64 + 2.0, xmax);
+    colour_bar(&mut tail, w - 20.0 - 200.0, 26.0, max);
+    tail.push_str("</svg>\n");
+    Some(Ordered::new(head, records, (l.rows * l.per_row) as u64, tail))
 }
 
 /// An x axis from `x0` to `x1` px at height `y` px for 0 to `xmax_a` Å,
@@ -383,26 +483,33 @@ fn colour_bar(s: &mut String, x: f64, y: f64, max_a: f64) {
 /// row's strip, blue in tension and green in compression, its width by
 /// the force; each cross-link as a dot at its x in the strips of both rows
 /// it joins, grey intact and black broken. Empty for a specimen other than
-/// the bundle.
+/// the bundle. A collective call when decomposed (the picture at rank 0,
+/// whose view must hold the broken links' elements: the end of a run
+/// gathers them).
 pub fn chains_by_row(t: &TensileTest) -> String {
-    let Some(b) = t.bundle() else { return String::new() };
-    let view = t.sim.view();
-    let el = view.elements;
-    let l = &b.layout;
+    chains_parts(t).map_or(String::new(), |p| p.text(&t.sim))
+}
+
+/// [`chains_by_row`] as this rank's records: the bonds and intact links
+/// whose first element is its own, in the whole run's list order; the
+/// broken links come last from the view.
+fn chains_parts(t: &TensileTest) -> Option<Ordered> {
+    let b = t.bundle()?;
+    let (sim, l) = (&t.sim, &b.layout);
+    let el = &sim.elements;
     let (w, rh, ml, mt) = (1000.0, 14.0, 60.0, 44.0);
     let h = mt + rh * l.rows as f64 + 52.0;
     // x from the leftmost element (the grips move below 0) to the rightmost.
-    let lo = el.pos.iter().map(|p| p.x).fold(0.0, f64::min) - l.segment_length_a;
-    let xmax = el.pos.iter().map(|p| p.x).fold(l.nominal_length_a, f64::max) + l.segment_length_a;
+    let xs = || sim.owned_ranges().into_iter().flatten().map(|e| el.pos[e].x);
+    let lo = -sim.max_across_ranks(-xs().fold(0.0, f64::min)) - l.segment_length_a;
+    let xmax = sim.max_across_ranks(xs().fold(l.nominal_length_a, f64::max)) + l.segment_length_a;
     let sx = |x: f64| ml + (x - lo) / (xmax - lo) * (w - ml - 20.0);
-    let row_y = |i: usize| mt + rh * (l.row_of(i) as f64 + 0.5);
-    let forces: Vec<(usize, usize, f64)> =
-        bond_axial_forces(&t.sim, b.sets.bonds).into_iter().filter_map(|(i, j, f)| f.map(|f| (i, j, f))).collect();
-    let fmax = forces.iter().map(|f| f.2.abs()).fold(1e-12, f64::max);
-    let mut s = String::new();
-    s.push_str(&crate::svg::svg_open(w, h));
+    let row_y = |g: usize| mt + rh * (l.row_of(g) as f64 + 0.5);
+    let forces = own_bond_axial_forces(sim, b.sets.bonds);
+    let fmax = sim.max_across_ranks(forces.iter().map(|f| f.3.abs()).fold(1e-12, f64::max));
+    let mut head = crate::svg::svg_open(w, h);
     let _ = writeln!(
-        s,
+        head,
         r#"<text x="{ml}" y="16">force chains by row, γ = {}, seed {}, strain {:.2} %</text><text x="{ml}" y="32" font-size="10">bonds: blue tension, green compression, width ∝ |axial force| (max {:.2} nN); cross-links: a dot in each row they join, grey intact, black broken</text>"#,
         t.cfg.crosslinks.gamma,
         t.cfg.crosslinks.seed,
@@ -413,38 +520,54 @@ pub fn chains_by_row(t: &TensileTest) -> String {
         let y = mt + rh * r as f64;
         let shade = if r % 2 == 0 { "#f4f4f4" } else { "#ffffff" };
         let _ = writeln!(
-            s,
+            head,
             r#"<rect x="{ml}" y="{y}" width="{}" height="{rh}" fill="{shade}"/><text x="{}" y="{:.1}" text-anchor="end" font-size="9">row {r}</text>"#,
             w - ml - 20.0,
             ml - 4.0,
             y + rh * 0.75
         );
     }
-    for (i, j, f) in &forces {
-        let col = if *f >= 0.0 { "#1f4fd0" } else { "#1a9a3a" };
-        let _ = writeln!(
-            s,
-            r#"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{col}" stroke-width="{:.2}"/>"#,
-            sx(el.pos[*i].x),
-            row_y(*i),
-            sx(el.pos[*j].x),
-            row_y(*j),
-            0.4 + 0.5 * (rh - 2.0) * f.abs() / fmax
-        );
-    }
-    let links = view.bond_set(b.sets.links);
-    let ends = links
-        .pairs()
+    let g = |e: usize| sim.global_id(e);
+    let mut records: Vec<(u64, Vec<u8>)> = forces
         .iter()
-        .map(|&(i, j)| (i, j, "#999", 1.3))
-        .chain(links.broken().iter().map(|x| (x.i, x.j, "black", 1.7)));
-    for (i, j, fill, r) in ends {
-        let x = sx(0.5 * (el.pos[i as usize].x + el.pos[j as usize].x));
-        for e in [i as usize, j as usize] {
-            let _ = writeln!(s, r#"<circle cx="{x:.1}" cy="{:.1}" r="{r}" fill="{fill}"/>"#, row_y(e));
+        .map(|&(k, i, j, f)| {
+            let col = if f >= 0.0 { "#1f4fd0" } else { "#1a9a3a" };
+            let line = format!(
+                "<line x1=\"{:.1}\" y1=\"{:.1}\" x2=\"{:.1}\" y2=\"{:.1}\" stroke=\"{col}\" stroke-width=\"{:.2}\"/>\n",
+                sx(el.pos[i].x),
+                row_y(g(i)),
+                sx(el.pos[j].x),
+                row_y(g(j)),
+                0.4 + 0.5 * (rh - 2.0) * f.abs() / fmax
+            );
+            (k, line.into_bytes())
+        })
+        .collect();
+    let dots = |(gi, gj): (usize, usize), x: f64, fill: &str, r: f64| {
+        [gi, gj]
+            .map(|e| format!("<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"{r}\" fill=\"{fill}\"/>\n", sx(x), row_y(e)))
+            .concat()
+    };
+    let base = b.sets.bonds.ids().iter().map(|&k| sim.intact_bonds(k) as u64).sum::<u64>();
+    let links = sim.bond_set(b.sets.links);
+    for (m, &(i, j)) in links.pairs().iter().enumerate() {
+        let (i, j) = (i as usize, j as usize);
+        if sim.is_own(i) {
+            let x = 0.5 * (el.pos[i].x + el.pos[j].x);
+            records.push((
+                base + sim.bond_index(b.sets.links.into(), m) as u64,
+                dots((g(i), g(j)), x, "#999", 1.3).into_bytes(),
+            ));
         }
     }
-    x_axis_nm(&mut s, sx(0.0), sx(xmax), mt + rh * l.rows as f64 + 2.0, xmax);
-    s.push_str("</svg>\n");
-    s
+    let mut tail = String::new();
+    let view = sim.view();
+    for x in links.broken() {
+        let at =
+            |e: u32| view.get(e as usize).map(|v| view.elements.pos[v].x).expect("the view holds the broken links");
+        tail += &dots((x.i as usize, x.j as usize), 0.5 * (at(x.i) + at(x.j)), "black", 1.7);
+    }
+    x_axis_nm(&mut tail, sx(0.0), sx(xmax), mt + rh * l.rows as f64 + 2.0, xmax);
+    tail.push_str("</svg>\n");
+    Some(Ordered::new(head, records, base + sim.intact_bonds(b.sets.links) as u64, tail))
 }

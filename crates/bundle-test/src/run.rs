@@ -342,6 +342,31 @@ impl TensileTest {
         self.sim.sync_view_at(0, &self.specimen.probes());
     }
 
+    /// Makes current what the end of a run reads: the grips, the row ends
+    /// and the broken links' elements on every rank, and the whole run at
+    /// rank 0 when it writes a frame from it ([`TensileTest::whole_frames`]);
+    /// the result files are made from every rank's own part.
+    fn gather_end(&mut self) {
+        let mut ids = self.specimen.probes();
+        if let Some(k) = self.specimen.links() {
+            ids.extend(self.sim.bond_set(k).broken().iter().flat_map(|b| [b.i as usize, b.j as usize]));
+        }
+        if self.whole_frames() {
+            self.sim.sync_view_at(0, &ids);
+        } else {
+            self.sim.sync_elements(&ids);
+        }
+    }
+
+    /// Whether frames other than the elements' (chains, tubes, GSD, dump)
+    /// are written: on one process always (the final state's at least); in
+    /// a shared run when frames are on, each gathering the whole run at
+    /// rank 0. A shared run with frames off writes the final state's
+    /// element pieces alone, and never gathers the whole run.
+    pub fn whole_frames(&self) -> bool {
+        self.sim.rank().1 == 1 || self.cfg.protocol.steps().vtk_every > 0
+    }
+
     /// Makes the grips and row ends current on every rank (a collective
     /// call when decomposed; a no-op when this step's view holds them).
     fn gather_probes(&mut self) {
@@ -530,7 +555,7 @@ impl TensileTest {
             let more = self.advance()?;
             self.state.wall_seconds = wall0 + t0.elapsed().as_secs_f64();
             if !more {
-                self.gather_whole();
+                self.gather_end();
             }
             for o in observers.iter_mut() {
                 o.after_step(self, !more)?;

@@ -50,7 +50,8 @@ impl Trajectory {
             every_steps: p.steps().vtk_every,
             load_start: t.load_start_step(),
             dump: p.lammps_dump,
-            tubes: t.specimen.labels().iter().any(|l| l.0 == "tube"),
+            // The label names alone: no element's labels are made.
+            tubes: t.specimen.labels_of(&[]).iter().any(|l| l.0 == "tube"),
             gsd: None,
             last_written: None,
             lists_written: None,
@@ -99,7 +100,7 @@ impl Trajectory {
                     )?;
                 }
             }
-            if t.out_dir().is_some() {
+            if t.out_dir().is_some() && t.whole_frames() {
                 self.whole_frame(t, dir, ranks == 1)?;
             }
             self.last_written = Some(step);
@@ -107,7 +108,14 @@ impl Trajectory {
         if t.out_dir().is_some()
             && (last || self.lists_written.is_none_or(|w| w.elapsed().as_secs_f64() >= LIST_EVERY_S))
         {
-            for kind in ["elements", "chains", "tubes"].into_iter().take(if self.tubes { 3 } else { 2 }) {
+            let kinds = if !t.whole_frames() {
+                1
+            } else if self.tubes {
+                3
+            } else {
+                2
+            };
+            for kind in ["elements", "chains", "tubes"].into_iter().take(kinds) {
                 write(&vtk.join(format!("{kind}.pvd")), &collection(&vtk, kind, t)?)?;
             }
             self.lists_written = Some(Instant::now());

@@ -256,3 +256,59 @@ fn a_part_that_does_not_fit_its_blocks_is_refused_by_name() {
     let e = sim.adopt_part(Box::new(comm), part).unwrap_err().to_string();
     assert!(e.starts_with(&format!("a part of {built} elements does not fit its blocks of ")), "{e}");
 }
+
+/// A tensile test shared by 2 ranks (threads) with frames off writes the
+/// same result files as one process, its checkpoints in 2 pieces, and
+/// rank 0 never holds the whole run: its last view is of the grips, row
+/// ends and broken links only.
+#[test]
+fn a_shared_run_without_frames_writes_the_same_results_and_never_gathers_the_whole_run() {
+    use bundle_test::results::{share_results, write_results};
+    use bundle_test::TensileTest;
+    let mut cfg = RunConfig::small();
+    cfg.bundle.tubes_per_side = 3;
+    cfg.crosslinks.gamma = 0.5;
+    cfg.protocol.checkpoint_every_ps = 2.0;
+    let params = ModelParams::paper_defaults();
+    let root = std::env::temp_dir().join(format!("bt-shared-{}", std::process::id()));
+    let (one, two) = (root.join("one"), root.join("two"));
+    let mut t = TensileTest::new(cfg.clone(), params.clone()).unwrap().with_output(&one).unwrap();
+    let summary = t.run().unwrap();
+    assert!(summary.crosslinks_broken > 0, "no link broke: the broken links' dots go untested");
+    write_results(&t, &one, &summary).unwrap();
+    let whole: Vec<bool> = std::thread::scope(|s| {
+        let handles: Vec<_> = ThreadComm::group(2)
+            .into_iter()
+            .map(|c| {
+                let (cfg, params, two) = (cfg.clone(), params.clone(), &two);
+                s.spawn(move || {
+                    let rank = c.rank();
+                    let mut t = TensileTest::new_part(cfg, params, rank, 2).unwrap();
+                    if rank == 0 {
+                        t = t.with_output(two).unwrap();
+                    } else {
+                        t.pieces_into(two);
+                    }
+                    t.decompose(Box::new(c)).unwrap();
+                    let summary = t.run().unwrap();
+                    if rank == 0 {
+                        write_results(&t, two, &summary).unwrap();
+                    } else {
+                        share_results(&t).unwrap();
+                    }
+                    t.sim.view().is_whole()
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    assert_eq!(whole, [false, false], "a rank's last view is of the whole run");
+    for f in ["slip.csv", "slip.svg", "chains.svg", "stress_strain.csv", "energy.csv", "relax.csv", "stress_strain.svg"]
+    {
+        let (a, b) = (std::fs::read(one.join(f)).unwrap(), std::fs::read(two.join(f)).unwrap());
+        assert!(a == b, "{f} differs between one process and 2 ranks");
+    }
+    let pieces = std::fs::read_dir(two.join("checkpoint.pieces")).unwrap().count();
+    assert_eq!(pieces, 2, "2 ranks left {pieces} checkpoint pieces");
+    std::fs::remove_dir_all(&root).ok();
+}

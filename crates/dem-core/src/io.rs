@@ -5,7 +5,7 @@
 
 use std::fs;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Opens a new file exclusively: fails if anything, a link included, is at `path`.
@@ -39,17 +39,54 @@ fn temporary_name(name: &str) -> String {
 /// target that exists and is not a regular file (a folder, a symlink, a
 /// device); a failed write (a full disk) leaves no temporary behind.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    check_replaceable(path)?;
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = dir.join(temporary_name(&name));
-    let written = create_exclusive(&tmp).and_then(|mut f| {
-        f.write_all(bytes)?;
-        f.sync_all()
-    });
-    written.and_then(|()| fs::rename(&tmp, path)).inspect_err(|_| {
-        let _ = fs::remove_file(&tmp);
-    })
+    let mut f = AtomicFile::create(path)?;
+    f.write(bytes)?;
+    f.finish()
+}
+
+/// A file written in parts and put in place whole, as [`atomic_write`]
+/// puts one: the parts go to a temporary file in the target's folder,
+/// which [`AtomicFile::finish`] syncs and renames over the target. One
+/// dropped unfinished (after an error) is removed.
+pub struct AtomicFile {
+    path: PathBuf,
+    tmp: PathBuf,
+    file: Option<std::io::BufWriter<fs::File>>,
+}
+
+impl AtomicFile {
+    /// Starts the file `path`, refusing a target that is not a regular file.
+    pub fn create(path: &Path) -> std::io::Result<Self> {
+        check_replaceable(path)?;
+        let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let tmp = dir.join(temporary_name(&name));
+        let file = create_exclusive(&tmp)?;
+        Ok(Self { path: path.to_path_buf(), tmp, file: Some(std::io::BufWriter::new(file)) })
+    }
+
+    /// Appends `bytes`.
+    pub fn write(&mut self, bytes: &[u8]) -> std::io::Result<()> {
+        self.file.as_mut().expect("a file being written").write_all(bytes)
+    }
+
+    /// Syncs the file and renames it over the target.
+    pub fn finish(mut self) -> std::io::Result<()> {
+        let f = self.file.take().expect("a file being written");
+        f.into_inner().map_err(|e| e.into_error())?.sync_all()?;
+        fs::rename(&self.tmp, &self.path)?;
+        self.tmp = PathBuf::new();
+        Ok(())
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        if !self.tmp.as_os_str().is_empty() {
+            self.file = None;
+            let _ = fs::remove_file(&self.tmp);
+        }
+    }
 }
 
 /// Ok when `path` is absent or a regular file (not followed if a symlink).

@@ -83,16 +83,31 @@ fn owned(data: &[u8]) -> Vec<u8> {
     v
 }
 
-fn split(buf: &[u8], counts: &[Count]) -> Vec<Vec<u8>> {
-    let mut at = 0;
-    counts
+/// `buf` cut into consecutive parts of `counts` bytes. Cut from the end,
+/// each part copied out and `buf` shrunk after it, so that a large
+/// receive (a whole run gathered at one rank) is held about once, not
+/// twice.
+fn split(mut buf: Vec<u8>, counts: &[Count]) -> Vec<Vec<u8>> {
+    let mut parts: Vec<Vec<u8>> = counts
         .iter()
+        .rev()
         .map(|&c| {
-            let v = buf[at..at + c as usize].to_vec();
-            at += c as usize;
+            let v = buf.split_off(buf.len() - c as usize);
+            buf.shrink_to_fit();
             v
         })
-        .collect()
+        .collect();
+    parts.reverse();
+    parts
+}
+
+/// The parts of `data` in one buffer from [`buffer`], each freed once copied.
+fn concat(data: Vec<Vec<u8>>) -> Vec<u8> {
+    let mut v = Vec::with_capacity(data.iter().map(Vec::len).sum::<usize>().max(1));
+    for d in data {
+        v.extend_from_slice(&d);
+    }
+    v
 }
 
 impl Comm for MpiComm {
@@ -114,14 +129,14 @@ impl Comm for MpiComm {
             let mut part = PartitionMut::new(&mut buf[..], counts.clone(), &displs[..]);
             world().all_gather_varcount_into(&data[..], &mut part);
         }
-        split(&buf, &counts)
+        split(buf, &counts)
     }
 
     fn all_to_all(&self, data: Vec<Vec<u8>>) -> Vec<Vec<u8>> {
         let send_counts: Vec<Count> = data.iter().map(|d| d.len() as Count).collect();
         let mut recv_counts = vec![0 as Count; self.size()];
         world().all_to_all_into(&send_counts[..], &mut recv_counts[..]);
-        let send: Vec<u8> = owned(&data.concat());
+        let send = concat(data);
         let (sd, rd) = (displacements(&send_counts), displacements(&recv_counts));
         let mut buf = buffer(recv_counts.iter().map(|&c| c as usize).sum());
         {
@@ -129,6 +144,6 @@ impl Comm for MpiComm {
             let mut rpart = PartitionMut::new(&mut buf[..], recv_counts.clone(), &rd[..]);
             world().all_to_all_varcount_into(&spart, &mut rpart);
         }
-        split(&buf, &recv_counts)
+        split(buf, &recv_counts)
     }
 }

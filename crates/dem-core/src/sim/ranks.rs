@@ -291,6 +291,18 @@ impl Simulation {
         }
     }
 
+    /// Whether the element at index `l` of [`Simulation::elements`] is this
+    /// rank's own (every element when not decomposed).
+    pub fn is_own(&self, l: usize) -> bool {
+        self.domain.as_deref().is_none_or(|d| d.owned[l])
+    }
+
+    /// Index in the whole run's list `set` of the bond this rank stores at
+    /// index `m` of it (`m` itself when not decomposed).
+    pub fn bond_index(&self, set: usize, m: usize) -> usize {
+        self.domain.as_deref().map_or(m, |d| d.bond_ids[set][m] as usize)
+    }
+
     /// Intact bonds of list `k` in the whole run (a rank stores only those
     /// touching its elements).
     pub fn intact_bonds(&self, k: impl Into<usize>) -> usize {
@@ -322,7 +334,7 @@ impl Simulation {
             return;
         }
         let got = self.domain().comm.all_gather(&self.whole_message());
-        self.view = Some(Box::new(self.whole_view_from(&got, Gather::All)));
+        self.view = Some(Box::new(self.whole_view_from(got, Gather::All)));
     }
 
     /// Gathers the elements with global ids `ids` into this rank's view,
@@ -354,12 +366,56 @@ impl Simulation {
             .map(|r| if r == root { self.whole_message() } else { self.probe_message(&want) })
             .collect();
         let got = d.comm.all_to_all(out);
-        let view = if d.rank() == root {
-            self.whole_view_from(&got, origin)
-        } else {
-            self.probe_view_from(want, &got, origin)
-        };
+        let view =
+            if d.rank() == root { self.whole_view_from(got, origin) } else { self.probe_view_from(want, &got, origin) };
         self.view = Some(Box::new(view));
+    }
+
+    /// Hands every rank's `records` to `sink` at rank `root` in ascending
+    /// key order, `window` keys at a time, so that the root holds one
+    /// window's records and never the whole run's (a collective call when
+    /// decomposed: every rank passes the same `n_keys` and `window`, and
+    /// makes the same rounds). Each rank's records are sorted by key, with
+    /// keys below `n_keys`, and each key is given by one rank at most (the
+    /// owner of what it describes). Not decomposed, the records go straight
+    /// to `sink`. Returns the first error of `sink`; the rounds go on to
+    /// their end, so no rank is left waiting.
+    pub fn records_to_root<E>(
+        &self,
+        root: usize,
+        (n_keys, window): (u64, u64),
+        records: &[(u64, Vec<u8>)],
+        mut sink: impl FnMut(&[u8]) -> Result<(), E>,
+    ) -> Result<(), E> {
+        let Some(d) = self.domain.as_deref() else {
+            return records.iter().try_for_each(|(_, r)| sink(r));
+        };
+        let (mut result, mut at) = (Ok(()), 0);
+        for w0 in (0..n_keys).step_by(window.max(1) as usize) {
+            let end = at + records[at..].partition_point(|r| r.0 < w0 + window.max(1));
+            let mut p = Packer::default();
+            for (k, r) in &records[at..end] {
+                p.u64(*k);
+                p.bytes(r);
+            }
+            at = end;
+            let mut out = vec![Vec::new(); d.comm.size()];
+            out[root] = p.0;
+            let got = d.comm.all_to_all(out);
+            if d.rank() != root || result.is_err() {
+                continue;
+            }
+            let mut all: Vec<(u64, &[u8])> = Vec::new();
+            for m in &got {
+                let mut u = Unpacker::new(m);
+                while !u.done() {
+                    all.push((u.u64(), u.bytes()));
+                }
+            }
+            all.sort_unstable_by_key(|r| r.0);
+            result = all.iter().try_for_each(|(_, r)| sink(r));
+        }
+        result
     }
 
     /// Whether this step's view was gathered by the call `origin`.
@@ -386,8 +442,9 @@ impl Simulation {
         p.0
     }
 
-    /// The whole run from every rank's [`Simulation::whole_message`].
-    fn whole_view_from(&self, got: &[Vec<u8>], origin: Gather) -> Gathered {
+    /// The whole run from every rank's [`Simulation::whole_message`], each
+    /// message freed once read.
+    fn whole_view_from(&self, got: Vec<Vec<u8>>, origin: Gather) -> Gathered {
         let n = self.domain().n_global;
         let with_ref = got.first().is_some_and(|m| m.get(..4) == Some(&1u32.to_le_bytes()[..]));
         let mut view = Gathered {
@@ -400,7 +457,7 @@ impl Simulation {
         };
         let mut inflow = BondInflow::new(self.bonds.len());
         for bytes in got {
-            let mut u = Unpacker::new(bytes);
+            let mut u = Unpacker::new(&bytes);
             u.u32();
             view.read_elements(&mut u, |g| Some(g as usize), with_ref);
             inflow.read(&mut u);
