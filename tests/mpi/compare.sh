@@ -2,7 +2,8 @@
 # A small tensile test on one process, then under mpirun on 1, 2 and 3
 # ranks: every result file must be the same bytes (summary.json apart from
 # its timing, command line, thread and rank keys), and the element frames,
-# written in per-rank pieces by a shared run, the same datasets. Then runs
+# written in per-rank pieces by a shared run, the same datasets; and with
+# frames off on 3 ranks, which never gather the whole run. Then runs
 # on 2 ranks, whose checkpoints are in per-rank pieces, are killed and
 # resumed on 3, and stopped by SIGTERM and resumed on one process: the same
 # bytes again.

@@ -5,7 +5,8 @@
 //! builds each rank's part of the preset (with `weak`, R times as many
 //! tubes per row, so each rank keeps the one-rank size) in slabs along
 //! the axis, takes 50 steps to settle the lists, then times STEPS steps.
-//! Rank 0 prints, per rank: elements owned, ghosts, ms per step, ns per
+//! Rank 0 prints, per rank: elements owned, the seconds its part took to
+//! build, ghosts, ms per step, ns per
 //! element-step, bytes sent per step, resident memory per element, the
 //! resident memory while stepping and its peak over the whole process
 //! (assembly included), MB, the time of one neighbour rebuild, and what
@@ -90,7 +91,9 @@ fn main() {
     if weak {
         cfg.bundle.tubes_per_row *= ranks as u32;
     }
+    let t0 = Instant::now();
     let (mut b, part) = build_part(&cfg, &ModelParams::paper_defaults(), rank, ranks).expect("bundle");
+    let build_s = t0.elapsed().as_secs_f64();
     let n = part.n_global;
     let sent = Arc::new(AtomicU64::new(0));
     let counting = Counting { inner: comm, sent: sent.clone() };
@@ -123,7 +126,7 @@ fn main() {
     b.sim.sync_view_at(0, &[]);
     let gather_ms = t0.elapsed().as_secs_f64() * 1e3;
     let row = format!(
-        "{rank} {ranks} {n} {owned} {} {ms:.3} {:.1} {bytes:.0} {:.0} {:.1} {:.1} {rebuild_ms:.2} {save_ms:.1} {piece_mb:.1} {:.1} {restore_ms:.1} {:.1} {gather_ms:.1} {:.1}",
+        "{rank} {ranks} {n} {owned} {build_s:.2} {} {ms:.3} {:.1} {bytes:.0} {:.0} {:.1} {:.1} {rebuild_ms:.2} {save_ms:.1} {piece_mb:.1} {:.1} {restore_ms:.1} {:.1} {gather_ms:.1} {:.1}",
         b.sim.ghost_count(),
         ms * 1e6 / owned as f64,
         rss / owned as f64,
@@ -141,7 +144,7 @@ fn main() {
             if weak { " (weak: rows × ranks)" } else { "" },
             rayon::current_num_threads()
         );
-        println!("# rank ranks elements owned ghosts ms_per_step ns_per_element_step bytes_sent_per_step rss_B_per_owned_element rss_MB peak_rss_MB rebuild_ms checkpoint_ms piece_MB peak_rss_after_checkpoint_MB restore_ms peak_rss_after_restore_MB gather_at_0_ms peak_rss_after_gather_MB");
+        println!("# rank ranks elements owned build_s ghosts ms_per_step ns_per_element_step bytes_sent_per_step rss_B_per_owned_element rss_MB peak_rss_MB rebuild_ms checkpoint_ms piece_MB peak_rss_after_checkpoint_MB restore_ms peak_rss_after_restore_MB gather_at_0_ms peak_rss_after_gather_MB");
         for r in rows {
             println!("{}", String::from_utf8_lossy(&r));
         }

@@ -304,23 +304,29 @@ enum Keep {
 
 impl Keep {
     fn has(&self, id: usize) -> bool {
+        self.has_block(id / dem_core::BLOCK_ELEMENTS)
+    }
+
+    fn has_block(&self, b: usize) -> bool {
         match self {
             Keep::All => true,
-            Keep::Rank { owner, rank } => owner[id / dem_core::BLOCK_ELEMENTS] == *rank,
+            Keep::Rank { owner, rank } => owner[b] == *rank,
         }
     }
 }
 
-/// A bond list as built, with the index of each kept bond in the whole list.
+/// A bond list as built, with the index of each kept bond in the whole
+/// list (or in its block, with the blocks' counts: [`Part::block_counts`]).
 struct Built<L: BondLaw> {
     list: BondList<L>,
     ids: Vec<u32>,
     total: usize,
+    block_counts: Option<Vec<(u32, u32)>>,
 }
 
 impl<L: BondLaw> Built<L> {
     fn new(name: &str, law: L) -> Self {
-        Self { list: BondList::new(name, law), ids: Vec::new(), total: 0 }
+        Self { list: BondList::new(name, law), ids: Vec::new(), total: 0, block_counts: None }
     }
 
     /// The next bond of the whole list, (i, j) by global id; kept when it
@@ -337,6 +343,7 @@ impl<L: BondLaw> Built<L> {
     fn add_to(self, sim: &mut Simulation, part: &mut PartLists) -> BondSetId<L> {
         part.ids.push(self.ids);
         part.totals.push(self.total);
+        part.block_counts.push(self.block_counts);
         sim.add_bond_set(self.list)
     }
 }
@@ -346,6 +353,7 @@ impl<L: BondLaw> Built<L> {
 struct PartLists {
     ids: Vec<Vec<u32>>,
     totals: Vec<usize>,
+    block_counts: Vec<Option<Vec<(u32, u32)>>>,
 }
 
 fn row_offsets(cfg: &RunConfig, rows: usize) -> Vec<usize> {
@@ -368,9 +376,26 @@ fn link_bases(cfg: &RunConfig, g: &Geometry) -> (usize, usize) {
     (n_ff, 4 * g.per_row * bracket)
 }
 
+/// The drawn cross-links a build needs, (i, j) by element id, sorted.
+struct Chosen {
+    /// Every link (a whole build), or for a part every link whose first
+    /// element lies in a block the part owns or in which one of the links
+    /// touching its elements starts.
+    pairs: Vec<(usize, usize)>,
+    /// Links in the whole run.
+    total: usize,
+    /// `pairs` is a part's: its links are numbered within the block of
+    /// their first element.
+    by_block: bool,
+}
+
 /// The face-to-face pairs that get a cross-link: round(γ·basis) of the
-/// admissible ones, drawn with the link seed, sorted.
-fn place_crosslinks(cfg: &RunConfig, g: &Geometry) -> Result<Vec<(usize, usize)>, ConfigError> {
+/// admissible ones, drawn with the link seed, those `keep` needs. A part
+/// replays the whole bundle's draw for the candidates it needs only
+/// ([`drawn_among`]), unless weakened bonds make every link matter to
+/// every rank (`crosslinks.bond_weakening` < 1: which list a bond joins
+/// depends on the links of its elements).
+fn place_crosslinks(cfg: &RunConfig, g: &Geometry, keep: &Keep) -> Result<Chosen, ConfigError> {
     let c = &cfg.crosslinks;
     let (n_ff, n_vdw) = link_bases(cfg, g);
     let basis = match c.basis {
@@ -385,29 +410,99 @@ fn place_crosslinks(cfg: &RunConfig, g: &Geometry) -> Result<Vec<(usize, usize)>
     // Candidates by number (4 bytes each): adjacent pair a of the shell's
     // pairs at segment p is a × per_row + p.
     let pairs: Vec<(usize, usize)> = g.adjacent.iter().copied().filter(|&(i, j)| in_shell(i) && in_shell(j)).collect();
-    let count = pairs.len() * g.per_row;
-    let mut candidates: Vec<u32> = (0..u32::try_from(count).expect("face-to-face pairs fit 32 bits")).collect();
-    if n_links > candidates.len() {
+    let count = u32::try_from(pairs.len() * g.per_row).expect("face-to-face pairs fit 32 bits");
+    if n_links > count as usize {
         return Err(ConfigError {
             key: "crosslinks.gamma".into(),
             msg: format!(
-                "γ = {} on the {} basis ({basis}) asks for {n_links} links, but only {} face-to-face pairs are available{}",
+                "γ = {} on the {} basis ({basis}) asks for {n_links} links, but only {count} face-to-face pairs are available{}",
                 c.gamma,
                 choice_name(&c.basis),
-                candidates.len(),
                 if c.profile == LinkProfile::Shell { " in the shell" } else { "" }
             ),
         });
     }
-    let mut rng = ChaCha8Rng::seed_from_u64(c.seed);
-    candidates.shuffle(&mut rng);
     let pair = |k: u32| {
         let (a, p) = (k as usize / g.per_row, k as usize % g.per_row);
         (g.id(pairs[a].0, p), g.id(pairs[a].1, p))
     };
-    let mut chosen: Vec<(usize, usize)> = candidates[..n_links].iter().map(|&k| pair(k)).collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(c.seed);
+    let block = |e: usize| e / dem_core::BLOCK_ELEMENTS;
+    // The blocks whose links a part numbers: its own, and those in which a
+    // link touching its elements starts.
+    let mut starts: Vec<usize> = Vec::new();
+    if matches!(keep, Keep::Rank { .. }) && c.bond_weakening >= 1.0 {
+        starts = (0..(g.rows * g.per_row).div_ceil(dem_core::BLOCK_ELEMENTS))
+            .filter(|&b| keep.has_block(b))
+            .chain((0..count).map(pair).filter(|&(i, j)| keep.has(i) || keep.has(j)).map(|(i, _)| block(i)))
+            .collect();
+        starts.sort_unstable();
+        starts.dedup();
+    }
+    let needed = |k: u32| starts.binary_search(&block(pair(k).0)).is_ok();
+    let by_block = !starts.is_empty();
+    let mut chosen: Vec<(usize, usize)> = if by_block {
+        drawn_among(count, n_links as u32, &mut rng, needed).into_iter().map(pair).collect()
+    } else {
+        let mut candidates: Vec<u32> = (0..count).collect();
+        candidates.shuffle(&mut rng);
+        candidates[..n_links].iter().map(|&k| pair(k)).collect()
+    };
     chosen.sort_unstable();
-    Ok(chosen)
+    Ok(Chosen { pairs: chosen, total: n_links, by_block })
+}
+
+/// The candidates for which `needed` holds among those in the first `m`
+/// places of `0..n` after rand's `SliceRandom::shuffle` with `rng` (a
+/// Fisher–Yates pass from the end, drawing each swap's partner with
+/// `gen_range(0..i + 1)`), without the shuffled array: only the places of
+/// the needed candidates are followed, in a map, with one bit per place to
+/// pass over the rest. The pass stops once the last `n − m` places are
+/// fixed; the first `m` then hold the drawn set.
+fn drawn_among(n: u32, m: u32, rng: &mut ChaCha8Rng, needed: impl Fn(u32) -> bool) -> Vec<u32> {
+    use rand::Rng;
+    if m == 0 {
+        return Vec::new();
+    }
+    let mut places = Places { held: vec![0; (n as usize).div_ceil(64)], at: Default::default() };
+    for k in (0..n).filter(|&k| needed(k)) {
+        places.put(k, k);
+    }
+    for i in (m..n).rev() {
+        let j = rng.gen_range(0..i + 1);
+        // Place i keeps what was at j, for good; what was at i goes to j.
+        let from_i = places.take(i);
+        if j != i {
+            places.take(j);
+            if let Some(k) = from_i {
+                places.put(j, k);
+            }
+        }
+    }
+    places.at.into_values().collect()
+}
+
+/// The places [`drawn_among`] follows: which candidate is at each, and a
+/// bit per place for whether one is.
+struct Places {
+    held: Vec<u64>,
+    at: std::collections::HashMap<u32, u32>,
+}
+
+impl Places {
+    fn put(&mut self, p: u32, k: u32) {
+        self.held[p as usize / 64] |= 1 << (p % 64);
+        self.at.insert(p, k);
+    }
+
+    fn take(&mut self, p: u32) -> Option<u32> {
+        let bit = 1 << (p % 64);
+        let word = &mut self.held[p as usize / 64];
+        (*word & bit != 0).then(|| {
+            *word &= !bit;
+            self.at.remove(&p).expect("a held place is in the map")
+        })
+    }
 }
 
 /// The vdW law the config names.
@@ -550,13 +645,34 @@ fn add_crosslinks(
     (params, g, keep): (&ModelParams, &Geometry, &Keep),
     part: &mut PartLists,
     (xl, slot): (CrosslinkParams, usize),
-    chosen: &[(usize, usize)],
+    chosen: &Chosen,
 ) -> BondSetId<CrosslinkLaw> {
     let radius_a = params.segment.radius_a;
     let mut links = Built::new("crosslinks", CrosslinkLaw { params: xl, slot });
-    for &(i, j) in chosen {
-        links.push(keep, i, j, || CrosslinkState::new(&g.state(i, params), &g.state(j, params), radius_a));
+    let state = |i: usize, j: usize| CrosslinkState::new(&g.state(i, params), &g.state(j, params), radius_a);
+    if !chosen.by_block {
+        for &(i, j) in &chosen.pairs {
+            links.push(keep, i, j, || state(i, j));
+        }
+        return links.add_to(sim, part);
     }
+    // Numbered from the first link of each block of first elements.
+    let mut counts: Vec<(u32, u32)> = Vec::new();
+    let block = |e: usize| e / dem_core::BLOCK_ELEMENTS;
+    for run in chosen.pairs.chunk_by(|a, b| block(a.0) == block(b.0)) {
+        let b = block(run[0].0);
+        if keep.has_block(b) {
+            counts.push((b as u32, run.len() as u32));
+        }
+        for (within, &(i, j)) in run.iter().enumerate() {
+            if keep.has(i) || keep.has(j) {
+                links.list.push(i, j, state(i, j));
+                links.ids.push(within as u32);
+            }
+        }
+    }
+    links.total = chosen.total;
+    links.block_counts = Some(counts);
     links.add_to(sim, part)
 }
 
@@ -663,7 +779,7 @@ fn check_dashpot_step(cfg: &RunConfig, params: &ModelParams, g: &Geometry, cutof
 
 /// Assembles the bundle and its simulation.
 pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigError> {
-    build_kept(cfg, params, &Keep::All).map(|(b, _)| b)
+    build_kept(cfg, params, &Keep::All, (1, 1)).map(|(b, _)| b)
 }
 
 /// One rank's part of the bundle [`build`] makes, for a run shared between
@@ -671,16 +787,19 @@ pub fn build(cfg: &RunConfig, params: &ModelParams) -> Result<Bundle, ConfigErro
 /// element blocks: the elements of its blocks, the bonds and cross-links
 /// touching them (the same, with the same random draws, as in the whole
 /// bundle), and what [`Simulation::adopt_part`] needs to set up the rest.
-/// Every rank computes the block centroids and the cross-link draws of
-/// the whole bundle (a centroid per 64 elements; 4 bytes per face-to-face
-/// pair while drawing) but stores only its part.
+/// Every rank computes the block centroids of the whole bundle (one per 64
+/// elements) and replays its cross-link draw for the links it needs (one
+/// bit per face-to-face pair while drawing), and stores only its part;
+/// the links are numbered within their first element's block until
+/// [`Simulation::adopt_part`] adds the ranks' counts up.
 pub fn build_part(
     cfg: &RunConfig,
     params: &ModelParams,
     rank: usize,
     ranks: usize,
 ) -> Result<(Bundle, Part), ConfigError> {
-    cfg.validate()?;
+    let share = (crate::ranks::ranks_here(ranks), ranks);
+    cfg.validate_share(share.0, share.1)?;
     let g = Geometry::new(cfg);
     let n = g.rows * g.per_row;
     let centroids: Vec<Vec3> = (0..n.div_ceil(dem_core::BLOCK_ELEMENTS))
@@ -693,25 +812,32 @@ pub fn build_part(
     let slabs = Slabs::balanced_centroids(&centroids, 0, ranks);
     let owner: Vec<u32> = centroids.iter().map(|c| slabs.owner(c) as u32).collect();
     let keep = Keep::Rank { owner: owner.clone(), rank: rank as u32 };
-    let (bundle, lists) = build_kept(cfg, params, &keep)?;
+    let (bundle, lists) = build_kept(cfg, params, &keep, share)?;
     let part = Part {
         n_global: n,
         block_owner: owner,
         bond_ids: lists.ids,
         bond_totals: lists.totals,
+        block_counts: lists.block_counts,
         total_mass: bundle.layout.total_mass,
         decomposition: Box::new(slabs),
     };
     Ok((bundle, part))
 }
 
-/// The bundle's elements that `keep` takes, with the bonds touching them.
-fn build_kept(cfg: &RunConfig, params: &ModelParams, keep: &Keep) -> Result<(Bundle, PartLists), ConfigError> {
-    cfg.validate()?;
+/// The bundle's elements that `keep` takes, with the bonds touching them,
+/// for a run of which `share` = (ranks here, ranks) runs on this machine.
+fn build_kept(
+    cfg: &RunConfig,
+    params: &ModelParams,
+    keep: &Keep,
+    share: (usize, usize),
+) -> Result<(Bundle, PartLists), ConfigError> {
+    cfg.validate_share(share.0, share.1)?;
     check_time_step(cfg, params)?;
     check_spacing(cfg, params)?;
     let g = Geometry::new(cfg);
-    let chosen = place_crosslinks(cfg, &g)?;
+    let chosen = place_crosslinks(cfg, &g, keep)?;
     let vdw = vdw_law(cfg, params)?;
     check_rows_within_reach(cfg, params, &vdw)?;
     check_dashpot_step(cfg, params, &g, vdw.cutoff_a())?;
@@ -721,7 +847,7 @@ fn build_kept(cfg: &RunConfig, params: &ModelParams, keep: &Keep) -> Result<(Bun
     sim.set_pair_law(Box::new(VdwDashpotLaw::new(vdw, dashpot, slots.vdw, different_groups)))
         .expect("the list cutoff is the law's");
     let mut part = PartLists::default();
-    let (bonds, n_bonds) = add_tube_bonds(&mut sim, (cfg, params, &g, keep), &mut part, &chosen, slots.modes);
+    let (bonds, n_bonds) = add_tube_bonds(&mut sim, (cfg, params, &g, keep), &mut part, &chosen.pairs, slots.modes);
     let (ends, n_ends) = add_end_contacts(&mut sim, (params, &g, keep), &mut part, slots.end);
     let xl = (crosslink_params(cfg, params), slots.link);
     let links = add_crosslinks(&mut sim, (params, &g, keep), &mut part, xl, &chosen);
@@ -743,7 +869,7 @@ fn build_kept(cfg: &RunConfig, params: &ModelParams, keep: &Keep) -> Result<(Bun
         nominal_length_a: g.per_row as f64 * t,
         n_face_to_face: n_ff,
         n_vdw_paper: n_vdw,
-        crosslinks: chosen.len(),
+        crosslinks: chosen.total,
         bonds: n_bonds,
         end_contacts: n_ends,
         total_mass,
@@ -919,4 +1045,27 @@ pub fn own_bond_axial_forces(sim: &Simulation, bonds: TubeBonds) -> Vec<(u64, us
         base += sim.intact_bonds(id) as u64;
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The replayed draw gives, for any set of needed candidates, the needed
+    /// ones among the first `m` places of the shuffled array.
+    #[test]
+    fn the_replayed_draw_is_the_shuffles_first_places() {
+        let sets: [fn(u32) -> bool; 3] = [|k| k % 3 == 0, |k| k < 50, |_| true];
+        for (n, m, seed) in [(1, 1, 0), (10, 3, 1), (1000, 140, 7), (5000, 4999, 3), (5000, 0, 2), (777, 777, 5)] {
+            let mut all: Vec<u32> = (0..n).collect();
+            all.shuffle(&mut ChaCha8Rng::seed_from_u64(seed));
+            for needed in sets {
+                let mut want: Vec<u32> = all[..m as usize].iter().copied().filter(|&k| needed(k)).collect();
+                let mut got = drawn_among(n, m, &mut ChaCha8Rng::seed_from_u64(seed), needed);
+                want.sort_unstable();
+                got.sort_unstable();
+                assert_eq!(got, want, "n {n}, m {m}, seed {seed}");
+            }
+        }
+    }
 }

@@ -597,6 +597,12 @@ impl RunConfig {
 
     /// Checks every value; the error names the key and the allowed range.
     pub fn validate(&self) -> Result<(), ConfigError> {
+        self.validate_share(1, 1)
+    }
+
+    /// [`RunConfig::validate`] for a run shared by `ranks` processes, of
+    /// which `here` run on this machine: the memory check is of their share.
+    pub fn validate_share(&self, here: usize, ranks: usize) -> Result<(), ConfigError> {
         // TOML integers are i64: a larger seed could not be saved with the run.
         if self.crosslinks.seed > i64::MAX as u64 {
             return Err(err(
@@ -649,7 +655,7 @@ impl RunConfig {
         }
         self.validate_unloading()?;
         self.validate_duration()?;
-        self.validate_memory()
+        self.validate_memory(here.min(ranks), ranks.max(1))
     }
 
     /// Unloading must begin after at least 10 samples of loading: before
@@ -751,15 +757,18 @@ impl RunConfig {
         (1 + 3 * n * (n - 1)) * (b.segments_per_tube as u64) * (b.tubes_per_row as u64)
     }
 
-    /// Refuses a bundle whose estimated memory exceeds what the machine has
+    /// Refuses a bundle whose estimated memory on this machine (the share
+    /// of `here` of `ranks` processes) exceeds what the machine has
     /// available now (Linux: MemAvailable; elsewhere not checked).
-    fn validate_memory(&self) -> Result<(), ConfigError> {
-        let need = self.estimated_memory_bytes();
+    fn validate_memory(&self, here: usize, ranks: usize) -> Result<(), ConfigError> {
+        let need = self.estimated_memory_bytes() / ranks as u64 * here as u64;
+        let on =
+            if ranks > 1 { format!(" ({here} of the run's {ranks} ranks on this machine)") } else { String::new() };
         match available_memory_bytes() {
             Some(have) if need > have => Err(err(
                 "bundle",
                 format!(
-                    "{} elements need about {:.1} GB; {:.1} GB of memory are available (reduce bundle.tubes_per_side, tubes_per_row or segments_per_tube)",
+                    "{} elements{on} need about {:.1} GB; {:.1} GB of memory are available (reduce bundle.tubes_per_side, tubes_per_row or segments_per_tube)",
                     self.elements(),
                     need as f64 / 1e9,
                     have as f64 / 1e9
@@ -969,7 +978,7 @@ fn available_memory_bytes() -> Option<u64> {
 /// samples, the step count, memory) are in [`RunConfig::validate`].
 pub const CONFIG_LIMITS: &[Limit] = &[
     Limit::closed("bundle.tubes_per_side", "", 2.0, 60.0),
-    Limit::closed("bundle.tubes_per_row", "", 1.0, 1000.0),
+    Limit::closed("bundle.tubes_per_row", "", 1.0, 100_000.0),
     Limit::closed("bundle.segments_per_tube", "", 4.0, 10_000.0),
     Limit::closed("bundle.spacing_a", "Å", 5.0, 200.0),
     Limit::closed("crosslinks.gamma", "", 0.0, 1.0),

@@ -4,6 +4,16 @@
 
 use dem_core::domain::Comm;
 
+/// How many of a run's `ranks` processes run on this machine, as the MPI
+/// launcher says (Open MPI's `OMPI_COMM_WORLD_LOCAL_SIZE`, MPICH's
+/// `MPI_LOCALNRANKS`); all of them when it does not say.
+pub fn ranks_here(ranks: usize) -> usize {
+    ["OMPI_COMM_WORLD_LOCAL_SIZE", "MPI_LOCALNRANKS"]
+        .iter()
+        .find_map(|k| std::env::var(k).ok()?.parse().ok())
+        .map_or(ranks, |n: usize| n.clamp(1, ranks.max(1)))
+}
+
 /// A setup that failed on some rank: the exit code every rank leaves with,
 /// and the message for the one rank that prints it (the first that failed).
 #[derive(Debug, PartialEq)]

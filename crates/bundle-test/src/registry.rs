@@ -99,7 +99,13 @@ fn loading_entry(cfg: &RunConfig) -> Result<&'static LoadingEntry, ConfigError> 
 /// the specimen and the loading mode are registered and that each key of
 /// `test.options` is one of theirs.
 pub fn validate(cfg: &RunConfig) -> Result<(), ConfigError> {
-    cfg.validate()?;
+    validate_share(cfg, 1, 1)
+}
+
+/// [`validate`] for a run shared by `ranks` processes, `here` of them on
+/// this machine ([`RunConfig::validate_share`]).
+pub fn validate_share(cfg: &RunConfig, here: usize, ranks: usize) -> Result<(), ConfigError> {
+    cfg.validate_share(here, ranks)?;
     let (s, l) = (specimen_entry(cfg)?, loading_entry(cfg)?);
     let taken: Vec<&str> = s.options.iter().chain(l.options).copied().collect();
     if let Some(k) = cfg.test.options.keys().find(|k| !taken.contains(&k.as_str())) {
@@ -125,8 +131,10 @@ pub fn build_specimen_part(
     rank: usize,
     ranks: usize,
 ) -> Result<(Simulation, Box<dyn Specimen>, Option<Part>), ConfigError> {
-    validate(cfg)?;
     let entry = specimen_entry(cfg)?;
+    // A specimen built whole needs the whole run's memory on every rank.
+    let here = if entry.make_part.is_some() { crate::ranks::ranks_here(ranks) } else { ranks };
+    validate_share(cfg, here, ranks)?;
     match entry.make_part {
         Some(make) => make(cfg, params, rank, ranks).map(|(sim, s, part)| (sim, s, Some(part))),
         None => (entry.make)(cfg, params).map(|(sim, s)| (sim, s, None)),

@@ -347,6 +347,7 @@ impl Simulation {
             block_owner,
             bond_ids: vec![Vec::new(); self.bonds.len()],
             bond_totals: head.bond_totals.iter().map(|&t| t as usize).collect(),
+            block_counts: Vec::new(),
             total_mass: head.total_mass,
             decomposition,
         };

@@ -30,6 +30,15 @@ pub struct Part {
     pub bond_ids: Vec<Vec<u32>>,
     /// Per bond list: its bonds in the whole run.
     pub bond_totals: Vec<usize>,
+    /// Per bond list (or empty for none), for a list whose whole-run order
+    /// is by the block of each bond's first element and which the part
+    /// numbers within those blocks: the whole run's bonds whose first
+    /// element lies in each block this rank owns, as (block, count)
+    /// ascending. Such a list's `bond_ids` count from its block's first
+    /// bond, and [`Simulation::adopt_part`] adds every rank's counts up to
+    /// make them (and its total) the whole run's. None for a list numbered
+    /// in the whole run already.
+    pub block_counts: Vec<Option<Vec<(u32, u32)>>>,
     /// Mass of the whole run, eV·fs²/Å² (summed in global id order, as
     /// [`crate::Elements::total_mass`] of the whole run sums).
     pub total_mass: f64,
@@ -193,6 +202,7 @@ impl Simulation {
             n_global: n,
             bond_ids: self.bonds.iter().map(|b| (0..b.pairs().len() as u32).collect()).collect(),
             bond_totals: self.bonds.iter().map(|b| b.pairs().len()).collect(),
+            block_counts: Vec::new(),
             total_mass: self.elements.total_mass(),
             decomposition: decomp,
             block_owner,
@@ -219,7 +229,10 @@ impl Simulation {
     /// global id, and bond lists of the bonds touching them, by global
     /// element ids, numbered in the whole run by `part.bond_ids`. It then
     /// steps as [`Simulation::decompose`] of the whole run would.
-    pub fn adopt_part(&mut self, comm: Box<dyn Comm>, part: Part) -> Result<(), SimError> {
+    pub fn adopt_part(&mut self, comm: Box<dyn Comm>, mut part: Part) -> Result<(), SimError> {
+        if part.block_counts.iter().any(Option::is_some) {
+            self.number_by_blocks(comm.as_ref(), &mut part);
+        }
         let me = comm.rank() as u32;
         let held = (0..part.block_owner.len() as u32).filter(|&b| part.block_owner[b as usize] == me).collect();
         let d = domain_of(comm, part, held);
@@ -243,6 +256,41 @@ impl Simulation {
         self.set_up_ghosts(false, inflow);
         self.invalidate();
         Ok(())
+    }
+
+    /// Makes the ids of the lists `part` numbers within blocks the whole
+    /// run's, from every rank's counts of its own blocks (a collective call).
+    fn number_by_blocks(&self, comm: &dyn Comm, part: &mut Part) {
+        let mut p = Packer::default();
+        for (s, counts) in part.block_counts.iter().enumerate() {
+            for &(b, n) in counts.iter().flatten() {
+                [s as u32, b, n].iter().for_each(|&x| p.u32(x));
+            }
+        }
+        let blocks = part.block_owner.len();
+        let mut per_block: Vec<Vec<u32>> =
+            part.block_counts.iter().map(|c| if c.is_some() { vec![0; blocks] } else { Vec::new() }).collect();
+        for m in comm.all_gather(&p.0) {
+            let mut u = Unpacker::new(&m);
+            while !u.done() {
+                let (s, b, n) = (u.u32() as usize, u.u32() as usize, u.u32());
+                per_block[s][b] += n;
+            }
+        }
+        for (s, counts) in per_block.iter().enumerate().filter(|(_, c)| !c.is_empty()) {
+            let starts: Vec<u32> = counts
+                .iter()
+                .scan(0, |at, &n| {
+                    let start = *at;
+                    *at += n;
+                    Some(start)
+                })
+                .collect();
+            for (id, &(i, _)) in part.bond_ids[s].iter_mut().zip(self.bonds[s].pairs()) {
+                *id += starts[i as usize / BLOCK_ELEMENTS];
+            }
+            part.bond_totals[s] = counts.iter().map(|&n| n as usize).sum();
+        }
     }
 
     fn domain(&self) -> &Domain {
