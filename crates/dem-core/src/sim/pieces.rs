@@ -22,11 +22,11 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::ranks::{domain_of, BondInflow};
-use super::{Part, SimError, Simulation, StepParams};
+use super::snapshot::Scalars;
+use super::{Part, SimError, Simulation};
 use crate::checkpoint::{self, fnv1a64};
 use crate::domain::{unpack_full, Comm, Decomposition, Packer, Unpacker};
-use crate::exact::ExactEnergies;
-use crate::{io, Ledger, Vec3, VerletList, BLOCK_ELEMENTS};
+use crate::{io, Vec3, BLOCK_ELEMENTS};
 
 /// The folder of the pieces of the checkpoint whose head is `path`: the
 /// head's name with the extension `pieces` (`checkpoint.bin` →
@@ -56,16 +56,7 @@ struct BlockEntry {
 /// Everything of a checkpoint but the blocks' sections.
 #[derive(Serialize, Deserialize)]
 struct Head {
-    params: StepParams,
-    /// Cutoff, skin and builds; the list is made again at the restore.
-    neighbours: VerletList,
-    ledger: Ledger,
-    step: u64,
-    phase: u32,
-    pair_energy: ExactEnergies,
-    last_break: Option<u64>,
-    initialized: bool,
-    ledger_started: bool,
+    scalars: Scalars,
     /// Whether the sections hold positions at the last rebuild.
     with_ref: bool,
     n_global: u64,
@@ -249,18 +240,8 @@ impl Simulation {
             .map(|(b, e)| e.ok_or_else(|| fail(path, format!("block {b} saved by no rank"))))
             .collect::<Result<Vec<_>, _>>()?;
         let bond_logs = self.bonds.iter().map(|b| b.cloned_empty().save_state()).collect::<Result<Vec<_>, _>>();
-        let mut neighbours = VerletList::new(self.neighbours.cutoff, self.neighbours.skin);
-        neighbours.builds = self.neighbours.builds;
         let head = Head {
-            params: self.params.clone(),
-            neighbours,
-            ledger: self.ledger.clone(),
-            step: self.step,
-            phase: self.phase,
-            pair_energy: self.pair_energy,
-            last_break: self.last_break,
-            initialized: self.initialized,
-            ledger_started: self.ledger_started,
+            scalars: self.scalars(&[]),
             with_ref: self.neighbours.reference_positions().len() == self.elements.len(),
             n_global: self.global_len() as u64,
             total_mass: self.total_mass(),
@@ -378,16 +359,7 @@ impl Simulation {
     /// Takes the head's scalars, tags and broken logs; the bond lists are
     /// left without bonds and the view dropped.
     fn take_scalars(&mut self, head: &Head) {
-        self.params = head.params.clone();
-        self.neighbours = head.neighbours.clone();
-        self.ledger = head.ledger.clone();
-        self.step = head.step;
-        self.phase = head.phase;
-        self.pair_energy = head.pair_energy;
-        self.last_break = head.last_break;
-        self.initialized = head.initialized;
-        self.ledger_started = head.ledger_started;
-        self.view = None;
+        self.take(&head.scalars);
         self.elements.tag_names = head.tag_names.clone();
         for (list, log) in self.bonds.iter_mut().zip(&head.bond_logs) {
             list.load_state(log).expect("a broken log check_fits read");

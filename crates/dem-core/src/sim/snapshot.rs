@@ -7,10 +7,12 @@ use serde::{Deserialize, Serialize};
 use super::{Simulation, StepParams};
 use crate::{checkpoint, Elements, Ledger, VerletList};
 
+/// What a saved state holds besides its elements and bonds.
 #[derive(Serialize, Deserialize)]
-struct Snapshot {
-    elements: Elements,
+pub(super) struct Scalars {
     params: StepParams,
+    /// Cutoff, skin and builds (and, in an image, the positions of the
+    /// last build); the list is made again at the restore.
     neighbours: VerletList,
     ledger: Ledger,
     step: u64,
@@ -19,11 +21,50 @@ struct Snapshot {
     last_break: Option<u64>,
     initialized: bool,
     ledger_started: bool,
+}
+
+#[derive(Serialize, Deserialize)]
+struct Snapshot {
+    elements: Elements,
+    scalars: Scalars,
     bond_states: Vec<Vec<u8>>,
     user: Vec<u8>,
 }
 
 impl Simulation {
+    /// This simulation's [`Scalars`], with the positions of the last
+    /// build `ref_pos` (empty for none).
+    pub(super) fn scalars(&self, ref_pos: &[crate::Vec3]) -> Scalars {
+        let mut neighbours = VerletList::new(self.neighbours.cutoff, self.neighbours.skin);
+        neighbours.builds = self.neighbours.builds;
+        *neighbours.reference_positions_mut() = ref_pos.to_vec();
+        Scalars {
+            params: self.params.clone(),
+            neighbours,
+            ledger: self.ledger.clone(),
+            step: self.step,
+            phase: self.phase,
+            pair_energy: self.pair_energy,
+            last_break: self.last_break,
+            initialized: self.initialized,
+            ledger_started: self.ledger_started,
+        }
+    }
+
+    /// Takes saved [`Scalars`]; the view is dropped.
+    pub(super) fn take(&mut self, s: &Scalars) {
+        self.params = s.params.clone();
+        self.neighbours = s.neighbours.clone();
+        self.ledger = s.ledger.clone();
+        self.step = s.step;
+        self.phase = s.phase;
+        self.pair_energy = s.pair_energy;
+        self.last_break = s.last_break;
+        self.initialized = s.initialized;
+        self.ledger_started = s.ledger_started;
+        self.view = None;
+    }
+
     /// The full state (and the caller's `user` bytes) as a checksummed
     /// byte image, such as a run forked in memory restores.
     /// When decomposed, it is the whole run's, from the view that
@@ -38,25 +79,8 @@ impl Simulation {
             (&self.elements, self.neighbours.reference_positions(), &self.bonds[..])
         };
         let bond_states = bonds.iter().map(|b| b.save_state()).collect::<Result<Vec<_>, _>>()?;
-        // The list itself is made again from the reference positions at
-        // restore (a rank's list holds only its own pairs).
-        let mut neighbours = VerletList::new(self.neighbours.cutoff, self.neighbours.skin);
-        neighbours.builds = self.neighbours.builds;
-        *neighbours.reference_positions_mut() = ref_pos.to_vec();
-        let snap = Snapshot {
-            elements: elements.clone(),
-            params: self.params.clone(),
-            neighbours,
-            ledger: self.ledger.clone(),
-            step: self.step,
-            phase: self.phase,
-            pair_energy: self.pair_energy,
-            last_break: self.last_break,
-            initialized: self.initialized,
-            ledger_started: self.ledger_started,
-            bond_states,
-            user: user.to_vec(),
-        };
+        let snap =
+            Snapshot { elements: elements.clone(), scalars: self.scalars(ref_pos), bond_states, user: user.to_vec() };
         let payload = bincode::serde::encode_to_vec(&snap, bincode::config::standard()).map_err(|e| e.to_string())?;
         Ok(checkpoint::wrap(&payload))
     }
@@ -75,17 +99,8 @@ impl Simulation {
             b.load_state(s)?;
         }
         self.elements = snap.elements;
-        self.params = snap.params;
-        self.neighbours = snap.neighbours;
-        self.ledger = snap.ledger;
-        self.step = snap.step;
-        self.phase = snap.phase;
-        self.pair_energy = snap.pair_energy;
-        self.last_break = snap.last_break;
-        self.initialized = snap.initialized;
-        self.ledger_started = snap.ledger_started;
+        self.take(&snap.scalars);
         self.domain = None;
-        self.view = None;
         self.relist();
         Ok(snap.user)
     }
