@@ -249,7 +249,7 @@ fn deterministic_across_thread_counts() {
 }
 
 /// Save at step k, resume, and match the uninterrupted run bit for bit;
-/// a truncated file is rejected.
+/// a truncated file is rejected, and a missing folder is not made.
 #[test]
 fn checkpoint_resume_is_bit_identical() {
     let dir = std::env::temp_dir().join(format!("demcore-ck-{}", std::process::id()));
@@ -281,6 +281,10 @@ fn checkpoint_resume_is_bit_identical() {
     std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
     let err = b.load_checkpoint(&path).unwrap_err().to_string();
     assert!(err.contains("truncated"), "{err}");
+    // A folder removed under a run is not made again by its next checkpoint.
+    let gone = dir.join("gone");
+    assert!(a.save_checkpoint(&gone.join("state.ckpt"), b"").is_err());
+    assert!(!gone.exists(), "a checkpoint made its removed folder again");
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -145,9 +145,9 @@ impl Simulation {
         let name = format!("step{}_rank{rank}.bin", self.step);
         let (piece, table) = self.own_sections();
         let file = dir.join(&name);
-        let wrote = std::fs::create_dir_all(&dir)
-            .and_then(|()| io::check_folder_or_absent(&dir))
-            .and_then(|_| io::atomic_write(&file, &piece))
+        // Not made again with its parents: an output folder removed under a run is an error.
+        let wrote = io::create_subdir_no_link(&dir)
+            .and_then(|()| io::atomic_write(&file, &piece))
             .map_err(|source| SimError::Io { path: file.display().to_string(), source });
         let mut p = Packer::default();
         match &wrote {
