@@ -240,8 +240,13 @@ impl TensileTest {
                 self.sim.decompose(comm, Box::new(slabs));
             }
         }
-        // The frame of the present state, written before the first step.
-        self.gather_whole();
+        // The frame of the present state, written before the first step
+        // (with frames on: nothing else reads the whole run).
+        if self.whole_frames() {
+            self.gather_whole();
+        } else {
+            self.gather_probes();
+        }
         Ok(())
     }
 

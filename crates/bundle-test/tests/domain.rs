@@ -258,9 +258,9 @@ fn a_part_that_does_not_fit_its_blocks_is_refused_by_name() {
 }
 
 /// A tensile test shared by 2 ranks (threads) with frames off writes the
-/// same result files as one process, its checkpoints in 2 pieces, and
-/// rank 0 never holds the whole run: its last view is of the grips, row
-/// ends and broken links only.
+/// same result files as one process, its checkpoints in 2 pieces, and no
+/// rank ever receives the whole run (its last view is of the grips, row
+/// ends and broken links only).
 #[test]
 fn a_shared_run_without_frames_writes_the_same_results_and_never_gathers_the_whole_run() {
     use bundle_test::results::{share_results, write_results};
@@ -276,7 +276,7 @@ fn a_shared_run_without_frames_writes_the_same_results_and_never_gathers_the_who
     let summary = t.run().unwrap();
     assert!(summary.crosslinks_broken > 0, "no link broke: the broken links' dots go untested");
     write_results(&t, &one, &summary).unwrap();
-    let whole: Vec<bool> = std::thread::scope(|s| {
+    let whole: Vec<(bool, u64)> = std::thread::scope(|s| {
         let handles: Vec<_> = ThreadComm::group(2)
             .into_iter()
             .map(|c| {
@@ -296,13 +296,13 @@ fn a_shared_run_without_frames_writes_the_same_results_and_never_gathers_the_who
                     } else {
                         share_results(&t).unwrap();
                     }
-                    t.sim.view().is_whole()
+                    (t.sim.view().is_whole(), t.sim.whole_gathers())
                 })
             })
             .collect();
         handles.into_iter().map(|h| h.join().unwrap()).collect()
     });
-    assert_eq!(whole, [false, false], "a rank's last view is of the whole run");
+    assert_eq!(whole, [(false, 0), (false, 0)], "a rank received the whole run (last view whole, gathers)");
     for f in ["slip.csv", "slip.svg", "chains.svg", "stress_strain.csv", "energy.csv", "relax.csv", "stress_strain.svg"]
     {
         let (a, b) = (std::fs::read(one.join(f)).unwrap(), std::fs::read(two.join(f)).unwrap());

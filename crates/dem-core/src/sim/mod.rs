@@ -246,6 +246,8 @@ pub struct Simulation {
     pub(crate) domain: Option<Box<Domain>>,
     /// What was gathered from every rank for reading at this step.
     view: Option<Box<view::Gathered>>,
+    /// Views of the whole run this rank has received ([`Simulation::whole_gathers`]).
+    whole_gathers: u64,
     plan: ReductionPlan,
     acc: Vec<Acc>,
     /// Steps done in the present cycle of [`StepParams::pair_every`] steps.
@@ -342,6 +344,7 @@ impl Simulation {
             isa: Isa::detect(),
             domain: None,
             view: None,
+            whole_gathers: 0,
         }
     }
 

@@ -490,9 +490,17 @@ impl Simulation {
         p.0
     }
 
+    /// How many times this rank has received the whole run in a view
+    /// ([`Simulation::sync_view`], or [`Simulation::sync_view_at`] as its
+    /// root): what a rank-local run should keep at 0 (0 when not decomposed).
+    pub fn whole_gathers(&self) -> u64 {
+        self.whole_gathers
+    }
+
     /// The whole run from every rank's [`Simulation::whole_message`], each
     /// message freed once read.
-    fn whole_view_from(&self, got: Vec<Vec<u8>>, origin: Gather) -> Gathered {
+    fn whole_view_from(&mut self, got: Vec<Vec<u8>>, origin: Gather) -> Gathered {
+        self.whole_gathers += 1;
         let n = self.domain().n_global;
         let with_ref = got.first().is_some_and(|m| m.get(..4) == Some(&1u32.to_le_bytes()[..]));
         let mut view = Gathered {
