@@ -435,6 +435,25 @@ pub(crate) fn pack_full(p: &mut Packer, el: &Elements, e: usize) {
     p.u32(u32::from(el.tag[e]));
 }
 
+/// Reads what `Simulation::pack_elements` wrote: a count, then each
+/// element's global id and full record, put at the index `place` gives the
+/// id, with its reference position into `ref_pos` when `with_ref`.
+pub(crate) fn unpack_elements(
+    u: &mut Unpacker,
+    el: &mut Elements,
+    ref_pos: &mut [Vec3],
+    place: impl Fn(u32) -> usize,
+    with_ref: bool,
+) {
+    for _ in 0..u.u32() {
+        let e = place(u.u32());
+        unpack_full(u, el, e);
+        if with_ref {
+            ref_pos[e] = u.vec3();
+        }
+    }
+}
+
 pub(crate) fn unpack_full(u: &mut Unpacker, el: &mut Elements, e: usize) {
     unpack_record(u, el, e);
     el.mass[e] = u.f64();

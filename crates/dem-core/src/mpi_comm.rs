@@ -101,7 +101,8 @@ fn split(mut buf: Vec<u8>, counts: &[Count]) -> Vec<Vec<u8>> {
     parts
 }
 
-/// The parts of `data` in one buffer from [`buffer`], each freed once copied.
+/// The parts of `data` in one buffer (a real allocation even when empty,
+/// as [`buffer`]'s), each part freed once copied.
 fn concat(data: Vec<Vec<u8>>) -> Vec<u8> {
     let mut v = Vec::with_capacity(data.iter().map(Vec::len).sum::<usize>().max(1));
     for d in data {

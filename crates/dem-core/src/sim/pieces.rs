@@ -25,7 +25,7 @@ use super::ranks::{domain_of, BondInflow};
 use super::snapshot::Scalars;
 use super::{Part, SimError, Simulation};
 use crate::checkpoint::{self, fnv1a64};
-use crate::domain::{unpack_full, Comm, Decomposition, Packer, Unpacker};
+use crate::domain::{unpack_elements, Comm, Decomposition, Packer, Unpacker};
 use crate::{io, Vec3, BLOCK_ELEMENTS};
 
 /// The folder of the pieces of the checkpoint whose head is `path`: the
@@ -277,13 +277,7 @@ impl Simulation {
         let mut inflow = BondInflow::new(self.bonds.len());
         for s in &sections {
             let mut u = Unpacker::new(s);
-            for _ in 0..u.u32() {
-                let g = u.u32() as usize;
-                unpack_full(&mut u, &mut self.elements, g);
-                if head.with_ref {
-                    at[g] = u.vec3();
-                }
-            }
+            unpack_elements(&mut u, &mut self.elements, &mut at, |g| g as usize, head.with_ref);
             inflow.read(&mut u);
         }
         inflow.settle();

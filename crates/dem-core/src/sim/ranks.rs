@@ -10,8 +10,8 @@
 use super::view::{Gather, Gathered};
 use super::{Broken, SimError, Simulation, StepParts};
 use crate::domain::{
-    block_centroids, ghost_lists, new_owners, pack_full, pack_state, unpack_full, unpack_state, Comm, Decomposition,
-    Domain, Packer, Unpacker,
+    block_centroids, ghost_lists, new_owners, pack_full, pack_state, unpack_elements, unpack_state, Comm,
+    Decomposition, Domain, Packer, Unpacker,
 };
 use crate::exact::ExactSum;
 use crate::interaction::{BondSet, BondSource};
@@ -576,7 +576,7 @@ impl Simulation {
             p.u32(ks.len() as u32);
             for &k in ks {
                 let (i, j) = pairs[k as usize];
-                p.u32(self.domain.as_deref().map_or(k, |d| d.bond_ids[s][k as usize]));
+                p.u32(self.bond_index(s, k as usize) as u32);
                 p.u32(self.global_id(i as usize) as u32);
                 p.u32(self.global_id(j as usize) as u32);
             }
@@ -624,13 +624,8 @@ impl Simulation {
             .iter()
             .map(|m| {
                 let mut u = Unpacker::new(m);
-                for _ in 0..u.u32() {
-                    let l = d.local(u.u32() as usize).expect("a record of a block stored here");
-                    unpack_full(&mut u, &mut self.elements, l);
-                    if with_ref {
-                        at[l] = u.vec3();
-                    }
-                }
+                let place = |g| d.local(g as usize).expect("a record of a block stored here");
+                unpack_elements(&mut u, &mut self.elements, at, place, with_ref);
                 u
             })
             .collect();

@@ -2,7 +2,7 @@
 //! gathered from every rank for a frame, a checkpoint or a sample.
 
 use super::{BondSetId, Simulation};
-use crate::domain::{unpack_full, Unpacker};
+use crate::domain::{unpack_elements, Unpacker};
 use crate::interaction::{BondLaw, BondList, BondSet};
 use crate::{Elements, Vec3};
 
@@ -48,13 +48,8 @@ impl Gathered {
     /// Reads a count of element records (global id, full record and, with
     /// `with_ref`, reference position) into the places `at` gives.
     pub(crate) fn read_elements(&mut self, u: &mut Unpacker, at: impl Fn(u32) -> Option<usize>, with_ref: bool) {
-        for _ in 0..u.u32() {
-            let e = at(u.u32()).expect("a gathered element has a place in the view");
-            unpack_full(u, &mut self.elements, e);
-            if with_ref {
-                self.ref_pos[e] = u.vec3();
-            }
-        }
+        let place = |g| at(g).expect("a gathered element has a place in the view");
+        unpack_elements(u, &mut self.elements, &mut self.ref_pos, place, with_ref);
     }
 }
 
