@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # A small tensile test on one process, then under mpirun on 1, 2 and 3
-# ranks: every result file must be the same bytes (summary.json apart from
-# its timing, command line, thread and rank keys), and the element frames,
-# written in per-rank pieces by a shared run, the same datasets; and with
-# frames off on 3 ranks, which never gather the whole run. Then runs
+# ranks: every result file, the GSD trajectory and the dump must be the
+# same bytes (summary.json apart from its timing, command line, thread and
+# rank keys), and the VTK frames, written in per-rank pieces by a shared
+# run, the same datasets; and with frames off on 3 ranks. Then runs
 # on 2 ranks, whose checkpoints are in per-rank pieces, are killed and
 # resumed on 3, and stopped by SIGTERM and resumed on one process: the same
 # bytes again.
@@ -21,15 +21,15 @@ mpi="mpirun --allow-run-as-root --oversubscribe -x RAYON_NUM_THREADS"
 # per-rank pieces (.ci/run makes this environment first).
 python=${PYTHON:-target/viewers-venv/bin/python}
 
-# Every file of run $1 equals run $2's; the element frames, which a shared
+# Every file of run $1 equals run $2's; the VTK frames, which a shared
 # run writes as per-rank pieces, are compared as datasets.
 same() {
     (cd "$1" && find . -type f ! -name summary.json ! -name log.txt ! -name checkpoint.bin ! -path './checkpoint.pieces/*' \
-        ! -path './vtk/elements_*' ! -name elements.pvd | sort) |
+        ! -path './vtk/*.vtp' ! -path './vtk/*.pvtp' ! -path './vtk/*.pvd' | sort) |
         while read -r f; do
             cmp "$1/$f" "$2/$f"
         done
-    "$python" tests/mpi/same_elements.py "$1" "$2"
+    "$python" tests/mpi/same_frames.py "$1" "$2"
     python3 - "$1/summary.json" "$2/summary.json" <<'PY'
 import json, sys
 skip = {"wall_seconds", "ms_per_step", "inherited_wall_seconds", "command_line", "threads"}

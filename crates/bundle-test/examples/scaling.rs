@@ -11,10 +11,8 @@
 //! resident memory while stepping and its peak over the whole process
 //! (assembly included), MB, the time of one neighbour rebuild, and what
 //! outputs cost: the time of a checkpoint in pieces (into FOLDER, by
-//! default target/scaling-checkpoint), the rank's piece size, the time of
-//! reading its part back, and the time of gathering the whole run at rank 0
-//! (what frames other than the element pieces need), each with the peak
-//! after it.
+//! default target/scaling-checkpoint), the rank's piece size and the time
+//! of reading its part back, each with the peak after it.
 //! Threads per rank: RAYON_NUM_THREADS.
 
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -121,20 +119,15 @@ fn main() {
     b.sim.load_checkpoint_part(Box::new(MpiComm::world_comm()), &head, slabs).expect("the checkpoint reads back");
     let restore_ms = t0.elapsed().as_secs_f64() * 1e3;
     let peak_restored = status_bytes("VmHWM");
-    // What a frame of chains, tubes, GSD or dump still costs: the whole run gathered at rank 0.
-    let t0 = Instant::now();
-    b.sim.sync_view_at(0, &[]);
-    let gather_ms = t0.elapsed().as_secs_f64() * 1e3;
     let row = format!(
-        "{rank} {ranks} {n} {owned} {build_s:.2} {} {ms:.3} {:.1} {bytes:.0} {:.0} {:.1} {:.1} {rebuild_ms:.2} {save_ms:.1} {piece_mb:.1} {:.1} {restore_ms:.1} {:.1} {gather_ms:.1} {:.1}",
+        "{rank} {ranks} {n} {owned} {build_s:.2} {} {ms:.3} {:.1} {bytes:.0} {:.0} {:.1} {:.1} {rebuild_ms:.2} {save_ms:.1} {piece_mb:.1} {:.1} {restore_ms:.1} {:.1}",
         b.sim.ghost_count(),
         ms * 1e6 / owned as f64,
         rss / owned as f64,
         rss / 1e6,
         peak / 1e6,
         peak_saved / 1e6,
-        peak_restored / 1e6,
-        status_bytes("VmHWM") / 1e6
+        peak_restored / 1e6
     );
     let world = MpiComm::world_comm();
     let rows = world.all_gather(row.as_bytes());
@@ -144,7 +137,7 @@ fn main() {
             if weak { " (weak: rows × ranks)" } else { "" },
             rayon::current_num_threads()
         );
-        println!("# rank ranks elements owned build_s ghosts ms_per_step ns_per_element_step bytes_sent_per_step rss_B_per_owned_element rss_MB peak_rss_MB rebuild_ms checkpoint_ms piece_MB peak_rss_after_checkpoint_MB restore_ms peak_rss_after_restore_MB gather_at_0_ms peak_rss_after_gather_MB");
+        println!("# rank ranks elements owned build_s ghosts ms_per_step ns_per_element_step bytes_sent_per_step rss_B_per_owned_element rss_MB peak_rss_MB rebuild_ms checkpoint_ms piece_MB peak_rss_after_checkpoint_MB restore_ms peak_rss_after_restore_MB");
         for r in rows {
             println!("{}", String::from_utf8_lossy(&r));
         }

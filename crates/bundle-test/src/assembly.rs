@@ -16,7 +16,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::config::{choice_name, BondChoice, ConfigError, LinkBasis, LinkProfile, RunConfig, Stagger};
-use crate::specimen::{Chain, Counts, Specimen};
+use crate::specimen::{Chain, Counts, OwnChains, Specimen};
 
 /// Ledger slot names.
 pub mod slot {
@@ -960,23 +960,26 @@ impl Specimen for BundleSpecimen {
         ]
     }
 
-    /// Every intra-tube bond (axial force; 0 for EVM bonds), intact link
-    /// (shear force) and broken link (0).
-    fn chains(&self, sim: &Simulation) -> Vec<Chain> {
-        let view = sim.view();
-        let el = view.elements;
+    /// The intra-tube bonds (axial force; 0 for EVM bonds) and intact links
+    /// (shear force) whose first element is this rank's: rows are the
+    /// bonds' places in the normal, then the weakened list, then the links.
+    fn own_chains(&self, sim: &Simulation) -> OwnChains {
+        let el = &sim.elements;
         let chain = |i: usize, j: usize, force_ev_per_a: f64, kind: i32| Chain { i, j, force_ev_per_a, kind };
-        let mut out: Vec<Chain> = bond_axial_forces(sim, self.sets.bonds)
+        let mut chains: Vec<(u64, Chain)> = own_bonds(sim, self.sets.bonds)
             .into_iter()
-            .map(|(i, j, f)| chain(i, j, f.unwrap_or(0.0), 0))
+            .map(|(k, i, j, f)| (k, chain(i, j, f.unwrap_or(0.0), 0)))
             .collect();
-        let links = view.bonds(self.sets.links);
-        for (&(i, j), st) in links.pairs().iter().zip(links.states()) {
-            let o = dem_contacts::crosslink(&links.law.params, st, &el.state(i as usize), &el.state(j as usize));
-            out.push(chain(i as usize, j as usize, o.shear_force, 1));
+        let base = self.sets.bonds.ids().iter().map(|&k| sim.intact_bonds(k) as u64).sum::<u64>();
+        let links = sim.bonds(self.sets.links);
+        for (m, (&(i, j), st)) in links.pairs().iter().zip(links.states()).enumerate() {
+            let (i, j) = (i as usize, j as usize);
+            if sim.is_own(i) {
+                let o = dem_contacts::crosslink(&links.law.params, st, &el.state(i), &el.state(j));
+                chains.push((base + sim.bond_index(self.sets.links.into(), m) as u64, chain(i, j, o.shear_force, 1)));
+            }
         }
-        out.extend(links.broken().iter().map(|x| chain(x.i as usize, x.j as usize, 0.0, 2)));
-        out
+        OwnChains { chains, rows: base + sim.intact_bonds(self.sets.links) as u64 }
     }
 
     fn counts(&self) -> Counts {
@@ -995,30 +998,6 @@ impl Specimen for BundleSpecimen {
     }
 }
 
-/// Intra-tube bonds with their axial force (eV/Å, tension > 0: the pull on i
-/// along i's axis); `None` for bond models without that evaluation here (EVM).
-pub fn bond_axial_forces(sim: &Simulation, bonds: TubeBonds) -> Vec<(usize, usize, Option<f64>)> {
-    let view = sim.view();
-    let el = view.elements;
-    let mut out = Vec::new();
-    match bonds {
-        TubeBonds::Parallel { normal, weakened } => {
-            for list in [view.bonds(normal), view.bonds(weakened)] {
-                for (&(i, j), st) in list.pairs().iter().zip(list.states()) {
-                    let (i, j) = (i as usize, j as usize);
-                    out.push((i, j, Some(axial_force(list, st, el, i, j))));
-                }
-            }
-        }
-        TubeBonds::Evm { normal, weakened } => {
-            for list in [view.bond_set(normal), view.bond_set(weakened)] {
-                out.extend(list.pairs().iter().map(|&(i, j)| (i as usize, j as usize, None)));
-            }
-        }
-    }
-    out
-}
-
 /// The axial force of bond (i, j) of `list` with state `st`, eV/Å (the
 /// pull on i along i's axis).
 fn axial_force(list: &BondList<ParallelBondLaw>, st: &ParallelBondState, el: &Elements, i: usize, j: usize) -> f64 {
@@ -1026,23 +1005,35 @@ fn axial_force(list: &BondList<ParallelBondLaw>, st: &ParallelBondState, el: &El
     o.forces.force_i.dot(&(el.orient[i] * Vec3::x()))
 }
 
-/// [`bond_axial_forces`] of the intra-tube bonds this rank stores whose
-/// first element is its own, from its storage: each bond's index in the
-/// whole run's normal list followed by its weakened list, its elements'
-/// local indices, and its axial force (eV/Å). Empty for EVM bonds.
-pub fn own_bond_axial_forces(sim: &Simulation, bonds: TubeBonds) -> Vec<(u64, usize, usize, f64)> {
-    let TubeBonds::Parallel { normal, weakened } = bonds else { return Vec::new() };
-    let el = &sim.elements;
+/// The intra-tube bonds this rank stores whose first element is its own,
+/// from its storage: each bond's index in the whole run's normal list
+/// followed by its weakened list, its elements' local indices, and its
+/// axial force (eV/Å, tension > 0: the pull on i along i's axis; None for
+/// EVM bonds, which have no such evaluation here).
+pub fn own_bonds(sim: &Simulation, bonds: TubeBonds) -> Vec<(u64, usize, usize, Option<f64>)> {
     let (mut out, mut base) = (Vec::new(), 0);
-    for id in [normal, weakened] {
-        let list = sim.bonds(id);
-        for (m, (&(i, j), st)) in list.pairs().iter().zip(list.states()).enumerate() {
+    let mut add = |set: usize, pairs: &[(u32, u32)], force: &dyn Fn(usize, usize, usize) -> Option<f64>| {
+        for (m, &(i, j)) in pairs.iter().enumerate() {
             let (i, j) = (i as usize, j as usize);
             if sim.is_own(i) {
-                out.push((base + sim.bond_index(id.into(), m) as u64, i, j, axial_force(list, st, el, i, j)));
+                out.push((base + sim.bond_index(set, m) as u64, i, j, force(m, i, j)));
             }
         }
-        base += sim.intact_bonds(id) as u64;
+        base += sim.intact_bonds(set) as u64;
+    };
+    match bonds {
+        TubeBonds::Parallel { normal, weakened } => {
+            for id in [normal, weakened] {
+                let list = sim.bonds(id);
+                let force = |m: usize, i, j| Some(axial_force(list, &list.states()[m], &sim.elements, i, j));
+                add(id.into(), list.pairs(), &force);
+            }
+        }
+        TubeBonds::Evm { normal, weakened } => {
+            for id in [normal, weakened] {
+                add(id.into(), sim.bonds(id).pairs(), &|_, _, _| None);
+            }
+        }
     }
     out
 }

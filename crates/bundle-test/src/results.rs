@@ -8,7 +8,7 @@
 use std::fmt::Write;
 use std::path::Path;
 
-use crate::assembly::own_bond_axial_forces;
+use crate::assembly::own_bonds;
 use crate::error::RunError;
 use crate::folder::{append, write_in};
 use crate::records::{RelaxSample, Sample, Summary};
@@ -505,7 +505,8 @@ fn chains_parts(t: &TensileTest) -> Option<Ordered> {
     let xmax = sim.max_across_ranks(xs().fold(l.nominal_length_a, f64::max)) + l.segment_length_a;
     let sx = |x: f64| ml + (x - lo) / (xmax - lo) * (w - ml - 20.0);
     let row_y = |g: usize| mt + rh * (l.row_of(g) as f64 + 0.5);
-    let forces = own_bond_axial_forces(sim, b.sets.bonds);
+    let forces: Vec<(u64, usize, usize, f64)> =
+        own_bonds(sim, b.sets.bonds).into_iter().filter_map(|(k, i, j, f)| Some((k, i, j, f?))).collect();
     let fmax = sim.max_across_ranks(forces.iter().map(|f| f.3.abs()).fold(1e-12, f64::max));
     let mut head = crate::svg::svg_open(w, h);
     let _ = writeln!(

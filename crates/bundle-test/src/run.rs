@@ -42,7 +42,9 @@ enum Reads {
     Nothing,
     /// The grips and the row ends ([`crate::assembly::Layout::probes`]).
     Probes,
-    All,
+    /// What a frame reads beyond its ranks' own elements: the probes and
+    /// the broken links' elements.
+    Frame,
 }
 
 /// Where a rank's part of a shared run comes from.
@@ -222,9 +224,10 @@ impl TensileTest {
     /// Every rank must build the same test (or its part, with
     /// [`TensileTest::new_part`]) and call this; each then stores and
     /// steps its own part, and all hold the same samples and summary.
-    /// Rank 0 writes the outputs but each rank's pieces of the element
-    /// frames and of the checkpoints: it alone receives the whole run for
-    /// a frame and the end.
+    /// Each rank writes its pieces of the VTK frames and of the
+    /// checkpoints; rank 0 writes the other files, receiving the rows of
+    /// single-file outputs (GSD, dump, slip.csv, figures) from every rank a
+    /// window at a time. No rank ever holds the whole run.
     pub fn decompose(&mut self, comm: Box<dyn dem_core::domain::Comm>) -> Result<(), RunError> {
         match self.start.take() {
             Some(Start::Part(part)) => self.sim.adopt_part(comm, part)?,
@@ -240,13 +243,8 @@ impl TensileTest {
                 self.sim.decompose(comm, Box::new(slabs));
             }
         }
-        // The frame of the present state, written before the first step
-        // (with frames on: nothing else reads the whole run).
-        if self.whole_frames() {
-            self.gather_whole();
-        } else {
-            self.gather_probes();
-        }
+        // The frame of the present state, written before the first step.
+        self.gather_frame();
         Ok(())
     }
 
@@ -318,7 +316,7 @@ impl TensileTest {
         self.sim.step().map_err(|e| RunError::Diverged(e.to_string()))?;
         self.state.stage_step += 1;
         match self.reads_now() {
-            Reads::All => self.gather_whole(),
+            Reads::Frame => self.gather_frame(),
             Reads::Probes => self.gather_probes(),
             Reads::Nothing => {}
         }
@@ -340,36 +338,16 @@ impl TensileTest {
         Ok(self.state.stage != Stage::Done)
     }
 
-    /// Makes the whole run current on rank 0, which writes the outputs, and
-    /// the probes on every rank (a collective call when decomposed; a
-    /// no-op on one process).
-    fn gather_whole(&mut self) {
-        self.sim.sync_view_at(0, &self.specimen.probes());
-    }
-
-    /// Makes current what the end of a run reads: the grips, the row ends
-    /// and the broken links' elements on every rank, and the whole run at
-    /// rank 0 when it writes a frame from it ([`TensileTest::whole_frames`]);
-    /// the result files are made from every rank's own part.
-    fn gather_end(&mut self) {
+    /// Makes current on every rank what a frame and the end of a run read
+    /// beyond each rank's own elements: the grips, the row ends and the
+    /// broken links' elements (a collective call when decomposed). Frames
+    /// and result files are made from every rank's own part.
+    fn gather_frame(&mut self) {
         let mut ids = self.specimen.probes();
         if let Some(k) = self.specimen.links() {
             ids.extend(self.sim.bond_set(k).broken().iter().flat_map(|b| [b.i as usize, b.j as usize]));
         }
-        if self.whole_frames() {
-            self.sim.sync_view_at(0, &ids);
-        } else {
-            self.sim.sync_elements(&ids);
-        }
-    }
-
-    /// Whether frames other than the elements' (chains, tubes, GSD, dump)
-    /// are written: on one process always (the final state's at least); in
-    /// a shared run when frames are on, each gathering the whole run at
-    /// rank 0. A shared run with frames off writes the final state's
-    /// element pieces alone, and never gathers the whole run.
-    pub fn whole_frames(&self) -> bool {
-        self.sim.rank().1 == 1 || self.cfg.protocol.steps().vtk_every > 0
+        self.sim.sync_elements(&ids);
     }
 
     /// Makes the grips and row ends current on every rank (a collective
@@ -378,18 +356,19 @@ impl TensileTest {
         self.sim.sync_elements(&self.specimen.probes());
     }
 
-    /// What reads the elements' states after this step: a trajectory
-    /// frame (the trajectory's steps: every `vtk_every` and the start of
-    /// loading) reads them all, a stage change or a sample only the grips
-    /// and the row ends (a checkpoint is written by every rank in pieces). A decomposed run makes those
-    /// current first. Every rank answers the same, with or without output.
+    /// What reads the elements' states after this step beyond each rank's
+    /// own: a trajectory frame (every `vtk_every` and the start of loading)
+    /// the probes and broken links' elements, a stage change or a sample
+    /// the probes (a checkpoint is written by every rank in pieces). A
+    /// decomposed run makes those current first. Every rank answers the
+    /// same, with or without output.
     fn reads_now(&self) -> Reads {
         let n = self.cfg.protocol.steps();
         let step = self.sim.step;
         let every = |k: u64| k > 0 && step.is_multiple_of(k);
         let frame = n.vtk_every > 0 && (every(n.vtk_every) || step == self.load_start_step());
         if frame {
-            Reads::All
+            Reads::Frame
         } else if self.due_transition().is_some()
             || every(n.sample_every)
             || self.state.stage_step.is_multiple_of(n.sample_every)
@@ -560,7 +539,7 @@ impl TensileTest {
             let more = self.advance()?;
             self.state.wall_seconds = wall0 + t0.elapsed().as_secs_f64();
             if !more {
-                self.gather_end();
+                self.gather_frame();
             }
             for o in observers.iter_mut() {
                 o.after_step(self, !more)?;

@@ -10,8 +10,9 @@ use std::any::Any;
 use dem_core::sim::View;
 use dem_core::Simulation;
 
-/// A line of the force-chain frames: elements `i` and `j`, the force it
-/// carries (eV/Å; tension > 0) and its kind (0 bond, 1 link, 2 broken link).
+/// A line of the force-chain frames: elements `i` and `j` (local indices
+/// of the simulation's storage), the force it carries (eV/Å; tension > 0)
+/// and its kind (0 bond, 1 link, 2 broken link).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Chain {
     /// First element.
@@ -22,6 +23,17 @@ pub struct Chain {
     pub force_ev_per_a: f64,
     /// 0 bond, 1 intact link, 2 broken link.
     pub kind: i32,
+}
+
+/// The force chains a rank gives to a frame: its intact bonds and links
+/// (kinds 0 and 1), each with its row in the whole frame's list, every row
+/// below `rows` given by exactly one rank.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct OwnChains {
+    /// (row, chain), the chain's elements as local indices.
+    pub chains: Vec<(u64, Chain)>,
+    /// Rows of the whole run's list.
+    pub rows: u64,
 }
 
 /// Counts a summary reports beside the results.
@@ -60,8 +72,10 @@ pub trait Specimen: Send + Sync {
     fn labels_of(&self, ids: &[usize]) -> Vec<(&'static str, Vec<i32>)> {
         self.labels().into_iter().map(|(name, v)| (name, ids.iter().map(|&i| v[i]).collect())).collect()
     }
-    /// The force chains of the present state of `sim`.
-    fn chains(&self, sim: &Simulation) -> Vec<Chain>;
+    /// The force chains of the present state of `sim` this rank gives
+    /// (those whose first element it owns, from its storage; on one process
+    /// all). Broken links are drawn from the link set.
+    fn own_chains(&self, sim: &Simulation) -> OwnChains;
     /// Counts for the summary.
     fn counts(&self) -> Counts;
     /// The ledger's energies of `sim` by the categories a sample reports,

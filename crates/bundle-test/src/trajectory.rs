@@ -8,17 +8,18 @@
 //! curves (negative while relaxing).
 
 use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
-use dem_core::gsd::{Gsd, Topology};
+use dem_core::gsd::{Gsd, SharedFrame, Topology};
 use dem_core::vtk::PolyData;
 use dem_core::{Elements, Vec3};
 
 use crate::error::RunError;
-use crate::folder::{append, write};
+use crate::folder::write;
 use crate::run::{nn, Observer, TensileTest};
-use crate::specimen::Chain;
+use crate::specimen::{Chain, OwnChains};
 
 /// Writes the frames of a run into `vtk/` of its output folder.
 pub struct Trajectory {
@@ -78,43 +79,21 @@ impl Trajectory {
     }
 
     /// Writes the frame of the present step (once), and the `.pvd` lists
-    /// if `LIST_EVERY_S` has passed since they were last written or `last`.
+    /// if `LIST_EVERY_S` has passed since they were last written or `last`
+    /// (a collective call when decomposed: every rank writes its pieces).
     fn frame(&mut self, t: &TensileTest, last: bool) -> Result<(), RunError> {
         let Some(dir) = t.piece_dir() else { return Ok(()) };
-        let step = t.sim.step;
         let vtk = dir.join("vtk");
-        let (rank, ranks) = t.sim.rank();
-        if self.last_written != Some(step) {
+        if self.last_written != Some(t.sim.step) {
             dem_core::io::create_subdir_no_link(&vtk)
                 .map_err(|source| RunError::Io { path: vtk.display().to_string(), source })?;
-            if ranks > 1 {
-                // Each rank writes its own elements; rank 0 lists the pieces.
-                let own = Shown::own(t);
-                let piece = elements_frame(t, &own, &per_element(t, &own, t.own_slip()));
-                write(&vtk.join(piece_name(step, rank)), &piece.to_vtp())?;
-                if t.out_dir().is_some() {
-                    let pieces: Vec<String> = (0..ranks).map(|r| piece_name(step, r)).collect();
-                    write(
-                        &vtk.join(format!("elements_{step:09}.pvtp")),
-                        &dem_core::vtk::parallel_file(&piece, &pieces),
-                    )?;
-                }
-            }
-            if t.out_dir().is_some() && t.whole_frames() {
-                self.whole_frame(t, dir, ranks == 1)?;
-            }
-            self.last_written = Some(step);
+            self.write_frame(t, dir)?;
+            self.last_written = Some(t.sim.step);
         }
         if t.out_dir().is_some()
             && (last || self.lists_written.is_none_or(|w| w.elapsed().as_secs_f64() >= LIST_EVERY_S))
         {
-            let kinds = if !t.whole_frames() {
-                1
-            } else if self.tubes {
-                3
-            } else {
-                2
-            };
+            let kinds = if self.tubes { 3 } else { 2 };
             for kind in ["elements", "chains", "tubes"].into_iter().take(kinds) {
                 write(&vtk.join(format!("{kind}.pvd")), &collection(&vtk, kind, t)?)?;
             }
@@ -123,36 +102,63 @@ impl Trajectory {
         Ok(())
     }
 
-    /// The files of a frame made from the whole run (on one process or
-    /// rank 0): the elements (`with_elements`: not written in pieces), the
-    /// chains, the tubes, the dump and the GSD frame.
-    fn whole_frame(&mut self, t: &TensileTest, dir: &Path, with_elements: bool) -> Result<(), RunError> {
-        let (step, vtk) = (t.sim.step, dir.join("vtk"));
-        // What several files show, computed once for the frame.
-        let whole = Shown::whole(t);
-        let (e, chains) = (per_element(t, &whole, t.slip()), t.specimen.chains(&t.sim));
-        if with_elements {
-            write(&vtk.join(format!("elements_{step:09}.vtp")), &elements_frame(t, &whole, &e).to_vtp())?;
-        }
-        write(&vtk.join(format!("chains_{step:09}.vtp")), &chains_vtp(t, &chains))?;
-        if let Some(tubes) = tubes_vtp(t) {
-            write(&vtk.join(format!("tubes_{step:09}.vtp")), &tubes)?;
-        }
-        if self.dump {
-            append(&dir.join("dump.lammpstrj"), &lammps_frame(t, &e))?;
-        }
-        if let Some(g) = self.gsd.as_mut() {
-            let path = dir.join("trajectory.gsd");
-            g.append(&gsd_frame(t, &e, &chains))
-                .map_err(|source| RunError::Io { path: path.display().to_string(), source })?;
+    /// The files of a frame, each made from every rank's own elements and
+    /// bonds: the VTK frames of the elements, chains and tubes (per-rank
+    /// pieces in a shared run), the dump and the GSD frame (rank 0 writes
+    /// them from every rank's rows). The collective files come first, and a
+    /// failure is returned after them, so no rank waits on another.
+    fn write_frame(&mut self, t: &TensileTest, dir: &Path) -> Result<(), RunError> {
+        let own = Shown::own(t);
+        let e = per_element(t, &own, t.own_slip());
+        let chains = t.specimen.own_chains(&t.sim);
+        let dump = if self.dump { dump_frame(t, &own, &e, dir) } else { Ok(()) };
+        let gsd = if self.every_steps > 0 { self.gsd_frame(t, &own, &e, &chains, dir) } else { Ok(()) };
+        let vtk = dir.join("vtk");
+        dump.and(gsd)?;
+        vtk_frame(t, &vtk, "elements", &elements_frame(t, &own, &e))?;
+        vtk_frame(t, &vtk, "chains", &chains_frame(t, &own, &chains))?;
+        if let Some(tubes) = self.tubes.then(|| tubes_frame(t)).flatten() {
+            vtk_frame(t, &vtk, "tubes", &tubes)?;
         }
         Ok(())
     }
+
+    /// The frame of `trajectory.gsd` (see [`gsd_frame`]), written at rank 0.
+    fn gsd_frame(
+        &mut self,
+        t: &TensileTest,
+        own: &Shown,
+        e: &PerElement,
+        chains: &OwnChains,
+        dir: &Path,
+    ) -> Result<(), RunError> {
+        let mut frame = dem_core::gsd::SharedFrame::new(&t.sim, self.gsd.as_mut());
+        gsd_frame(t, own, e, chains, &mut frame);
+        let path = dir.join("trajectory.gsd");
+        frame.finish().map_err(|source| RunError::Io { path: path.display().to_string(), source })
+    }
 }
 
-/// File of rank `rank`'s piece of the element frame at `step`.
-fn piece_name(step: u64, rank: usize) -> String {
-    format!("elements_{step:09}_p{rank}.vtp")
+/// Writes frame `f` of `kind` at the present step into `vtk`: one `.vtp`
+/// on one process; in a shared run each rank's piece, and at rank 0 the
+/// `.pvtp` that makes the pieces one dataset.
+fn vtk_frame(t: &TensileTest, vtk: &Path, kind: &str, f: &PolyData) -> Result<(), RunError> {
+    let step = t.sim.step;
+    let (rank, ranks) = t.sim.rank();
+    if ranks == 1 {
+        return write(&vtk.join(format!("{kind}_{step:09}.vtp")), &f.to_vtp());
+    }
+    write(&vtk.join(piece_name(kind, step, rank)), &f.to_vtp())?;
+    if t.out_dir().is_some() {
+        let pieces: Vec<String> = (0..ranks).map(|r| piece_name(kind, step, r)).collect();
+        write(&vtk.join(format!("{kind}_{step:09}.pvtp")), &dem_core::vtk::parallel_file(f, &pieces))?;
+    }
+    Ok(())
+}
+
+/// File of rank `rank`'s piece of the `kind` frame at `step`.
+fn piece_name(kind: &str, step: u64, rank: usize) -> String {
+    format!("{kind}_{step:09}_p{rank}.vtp")
 }
 
 impl Observer for Trajectory {
@@ -223,8 +229,10 @@ fn with_strain(mut f: PolyData, t: &TensileTest) -> PolyData {
 /// Particle roles, the types of the GSD and LAMMPS frames (ids from 0).
 const ROLES: [&str; 3] = ["free", "grip", "row_end"];
 
-/// The elements one frame file shows: indices into `el`, ascending, with
-/// their global ids, and the intact links as pairs of indices into `el`.
+/// The elements a frame shows: this rank's own (all on one process), as
+/// indices into its storage `el` in the order of
+/// [`dem_core::Simulation::owned_ranges`], with their global ids, and the
+/// intact links it stores as pairs of indices into `el`.
 struct Shown<'a> {
     el: &'a Elements,
     ids: Vec<usize>,
@@ -233,14 +241,6 @@ struct Shown<'a> {
 }
 
 impl<'a> Shown<'a> {
-    /// Every element, from the whole run's view (one process, or rank 0).
-    fn whole(t: &'a TensileTest) -> Self {
-        let view = t.sim.view();
-        let ids: Vec<usize> = (0..view.elements.len()).collect();
-        let links = t.specimen.links().map_or(&[][..], |k| view.bond_set(k).pairs());
-        Self { el: view.elements, global: ids.clone(), ids, links }
-    }
-
     /// This rank's own elements, from its storage.
     fn own(t: &'a TensileTest) -> Self {
         let ids: Vec<usize> = t.sim.owned_ranges().into_iter().flatten().collect();
@@ -310,56 +310,119 @@ fn elements_frame(t: &TensileTest, shown: &Shown, e: &PerElement) -> PolyData {
     f
 }
 
-/// The specimen's force chains ([`crate::specimen::Specimen::chains`]) as
-/// lines between their elements, with `kind` (0 bond, 1 cross-link, 2
-/// broken cross-link) and two force arrays, each NaN on the other kinds:
-/// `bond_axial_force_nN` (tension > 0) and `link_shear_force_nN`.
-fn chains_vtp(t: &TensileTest, lines: &[Chain]) -> String {
-    let cells = lines.iter().map(|c| (c.i as u32, c.j as u32)).collect();
-    let mut f = PolyData::lines(&t.sim.view().elements.pos, cells);
-    f.field_f64("TimeValue", time_ps(t)).field_i64("step", t.sim.step as i64);
+/// This rank's force chains ([`crate::specimen::Specimen::own_chains`]),
+/// and at rank 0 the broken links, as lines between their elements, with
+/// `kind` (0 bond, 1 cross-link, 2 broken cross-link) and two force
+/// arrays, each NaN on the other kinds: `bond_axial_force_nN` (tension >
+/// 0) and `link_shear_force_nN`. The points are the shown elements, then
+/// the other elements the lines reach, with their global `id`.
+fn chains_frame(t: &TensileTest, shown: &Shown, own: &OwnChains) -> PolyData {
+    let (sim, el) = (&t.sim, shown.el);
+    let mut points: Vec<Vec3> = shown.ids.iter().map(|&l| el.pos[l]).collect();
+    let mut ids = shown.global.clone();
+    let mut point = vec![u32::MAX; el.len()];
+    for (k, &l) in shown.ids.iter().enumerate() {
+        point[l] = k as u32;
+    }
+    let mut lines: Vec<Chain> = own.chains.iter().map(|&(_, c)| c).collect();
+    let mut cells = Vec::with_capacity(lines.len());
+    let mut at = |l: usize| {
+        if point[l] == u32::MAX {
+            point[l] = points.len() as u32;
+            points.push(el.pos[l]);
+            ids.push(sim.global_id(l));
+        }
+        point[l]
+    };
+    for c in &lines {
+        cells.push((at(c.i), at(c.j)));
+    }
+    if t.out_dir().is_some() {
+        // The broken links, from the view that holds their elements.
+        let view = sim.view();
+        for b in t.specimen.links().map_or(&[][..], |k| sim.bond_set(k).broken()) {
+            // An own element is a point already.
+            let mut end = |g: u32| match sim.local_index(g as usize).filter(|&l| sim.is_own(l)) {
+                Some(l) => point[l],
+                None => {
+                    let v = view.get(g as usize).expect("a frame's view holds the broken links");
+                    points.push(view.elements.pos[v]);
+                    ids.push(g as usize);
+                    (points.len() - 1) as u32
+                }
+            };
+            cells.push((end(b.i), end(b.j)));
+            lines.push(Chain { i: 0, j: 0, force_ev_per_a: 0.0, kind: 2 });
+        }
+    }
+    let mut f = PolyData::lines(&points, cells);
+    f.field_f64("TimeValue", time_ps(t)).field_i64("step", sim.step as i64);
     let mut f = with_strain(f, t);
-    f.cell_i32s("kind", lines.iter().map(|c| c.kind))
+    f.point_i32s("id", ids.iter().map(|&g| g as i32))
+        .cell_i32s("kind", lines.iter().map(|c| c.kind))
         .cell_f64s("bond_axial_force_nN", lines.iter().map(|c| force_nn_if(c, 0)))
         .cell_f64s("link_shear_force_nN", lines.iter().map(|c| force_nn_if(c, 1)));
-    f.to_vtp()
+    f
 }
 
 /// The tubes (the specimen's `tube` and `index` labels) as polylines
-/// from the first element's outer end through every element's centre to
-/// the last one's, with point arrays `radius_A` and `tube`: ParaView's
-/// Tube filter (radius by the absolute scalar `radius_A`) draws them as
-/// tubes. None for a specimen without tube labels.
-fn tubes_vtp(t: &TensileTest) -> Option<String> {
-    let labels = t.specimen.labels();
+/// through the centres of this rank's own elements, from a tube's first
+/// element's outer end to its last one's, with point arrays `radius_A` and
+/// `tube`: ParaView's Tube filter (radius by the absolute scalar
+/// `radius_A`) draws them as tubes. In a shared run each rank's line of a
+/// tube starts at the centre of the element before its first (another
+/// rank's), so the pieces join. None for a specimen without tube labels.
+fn tubes_frame(t: &TensileTest) -> Option<PolyData> {
+    let (sim, el) = (&t.sim, &t.sim.elements);
+    let held: Vec<usize> = sim.held_ids().into_iter().map(|l| l as usize).collect();
+    let labels = t.specimen.labels_of(&held.iter().map(|&l| sim.global_id(l)).collect::<Vec<_>>());
     let label = |name: &str| labels.iter().find(|l| l.0 == name).map(|l| &l.1);
     let (tube, index) = (label("tube")?, label("index")?);
-    let el = t.sim.view().elements;
-    let mut order: Vec<usize> = (0..el.len()).collect();
-    order.sort_by_key(|&i| (tube[i], index[i]));
+    let mut order: Vec<usize> = (0..held.len()).collect();
+    order.sort_by_key(|&k| (tube[k], index[k]));
     let (length, radius) = t.specimen.element_shape();
+    // The outer end of `k`: half a length along its axis, away from
+    // `inner` (for a one-element tube, `sign` picks the end).
+    let end = |k: usize, inner: Option<usize>, sign: f64| {
+        let i = held[k];
+        let a = dem_core::body_x_axis(&el.orient[i]);
+        let s = inner.map_or(sign, |n| -a.dot(&(el.pos[held[n]] - el.pos[i])).signum());
+        el.pos[i] + 0.5 * length * s * a
+    };
     let (mut points, mut lines, mut ids) = (Vec::new(), Vec::new(), Vec::new());
     for members in order.chunk_by(|&a, &b| tube[a] == tube[b]) {
-        // The outer end of `i`: half a length along its axis, away from
-        // `inner` (for a one-element tube, `sign` picks the end).
-        let end = |i: usize, inner: Option<&usize>, sign: f64| {
-            let a = dem_core::body_x_axis(&el.orient[i]);
-            let s = inner.map_or(sign, |&k| -a.dot(&(el.pos[k] - el.pos[i])).signum());
-            el.pos[i] + 0.5 * length * s * a
-        };
-        let m = members.len();
-        let first = points.len() as u32;
-        points.push(end(members[0], members.get(1), -1.0));
-        points.extend(members.iter().map(|&i| el.pos[i]));
-        points.push(end(members[m - 1], m.checked_sub(2).map(|k| &members[k]), 1.0));
-        lines.push((first..points.len() as u32).collect());
-        ids.extend(std::iter::repeat_n(tube[members[0]], members.len() + 2));
+        let next = |p: usize| members.get(p + 1).copied().filter(|&n| index[n] == index[members[p]] + 1);
+        let mut p = 0;
+        while p < members.len() {
+            if !sim.is_own(held[members[p]]) {
+                p += 1;
+                continue;
+            }
+            // A run of own elements from p through q.
+            let mut q = p;
+            while next(q).is_some_and(|n| sim.is_own(held[n])) {
+                q += 1;
+            }
+            let first = points.len() as u32;
+            match p.checked_sub(1).filter(|&b| index[members[b]] + 1 == index[members[p]]) {
+                Some(b) => points.push(el.pos[held[members[b]]]),
+                None => points.push(end(members[p], next(p), -1.0)),
+            }
+            points.extend(members[p..=q].iter().map(|&k| el.pos[held[k]]));
+            if next(q).is_none() {
+                let inner = q.checked_sub(1).filter(|&b| index[members[b]] + 1 == index[members[q]]);
+                points.push(end(members[q], inner.map(|b| members[b]), 1.0));
+            }
+            lines.push((first..points.len() as u32).collect());
+            ids.extend(std::iter::repeat_n(tube[members[p]], points.len() - first as usize));
+            p = q + 1;
+        }
     }
     let mut f = PolyData::polylines(points, lines);
-    f.field_f64("TimeValue", time_ps(t)).field_i64("step", t.sim.step as i64);
+    f.field_f64("TimeValue", time_ps(t)).field_i64("step", sim.step as i64);
     let mut f = with_strain(f, t);
     f.point_f64s("radius_A", 1, std::iter::repeat_n(radius, ids.len())).point_i32s("tube", ids.into_iter());
-    Some(f.to_vtp())
+    Some(f)
 }
 
 /// The force of chain `c` in nN if it is of `kind`, else NaN (one array
@@ -372,36 +435,40 @@ fn force_nn_if(c: &Chain, kind: i32) -> f64 {
     }
 }
 
-/// A frame of `trajectory.gsd`: the elements as cylinders along their axes
-/// with a type per role, the intact bonds and cross-links as bonds (types
-/// `tube_bond`, `crosslink`), and logged arrays: per particle the labels,
-/// slip (Å), cross-link count and interaction force (nN); per bond the
-/// axial force of a tube bond and the shear force of a link (nN, NaN on
-/// the other type); and the time (ps, from the start of loading) and strain (%).
-fn gsd_frame(t: &TensileTest, e: &PerElement, chains: &[Chain]) -> dem_core::gsd::Frame {
+/// A frame of `trajectory.gsd` into `frame`: the elements as cylinders
+/// along their axes with a type per role, the intact bonds and cross-links
+/// as bonds (types `tube_bond`, `crosslink`), and logged arrays: per
+/// particle the labels, slip (Å), cross-link count and interaction force
+/// (nN); per bond the axial force of a tube bond and the shear force of a
+/// link (nN, NaN on the other type); and the time (ps, from the start of
+/// loading) and strain (%). Every rank gives its own elements and chains.
+fn gsd_frame(t: &TensileTest, own: &Shown, e: &PerElement, chains: &OwnChains, frame: &mut SharedFrame) {
     let (length_a, radius_a) = t.specimen.element_shape();
-    let chains: Vec<&Chain> = chains.iter().filter(|c| c.kind < 2).collect();
+    let g = |l: usize| t.sim.global_id(l) as u32;
     let top = Topology {
         types: ROLES.iter().map(|r| r.to_string()).collect(),
         typeid: e.role.clone(),
         length_a,
         radius_a,
         bond_types: vec!["tube_bond".into(), "crosslink".into()],
-        bond_typeid: chains.iter().map(|c| c.kind as u32).collect(),
-        bonds: chains.iter().map(|c| (c.i as u32, c.j as u32)).collect(),
+        bonds: chains.chains.iter().map(|(k, c)| (*k, c.kind as u32, [g(c.i), g(c.j)])).collect(),
+        bond_rows: chains.rows,
     };
-    let mut f = dem_core::gsd::elements_frame(&t.sim, &top);
-    for (name, values) in t.specimen.labels() {
-        f.i32s(&format!("log/particles/{name}"), 1, values);
+    dem_core::gsd::elements_frame(&t.sim, &top, frame);
+    let n = t.sim.global_len() as u64;
+    let rows = || own.global.iter().map(|&g| g as u64);
+    for (name, values) in t.specimen.labels_of(&own.global) {
+        frame.rows(&format!("log/particles/{name}"), 1, n, rows().zip(values).map(|(k, v)| (k, [v])));
     }
-    f.f64s("log/particles/slip_A", 3, e.slip.iter().flat_map(|d| [d.x, d.y, d.z]))
-        .i32s("log/particles/crosslinks", 1, e.links.iter().copied())
-        .f64s("log/particles/force_nN", 3, e.force.iter().flat_map(|v| [v.x, v.y, v.z]).map(nn))
-        .f64s("log/bonds/axial_force_nN", 1, chains.iter().map(|c| force_nn_if(c, 0)))
-        .f64s("log/bonds/shear_force_nN", 1, chains.iter().map(|c| force_nn_if(c, 1)))
-        .f64s("log/time_ps", 1, [time_ps(t)])
-        .f64s("log/strain_percent", 1, [strain_percent(t)]);
-    f
+    let bond_rows = |kind: i32| chains.chains.iter().map(move |(k, c)| (*k, [force_nn_if(c, kind)]));
+    frame
+        .rows("log/particles/slip_A", 3, n, rows().zip(&e.slip).map(|(k, d)| (k, [d.x, d.y, d.z])))
+        .rows("log/particles/crosslinks", 1, n, rows().zip(&e.links).map(|(k, &c)| (k, [c])))
+        .rows("log/particles/force_nN", 3, n, rows().zip(&e.force).map(|(k, v)| (k, [v.x, v.y, v.z].map(nn))))
+        .rows("log/bonds/axial_force_nN", 1, chains.rows, bond_rows(0))
+        .rows("log/bonds/shear_force_nN", 1, chains.rows, bond_rows(1))
+        .whole("log/time_ps", 1, [time_ps(t)])
+        .whole("log/strain_percent", 1, [strain_percent(t)]);
 }
 
 /// A quarter turn about body y: takes OVITO's cylinder axis (body z) to
@@ -410,44 +477,66 @@ fn z_to_x() -> dem_core::Quat {
     dem_core::Quat::from_axis_angle(&Vec3::y_axis(), std::f64::consts::FRAC_PI_2)
 }
 
-/// One frame of a LAMMPS `dump custom` file: id, mol (tube), type (1 free,
-/// 2 grip, 3 row end), position (Å), orientation quaternion with the
-/// element axis along its body z (the axis OVITO's cylinder shape uses),
-/// shape (the extents along body x, y, z: diameter, diameter, length, Å,
-/// as LAMMPS gives ellipsoids; OVITO draws ellipsoids of the element's
-/// size from them, and `trajectory.gsd` has the cylinders),
-/// velocity (Å/fs), interaction force (nN), slip (Å), cross-links.
-fn lammps_frame(t: &TensileTest, e: &PerElement) -> String {
-    let el = t.sim.view().elements;
+/// Appends one frame to the LAMMPS `dump custom` file `dump.lammpstrj` of
+/// `dir`: id, mol (tube), type (1 free, 2 grip, 3 row end), position (Å),
+/// orientation quaternion with the element axis along its body z (the axis
+/// OVITO's cylinder shape uses), shape (the extents along body x, y, z:
+/// diameter, diameter, length, Å, as LAMMPS gives ellipsoids; OVITO draws
+/// ellipsoids of the element's size from them, and `trajectory.gsd` has
+/// the cylinders), velocity (Å/fs), interaction force (nN), slip (Å),
+/// cross-links. Rank 0 writes every rank's lines in id order.
+fn dump_frame(t: &TensileTest, own: &Shown, e: &PerElement, dir: &Path) -> Result<(), RunError> {
+    let (sim, el) = (&t.sim, own.el);
     let (length, radius) = t.specimen.element_shape();
     let diameter = 2.0 * radius;
-    let labels = t.specimen.labels();
-    let tube = labels.iter().find(|l| l.0 == "tube").map(|l| l.1.clone()).unwrap_or_else(|| vec![0; el.len()]);
-    let (mut lo, mut hi) = (el.pos[0], el.pos[0]);
-    for p in &el.pos {
-        lo = lo.inf(p);
-        hi = hi.sup(p);
+    let tube = t.specimen.labels_of(&own.global).into_iter().find(|l| l.0 == "tube").map(|l| l.1);
+    let first = own.ids.first().map_or(Vec3::zeros(), |&l| el.pos[l]);
+    let (mut lo, mut hi) = (first, first);
+    for &l in &own.ids {
+        lo = lo.inf(&el.pos[l]);
+        hi = hi.sup(&el.pos[l]);
     }
+    let (lo, hi) = (lo.map(|x| -sim.max_across_ranks(-x)), hi.map(|x| sim.max_across_ranks(x)));
     let pad = radius + length;
-    let mut s =
-        format!("ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n{}\nITEM: BOX BOUNDS ff ff ff\n", t.sim.step, el.len());
+    let mut head = format!(
+        "ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n{}\nITEM: BOX BOUNDS ff ff ff\n",
+        sim.step,
+        sim.global_len()
+    );
     for a in 0..3 {
-        let _ = writeln!(s, "{:.6} {:.6}", lo[a] - pad, hi[a] + pad);
+        let _ = writeln!(head, "{:.6} {:.6}", lo[a] - pad, hi[a] + pad);
     }
-    s += "ITEM: ATOMS id mol type x y z quatw quati quatj quatk shapex shapey shapez vx vy vz fx fy fz slipx slipy slipz crosslinks\n";
-    for (i, mol) in tube.iter().enumerate() {
-        let (p, v, f, d) = (el.pos[i], el.vel[i], e.force[i].map(nn), e.slip[i]);
+    head += "ITEM: ATOMS id mol type x y z quatw quati quatj quatk shapex shapey shapez vx vy vz fx fy fz slipx slipy slipz crosslinks\n";
+    let mut records = Vec::with_capacity(own.ids.len());
+    for (k, (&i, &g)) in own.ids.iter().zip(&own.global).enumerate() {
+        let (p, v, f, d) = (el.pos[i], el.vel[i], e.force[k].map(nn), e.slip[k]);
         let q = (el.orient[i] * z_to_x()).into_inner();
-        let _ = writeln!(
-            s,
-            "{} {} {} {:.6} {:.6} {:.6} {:.9} {:.9} {:.9} {:.9} {diameter} {diameter} {length} {:.6e} {:.6e} {:.6e} {:.6e} {:.6e} {:.6e} {:.6} {:.6} {:.6} {}",
-            i + 1,
+        let mol = tube.as_ref().map_or(0, |m| m[k]);
+        let line = format!(
+            "{} {} {} {:.6} {:.6} {:.6} {:.9} {:.9} {:.9} {:.9} {diameter} {diameter} {length} {:.6e} {:.6e} {:.6e} {:.6e} {:.6e} {:.6e} {:.6} {:.6} {:.6} {}\n",
+            g + 1,
             mol + 1,
-            e.role[i] + 1,
-            p.x, p.y, p.z, q.w, q.i, q.j, q.k, v.x, v.y, v.z, f.x, f.y, f.z, d.x, d.y, d.z, e.links[i]
+            e.role[k] + 1,
+            p.x, p.y, p.z, q.w, q.i, q.j, q.k, v.x, v.y, v.z, f.x, f.y, f.z, d.x, d.y, d.z, e.links[k]
         );
+        records.push((g as u64, line.into_bytes()));
     }
-    s
+    let path = dir.join("dump.lammpstrj");
+    let mut file = t.out_dir().map(|_| {
+        let f = std::fs::OpenOptions::new().create(true).append(true).open(&path)?;
+        let mut f = std::io::BufWriter::with_capacity(1 << 20, f);
+        f.write_all(head.as_bytes()).map(|()| f)
+    });
+    let sent = sim.records_to_root(0, (sim.global_len() as u64, 1 << 18), &records, |r| match &mut file {
+        Some(Ok(f)) => f.write_all(r),
+        _ => Ok(()),
+    });
+    let Some(file) = file else { return Ok(()) };
+    file.and_then(|f| {
+        sent?;
+        f.into_inner().map_err(|e| e.into_error())?.sync_data()
+    })
+    .map_err(|source| RunError::Io { path: path.display().to_string(), source })
 }
 
 /// Drops the frames of `path` after `step` (written by a run killed after

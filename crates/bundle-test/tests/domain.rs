@@ -257,18 +257,20 @@ fn a_part_that_does_not_fit_its_blocks_is_refused_by_name() {
     assert!(e.starts_with(&format!("a part of {built} elements does not fit its blocks of ")), "{e}");
 }
 
-/// A tensile test shared by 2 ranks (threads) with frames off writes the
-/// same result files as one process, its checkpoints in 2 pieces, and no
-/// rank ever receives the whole run (its last view is of the grips, row
-/// ends and broken links only).
+/// A tensile test shared by 2 ranks (threads), with frames on and the
+/// LAMMPS dump, writes the same result files, GSD trajectory and dump as
+/// one process, its checkpoints in 2 pieces, and no rank ever receives the
+/// whole run (its last view is of the grips, row ends and broken links only).
 #[test]
-fn a_shared_run_without_frames_writes_the_same_results_and_never_gathers_the_whole_run() {
+fn a_shared_run_writes_the_same_results_and_trajectories_and_never_gathers_the_whole_run() {
     use bundle_test::results::{share_results, write_results};
     use bundle_test::TensileTest;
     let mut cfg = RunConfig::small();
     cfg.bundle.tubes_per_side = 3;
     cfg.crosslinks.gamma = 0.5;
     cfg.protocol.checkpoint_every_ps = 2.0;
+    cfg.protocol.vtk_every_ps = 4.0;
+    cfg.protocol.lammps_dump = true;
     let params = ModelParams::paper_defaults();
     let root = std::env::temp_dir().join(format!("bt-shared-{}", std::process::id()));
     let (one, two) = (root.join("one"), root.join("two"));
@@ -303,8 +305,9 @@ fn a_shared_run_without_frames_writes_the_same_results_and_never_gathers_the_who
         handles.into_iter().map(|h| h.join().unwrap()).collect()
     });
     assert_eq!(whole, [(false, 0), (false, 0)], "a rank received the whole run (last view whole, gathers)");
-    for f in ["slip.csv", "slip.svg", "chains.svg", "stress_strain.csv", "energy.csv", "relax.csv", "stress_strain.svg"]
-    {
+    let files =
+        ["slip.csv", "slip.svg", "chains.svg", "stress_strain.csv", "energy.csv", "relax.csv", "stress_strain.svg"];
+    for f in files.into_iter().chain(["trajectory.gsd", "dump.lammpstrj"]) {
         let (a, b) = (std::fs::read(one.join(f)).unwrap(), std::fs::read(two.join(f)).unwrap());
         assert!(a == b, "{f} differs between one process and 2 ranks");
     }

@@ -264,16 +264,21 @@ impl Gsd {
         let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         let tmp = path.with_file_name(format!(".{name}.rewrite{}", std::process::id()));
         let mut new = Self::create(&tmp, &old.application()?)?;
+        // The names first, so the new file numbers them alike; then each
+        // frame's chunks in the order of their data in the old file.
         let names = old.names.clone();
+        for n in &names {
+            new.name_id(n)?;
+        }
         for frame in 0..keep {
-            let mut f = Frame::default();
-            // In name-id order, so the new file numbers the names alike.
-            for n in &names {
-                if let Some(c) = old.read(frame, n)? {
-                    f.chunks.push(c);
-                }
+            let mut entries: Vec<Entry> = old.index.iter().filter(|e| e.frame == frame).copied().collect();
+            entries.sort_by_key(|e| e.location);
+            let mut w = new.begin_frame()?;
+            for e in entries {
+                let c = old.read(frame, &names[e.id as usize])?.ok_or_else(|| corrupt("index entry"))?;
+                w.chunk(&c.name, c.kind, c.m, &c.bytes)?;
             }
-            new.append(&f)?;
+            w.finish()?;
         }
         new.file.sync_all()?;
         std::fs::rename(&tmp, path)?;
@@ -288,32 +293,25 @@ impl Gsd {
         Ok(String::from_utf8_lossy(field.split(|&b| b == 0).next().unwrap_or(&[])).into_owned())
     }
 
-    /// Appends `frame`: its data at the end of the file, then its index
-    /// entries (sorted by name id, as the format asks), which make it count.
+    /// Appends `frame`: its chunks in name-id order (see [`FrameWriter`]).
     pub fn append(&mut self, frame: &Frame) -> io::Result<()> {
-        let number = self.frames();
         let mut chunks: Vec<(u16, &Chunk)> = Vec::with_capacity(frame.chunks.len());
         for c in &frame.chunks {
             chunks.push((self.name_id(&c.name)?, c));
         }
         chunks.sort_by_key(|c| c.0);
-        let mut at = self.file.seek(SeekFrom::End(0))?;
-        let mut entries = Vec::with_capacity(chunks.len());
-        let mut data = Vec::new();
-        for (id, c) in chunks {
-            entries.push(Entry { frame: number, n: c.n, location: at, m: c.m, id, kind: c.kind as u8 });
-            data.extend_from_slice(&c.bytes);
-            at += c.bytes.len() as u64;
+        let mut w = self.begin_frame()?;
+        for (_, c) in chunks {
+            w.chunk(&c.name, c.kind, c.m, &c.bytes)?;
         }
-        self.file.write_all(&data)?;
-        if (self.index.len() + entries.len()) as u64 >= self.index_entries {
-            self.grow_index(self.index.len() + entries.len())?;
-        }
-        let raw: Vec<u8> = entries.iter().flat_map(|e| e.to_bytes()).collect();
-        self.file.seek(SeekFrom::Start(self.index_location + self.index.len() as u64 * ENTRY_BYTES))?;
-        self.file.write_all(&raw)?;
-        self.index.extend(entries);
-        Ok(())
+        w.finish()
+    }
+
+    /// Starts appending a frame chunk by chunk, each chunk's rows as they
+    /// come (a frame no process holds whole).
+    pub fn begin_frame(&mut self) -> io::Result<FrameWriter<'_>> {
+        let at = self.file.seek(SeekFrom::End(0))?;
+        Ok(FrameWriter { number: self.frames(), gsd: self, at, entries: Vec::new(), buf: Vec::new() })
     }
 
     /// The id of `name`, adding it to the name list if new.
@@ -349,6 +347,92 @@ impl Gsd {
         self.file.write_all(&[at.to_le_bytes(), entries.to_le_bytes()].concat())?;
         self.index_location = at;
         self.index_entries = entries;
+        Ok(())
+    }
+}
+
+/// A frame being appended ([`Gsd::begin_frame`]): chunks' data go to the
+/// end of the file as they are written, in any order of names; the index
+/// entries (sorted by name id, as the format asks) are written by
+/// [`FrameWriter::finish`], which makes the frame count. A writer dropped
+/// before then leaves the file's frames as they were.
+pub struct FrameWriter<'a> {
+    gsd: &'a mut Gsd,
+    number: u64,
+    /// Where the next byte goes in the file.
+    at: u64,
+    entries: Vec<Entry>,
+    /// Bytes not yet written to the file.
+    buf: Vec<u8>,
+}
+
+/// Bytes a [`FrameWriter`] gathers before writing them to the file.
+const WRITE_BYTES: usize = 1 << 20;
+
+impl FrameWriter<'_> {
+    /// Adds the chunk `name` whose bytes are `bytes` (whole rows of `m`
+    /// values of `kind`).
+    pub fn chunk(&mut self, name: &str, kind: Kind, m: u32, bytes: &[u8]) -> io::Result<()> {
+        self.stream(name, kind, m, |put| put(bytes))
+    }
+
+    /// Adds the chunk `name` of rows of `m` values of `kind`, whose bytes
+    /// `fill` gives in pieces through the sink it is handed (rows may be
+    /// split across pieces, but the chunk must end on a whole row).
+    pub fn stream<F>(&mut self, name: &str, kind: Kind, m: u32, fill: F) -> io::Result<()>
+    where
+        F: FnOnce(&mut dyn FnMut(&[u8]) -> io::Result<()>) -> io::Result<()>,
+    {
+        let id = self.gsd.name_id(name)?;
+        if self.entries.iter().any(|e| e.id == id) {
+            return Err(io::Error::new(io::ErrorKind::InvalidInput, format!("GSD chunk {name:?} twice in a frame")));
+        }
+        let start = self.at;
+        fill(&mut |bytes: &[u8]| {
+            self.buf.extend_from_slice(bytes);
+            self.at += bytes.len() as u64;
+            if self.buf.len() >= WRITE_BYTES {
+                self.flush()?;
+            }
+            Ok(())
+        })?;
+        let row = (kind.size() * m.max(1) as usize) as u64;
+        if !(self.at - start).is_multiple_of(row) {
+            return Err(io::Error::new(io::ErrorKind::InvalidInput, format!("GSD chunk {name:?}: not whole rows")));
+        }
+        self.entries.push(Entry {
+            frame: self.number,
+            n: (self.at - start) / row,
+            location: start,
+            m,
+            id,
+            kind: kind as u8,
+        });
+        Ok(())
+    }
+
+    /// Writes the gathered bytes where they go (a new name moves the
+    /// file's cursor to the name list).
+    fn flush(&mut self) -> io::Result<()> {
+        let from = self.at - self.buf.len() as u64;
+        self.gsd.file.seek(SeekFrom::Start(from))?;
+        self.gsd.file.write_all(&self.buf)?;
+        self.buf.clear();
+        Ok(())
+    }
+
+    /// Writes the rest of the data, then the frame's index entries.
+    pub fn finish(mut self) -> io::Result<()> {
+        self.flush()?;
+        let g = &mut *self.gsd;
+        self.entries.sort_by_key(|e| e.id);
+        if (g.index.len() + self.entries.len()) as u64 >= g.index_entries {
+            g.grow_index(g.index.len() + self.entries.len())?;
+        }
+        let raw: Vec<u8> = self.entries.iter().flat_map(|e| e.to_bytes()).collect();
+        g.file.seek(SeekFrom::Start(g.index_location + g.index.len() as u64 * ENTRY_BYTES))?;
+        g.file.write_all(&raw)?;
+        g.index.extend(self.entries);
         Ok(())
     }
 }
@@ -401,65 +485,194 @@ pub fn cylinder_shape(length_a: f64, radius_a: f64) -> String {
     format!("{{\"type\":\"ConvexPolyhedron\",\"rounding_radius\":0.0,\"vertices\":[{}]}}", v.join(","))
 }
 
+/// A value type of GSD chunks.
+pub trait Value: Copy {
+    /// The chunk type of this value.
+    const KIND: Kind;
+    /// Appends the value's little-endian bytes.
+    fn put(self, out: &mut Vec<u8>);
+}
+
+macro_rules! value {
+    ($($t:ty => $kind:expr),*) => {$(
+        impl Value for $t {
+            const KIND: Kind = $kind;
+            fn put(self, out: &mut Vec<u8>) {
+                out.extend_from_slice(&self.to_le_bytes());
+            }
+        }
+    )*};
+}
+value!(u8 => Kind::U8, u32 => Kind::U32, u64 => Kind::U64, i32 => Kind::I32, f32 => Kind::F32, f64 => Kind::F64);
+
+/// Rows of a frame's chunk a rank sends per round: rank 0 holds about
+/// this many rows of one chunk at a time.
+const WINDOW_ROWS: u64 = 1 << 18;
+
+/// A frame of a run that may be shared by ranks, written at rank 0 chunk by
+/// chunk: a chunk of rows (one per element or bond) is made of every
+/// rank's own rows, which rank 0 receives in row order a window at a time
+/// and writes as they come ([`Simulation::records_to_root`]), so no rank
+/// holds a whole chunk. Every rank makes the same calls in the same order
+/// (they are collective when decomposed); only rank 0 is given the file.
+pub struct SharedFrame<'s, 'g> {
+    sim: &'s Simulation,
+    writer: Option<FrameWriter<'g>>,
+    /// Rank 0's first failure; it writes nothing after it.
+    failed: Option<io::Error>,
+}
+
+impl<'s, 'g> SharedFrame<'s, 'g> {
+    /// A frame of `sim` into `gsd` (Some at rank 0 alone).
+    pub fn new(sim: &'s Simulation, gsd: Option<&'g mut Gsd>) -> Self {
+        let (writer, failed) = match gsd.map(Gsd::begin_frame) {
+            Some(Ok(w)) => (Some(w), None),
+            Some(Err(e)) => (None, Some(e)),
+            None => (None, None),
+        };
+        Self { sim, writer, failed }
+    }
+
+    /// Runs `write` on rank 0's writer unless it failed before.
+    fn with_writer(&mut self, write: impl FnOnce(&mut FrameWriter<'g>) -> io::Result<()>) {
+        if let (Some(w), None) = (self.writer.as_mut(), self.failed.as_ref()) {
+            self.failed = write(w).err();
+        }
+    }
+
+    /// A chunk rank 0 gives whole: `m` values per row (small chunks: the
+    /// step, counts, the box; the other ranks' values are not read).
+    pub fn whole<T: Value>(&mut self, name: &str, m: u32, values: impl IntoIterator<Item = T>) -> &mut Self {
+        if self.writer.is_some() {
+            let mut bytes = Vec::new();
+            values.into_iter().for_each(|v| v.put(&mut bytes));
+            self.with_writer(|w| w.chunk(name, T::KIND, m, &bytes));
+        }
+        self
+    }
+
+    /// Text rows rank 0 gives (type names, shape definitions): one row per
+    /// string, each zero-padded to the longest plus its terminator.
+    pub fn strings(&mut self, name: &str, rows: &[String]) -> &mut Self {
+        let mut f = Frame::default();
+        f.strings(name, rows);
+        let c = &f.chunks[0];
+        self.with_writer(|w| w.chunk(name, c.kind, c.m, &c.bytes));
+        self
+    }
+
+    /// A chunk of `rows` rows of `m` values, each rank giving its own rows
+    /// as (row, values), every row by exactly one rank.
+    pub fn rows<T: Value, V>(
+        &mut self,
+        name: &str,
+        m: u32,
+        rows: u64,
+        own: impl IntoIterator<Item = (u64, V)>,
+    ) -> &mut Self
+    where
+        V: IntoIterator<Item = T>,
+    {
+        let mut records: Vec<(u64, Vec<u8>)> = own
+            .into_iter()
+            .map(|(k, v)| {
+                let mut b = Vec::with_capacity(m as usize * T::KIND.size());
+                v.into_iter().for_each(|x| x.put(&mut b));
+                (k, b)
+            })
+            .collect();
+        records.sort_unstable_by_key(|r| r.0);
+        let (sim, writing) = (self.sim, self.writer.is_some() && self.failed.is_none());
+        if !writing {
+            // Sends its rows (or, at a failed rank 0, drops what comes).
+            let _ = sim.records_to_root(0, (rows, WINDOW_ROWS), &records, |_| Ok::<(), ()>(()));
+            return self;
+        }
+        self.with_writer(|w| {
+            w.stream(name, T::KIND, m, |put| sim.records_to_root(0, (rows, WINDOW_ROWS), &records, put))
+        });
+        self
+    }
+
+    /// Ends the frame: at rank 0 its index entries are written, which make
+    /// it count, or its first failure is returned.
+    pub fn finish(self) -> io::Result<()> {
+        match (self.failed, self.writer) {
+            (Some(e), _) => Err(e),
+            (None, Some(w)) => w.finish(),
+            (None, None) => Ok(()),
+        }
+    }
+}
+
 /// What a frame of a simulation's elements needs beyond the simulation:
-/// the particle types (names, one id per element), the drawn cylinder and
-/// the bonds to draw (type names, one type and element pair per bond).
+/// the particle types (names, one id per own element), the drawn cylinder
+/// and the bonds to draw (type names; this rank's bonds).
 #[derive(Clone, Debug, Default)]
 pub struct Topology {
     /// Particle type names.
     pub types: Vec<String>,
-    /// Type of each element.
+    /// Type of each of this rank's own elements, in the order of
+    /// [`Simulation::owned_ranges`].
     pub typeid: Vec<u32>,
-    /// Element length and radius, Å, drawn as a cylinder along the axis.
+    /// Element length, Å, drawn as a cylinder along the axis.
     pub length_a: f64,
     /// Element radius, Å.
     pub radius_a: f64,
     /// Bond type names.
     pub bond_types: Vec<String>,
-    /// Type of each bond.
-    pub bond_typeid: Vec<u32>,
-    /// Element pairs of the bonds.
-    pub bonds: Vec<(u32, u32)>,
+    /// The bonds this rank gives: (row in the frame's bond list, type,
+    /// global ids of its two elements).
+    pub bonds: Vec<(u64, u32, [u32; 2])>,
+    /// Bonds of the whole frame (every row given by one rank).
+    pub bond_rows: u64,
 }
 
-/// A `hoomd` frame of `sim`: step, a box enclosing every element about the
-/// origin (the format's boxes are centred and periodic, so it is twice the
-/// farthest element's reach, and no bond crosses it), the particles with
-/// `top`'s types and cylinder shape, position (Å), orientation (w, x, y, z;
-/// body x is the element axis), velocity (Å/fs), and `top`'s bonds.
-/// Values are stored as 32-bit floats, as the schema asks. Add
-/// `log/particles/…` and `log/bonds/…` arrays to it before appending.
-pub fn elements_frame(sim: &Simulation, top: &Topology) -> Frame {
-    let view = sim.view();
-    let el = view.elements;
+/// The rows of this rank's own elements: (global id, value), in the order
+/// of [`Simulation::owned_ranges`] (the order of [`Topology::typeid`]).
+pub fn own_rows<'a, T: 'a>(sim: &'a Simulation, f: impl Fn(usize) -> T + 'a) -> impl Iterator<Item = (u64, T)> + 'a {
+    sim.owned_ranges().into_iter().flatten().map(move |l| (sim.global_id(l) as u64, f(l)))
+}
+
+/// A `hoomd` frame of `sim` into `frame`: step, a box enclosing every
+/// element about the origin (the format's boxes are centred and periodic,
+/// so it is twice the farthest element's reach, and no bond crosses it),
+/// the particles (in global id order) with `top`'s types and cylinder
+/// shape, position (Å), orientation (w, x, y, z; body x is the element
+/// axis), velocity (Å/fs), and `top`'s bonds. Values are stored as 32-bit
+/// floats, as the schema asks. Add `log/particles/…` and `log/bonds/…`
+/// chunks after it, then finish the frame.
+pub fn elements_frame(sim: &Simulation, top: &Topology, frame: &mut SharedFrame) {
+    let el = &sim.elements;
     let reach = top.length_a + top.radius_a;
-    let half = el.pos.iter().fold(Vec3::repeat(1.0), |m, p| m.sup(&p.abs())).add_scalar(reach);
-    let mut f = Frame::default();
-    f.u64s("configuration/step", 1, [sim.step])
-        .u8s("configuration/dimensions", 1, [3])
-        .f32s("configuration/box", 1, [2.0 * half.x, 2.0 * half.y, 2.0 * half.z, 0.0, 0.0, 0.0].map(|v| v as f32))
-        .u32s("particles/N", 1, [el.len() as u32])
+    let own = sim.owned_ranges();
+    let local = own.iter().flat_map(|r| el.pos[r.clone()].iter()).fold(Vec3::repeat(1.0), |m, p| m.sup(&p.abs()));
+    let half = Vec3::from_fn(|a, _| sim.max_across_ranks(local[a])).add_scalar(reach);
+    let f32s = |v: Vec3| [v.x, v.y, v.z].map(|x| x as f32);
+    let n = sim.global_len() as u64;
+    frame
+        .whole("configuration/step", 1, [sim.step])
+        .whole("configuration/dimensions", 1, [3u8])
+        .whole("configuration/box", 1, [2.0 * half.x, 2.0 * half.y, 2.0 * half.z, 0.0, 0.0, 0.0].map(|v| v as f32))
+        .whole("particles/N", 1, [n as u32])
         .strings("particles/types", &top.types)
         .strings("particles/type_shapes", &vec![cylinder_shape(top.length_a, top.radius_a); top.types.len()])
-        .u32s("particles/typeid", 1, top.typeid.iter().copied())
-        .f32s("particles/position", 3, el.pos.iter().flat_map(|p| [p.x, p.y, p.z]).map(|v| v as f32))
-        .f32s(
+        .rows("particles/typeid", 1, n, own_rows(sim, |_| ()).zip(&top.typeid).map(|((g, ()), &t)| (g, [t])))
+        .rows("particles/position", 3, n, own_rows(sim, |l| f32s(el.pos[l])))
+        .rows(
             "particles/orientation",
             4,
-            el.orient
-                .iter()
-                .flat_map(|q| {
-                    let q = q.quaternion();
-                    [q.w, q.i, q.j, q.k]
-                })
-                .map(|v| v as f32),
+            n,
+            own_rows(sim, |l| {
+                let q = el.orient[l].quaternion();
+                [q.w, q.i, q.j, q.k].map(|v| v as f32)
+            }),
         )
-        .f32s("particles/velocity", 3, el.vel.iter().flat_map(|v| [v.x, v.y, v.z]).map(|v| v as f32))
-        .u32s("bonds/N", 1, [top.bonds.len() as u32])
+        .rows("particles/velocity", 3, n, own_rows(sim, |l| f32s(el.vel[l])))
+        .whole("bonds/N", 1, [top.bond_rows as u32])
         .strings("bonds/types", &top.bond_types)
-        .u32s("bonds/typeid", 1, top.bond_typeid.iter().copied())
-        .u32s("bonds/group", 2, top.bonds.iter().flat_map(|&(i, j)| [i, j]));
-    f
+        .rows("bonds/typeid", 1, top.bond_rows, top.bonds.iter().map(|&(k, t, _)| (k, [t])))
+        .rows("bonds/group", 2, top.bond_rows, top.bonds.iter().map(|&(k, _, ij)| (k, ij)));
 }
 
 #[cfg(test)]
@@ -519,6 +732,58 @@ mod tests {
         assert_eq!(g.frames(), 90);
         steps[90..].iter().for_each(|&s| g.append(&frame(s, 2)).unwrap());
         assert_eq!(std::fs::read(&cut).unwrap(), std::fs::read(&whole).unwrap());
+        let _ = (std::fs::remove_file(&whole), std::fs::remove_file(&cut));
+    }
+
+    /// Frame 0 registers every name mid-frame (the cursor moves to the name
+    /// list between flushes); 300,000 rows outgrow the write buffer.
+    #[test]
+    fn a_frame_written_in_pieces_is_the_bytes_of_one_appended_whole() {
+        let (whole, streamed) = (tmp("append"), tmp("stream"));
+        let mut a = Gsd::create(&whole, "test").unwrap();
+        let mut b = Gsd::create(&streamed, "test").unwrap();
+        for s in 0..3 {
+            let f = frame(s, 300_000);
+            a.append(&f).unwrap();
+            let mut w = b.begin_frame().unwrap();
+            for c in &f.chunks {
+                w.stream(&c.name, c.kind, c.m, |put| c.bytes.chunks(7).try_for_each(put)).unwrap();
+            }
+            w.finish().unwrap();
+        }
+        drop((a, b));
+        assert!(std::fs::read(&whole).unwrap() == std::fs::read(&streamed).unwrap(), "the files differ");
+        let _ = (std::fs::remove_file(&whole), std::fs::remove_file(&streamed));
+    }
+
+    /// Chunks written out of name order (a name first met in a later frame)
+    /// read back, and a resume's rewrite keeps their bytes.
+    #[test]
+    fn a_rewrite_keeps_frames_written_out_of_name_order() {
+        let write = |path: &Path, steps: &[u64]| {
+            let mut g = if path.exists() { Gsd::open(path).unwrap() } else { Gsd::create(path, "test").unwrap() };
+            for &s in steps {
+                let mut w = g.begin_frame().unwrap();
+                if s > 0 {
+                    w.chunk("log/late", Kind::F64, 1, &(s as f64).to_le_bytes()).unwrap();
+                }
+                w.chunk("configuration/step", Kind::U64, 1, &s.to_le_bytes()).unwrap();
+                w.finish().unwrap();
+            }
+        };
+        let (whole, cut) = (tmp("order-whole"), tmp("order-cut"));
+        write(&whole, &[0, 10, 20, 30]);
+        write(&cut, &[0, 10, 20, 30]);
+        let mut g = Gsd::open_through_step(&cut, 15).unwrap();
+        assert_eq!(g.frames(), 2);
+        assert_eq!(g.read(1, "log/late").unwrap().unwrap().bytes, 10f64.to_le_bytes());
+        drop(g);
+        write(&cut, &[20, 30]);
+        assert!(std::fs::read(&whole).unwrap() == std::fs::read(&cut).unwrap(), "the resumed file differs");
+        let mut g = Gsd::open(&cut).unwrap();
+        let mut w = g.begin_frame().unwrap();
+        let half = w.stream("particles/position", Kind::F32, 3, |put| put(&[0u8; 8]));
+        assert_eq!(half.unwrap_err().kind(), io::ErrorKind::InvalidInput, "a chunk of part of a row");
         let _ = (std::fs::remove_file(&whole), std::fs::remove_file(&cut));
     }
 

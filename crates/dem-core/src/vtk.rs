@@ -22,6 +22,8 @@ pub struct PolyData {
     /// Name, VTK type and components of each point array, in order (for
     /// the parallel file that lists pieces).
     point_arrays: Vec<(String, &'static str, usize)>,
+    /// Name and VTK type of each cell array, in order.
+    cell_arrays: Vec<(String, &'static str)>,
 }
 
 impl PolyData {
@@ -81,6 +83,7 @@ impl PolyData {
     pub fn cell_f64s(&mut self, name: &str, v: impl Iterator<Item = f64>) -> &mut Self {
         self.cell_scalars.get_or_insert_with(|| name.to_string());
         self.cell += &f64s(name, 1, v);
+        self.cell_arrays.push((name.to_string(), "Float64"));
         self
     }
 
@@ -88,6 +91,7 @@ impl PolyData {
     pub fn cell_i32s(&mut self, name: &str, v: impl Iterator<Item = i32>) -> &mut Self {
         self.cell_scalars.get_or_insert_with(|| name.to_string());
         self.cell += &i32s(name, v);
+        self.cell_arrays.push((name.to_string(), "Int32"));
         self
     }
 
@@ -137,7 +141,7 @@ impl PolyData {
 }
 
 /// The `.pvtp` file that makes the `.vtp` files `pieces` (names relative
-/// to it) one dataset, with the point arrays of `like`, a piece of them:
+/// to it) one dataset, with the point and cell arrays of `like`, a piece of them:
 /// ParaView and VTK's readers load the pieces together.
 pub fn parallel_file(like: &PolyData, pieces: &[String]) -> String {
     let mut s = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"PPolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<PPolyData GhostLevel=\"0\">\n");
@@ -146,7 +150,16 @@ pub fn parallel_file(like: &PolyData, pieces: &[String]) -> String {
     for (name, ty, c) in &like.point_arrays {
         let _ = writeln!(s, "<PDataArray type=\"{ty}\" Name=\"{name}\" NumberOfComponents=\"{c}\"/>");
     }
-    s += "</PPointData>\n<PPoints>\n<PDataArray type=\"Float64\" Name=\"position_A\" NumberOfComponents=\"3\"/>\n</PPoints>\n";
+    s += "</PPointData>\n";
+    if !like.cell_arrays.is_empty() {
+        let c = like.cell_scalars.as_ref().map_or(String::new(), |c| format!(" Scalars=\"{c}\""));
+        let _ = writeln!(s, "<PCellData{c}>");
+        for (name, ty) in &like.cell_arrays {
+            let _ = writeln!(s, "<PDataArray type=\"{ty}\" Name=\"{name}\" NumberOfComponents=\"1\"/>");
+        }
+        s += "</PCellData>\n";
+    }
+    s += "<PPoints>\n<PDataArray type=\"Float64\" Name=\"position_A\" NumberOfComponents=\"3\"/>\n</PPoints>\n";
     for p in pieces {
         let _ = writeln!(s, "<Piece Source=\"{p}\"/>");
     }
