@@ -97,7 +97,7 @@ def main(a: Path, b: Path) -> None:
             continue
         pieces = 0
         for step, path in sorted(fa.items()):
-            pieces += fb[step].suffix == ".pvtp"
+            pieces += ".pvtp" in (path.suffix, fb[step].suffix)
             same(read(path), read(fb[step]), step)
         strip = lambda rows: [(float(t), re.sub(r"\.p?vtp$", "", f)) for t, f in rows]
         pa, pb = a / "vtk" / f"{kind}.pvd", b / "vtk" / f"{kind}.pvd"

@@ -244,6 +244,9 @@ pub struct ProtocolConfig {
     pub vtk_every_ps: f64,
     /// Also write the frames as a LAMMPS `dump custom` file (`dump.lammpstrj`).
     pub lammps_dump: bool,
+    /// Write the frames into `trajectory.gsd` (with frames on); a shared
+    /// run streams every element of it through rank 0.
+    pub gsd_trajectory: bool,
     /// Interval between checkpoints, ps.
     pub checkpoint_every_ps: f64,
     /// Strain at which the grips reverse (over the ramp's duration) and
@@ -277,6 +280,7 @@ impl Default for ProtocolConfig {
             sample_every_ps: 1.0,
             vtk_every_ps: 0.0,
             lammps_dump: false,
+            gsd_trajectory: true,
             checkpoint_every_ps: 100.0,
             unload_at_strain_percent: 0.0,
             max_steps: 100_000_000,
@@ -893,6 +897,7 @@ pub const KEY_MEANINGS: &[(&str, &str)] = &[
     ("protocol.final_strain_percent", "strain at which loading stops"),
     ("protocol.grip_layers", "segment layers each grip holds at each end of every row"),
     ("protocol.grip_speed_a_per_fs", "speed v of each grip (they part at 2v)"),
+    ("protocol.gsd_trajectory", "write the frames into trajectory.gsd (with vtk_every_ps > 0)"),
     ("protocol.lammps_dump", "also write the frames as a LAMMPS dump (dump.lammpstrj)"),
     ("protocol.local_damping", "local (non-viscous) damping α on every free element"),
     ("protocol.max_steps", "most steps a run may take; a longer protocol is refused"),

@@ -26,6 +26,8 @@ pub struct Trajectory {
     every_steps: u64,
     load_start: u64,
     dump: bool,
+    /// Frames go into `trajectory.gsd` (frames on and `gsd_trajectory`).
+    gsd_on: bool,
     /// The specimen labels its elements by tube (tube frames are written).
     tubes: bool,
     gsd: Option<Gsd>,
@@ -51,6 +53,7 @@ impl Trajectory {
             every_steps: p.steps().vtk_every,
             load_start: t.load_start_step(),
             dump: p.lammps_dump,
+            gsd_on: p.gsd_trajectory && p.steps().vtk_every > 0,
             // The label names alone: no element's labels are made.
             tubes: t.specimen.labels_of(&[]).iter().any(|l| l.0 == "tube"),
             gsd: None,
@@ -64,7 +67,9 @@ impl Trajectory {
             if p.lammps_dump {
                 trim_dump(&dir.join("dump.lammpstrj"), kept)?;
             }
-            me.gsd = Some(open_gsd(&dir.join("trajectory.gsd"), step, kept)?);
+            if me.gsd_on {
+                me.gsd = Some(open_gsd(&dir.join("trajectory.gsd"), step, kept)?);
+            }
         }
         if frame_due {
             me.frame(t, false)?;
@@ -112,7 +117,7 @@ impl Trajectory {
         let e = per_element(t, &own, t.own_slip());
         let chains = t.specimen.own_chains(&t.sim);
         let dump = if self.dump { dump_frame(t, &own, &e, dir) } else { Ok(()) };
-        let gsd = if self.every_steps > 0 { self.gsd_frame(t, &own, &e, &chains, dir) } else { Ok(()) };
+        let gsd = if self.gsd_on { self.gsd_frame(t, &own, &e, &chains, dir) } else { Ok(()) };
         let vtk = dir.join("vtk");
         dump.and(gsd)?;
         vtk_frame(t, &vtk, "elements", &elements_frame(t, &own, &e))?;
@@ -523,8 +528,7 @@ fn dump_frame(t: &TensileTest, own: &Shown, e: &PerElement, dir: &Path) -> Resul
     }
     let path = dir.join("dump.lammpstrj");
     let mut file = t.out_dir().map(|_| {
-        let f = std::fs::OpenOptions::new().create(true).append(true).open(&path)?;
-        let mut f = std::io::BufWriter::with_capacity(1 << 20, f);
+        let mut f = std::io::BufWriter::with_capacity(1 << 20, dem_core::io::open_append(&path)?);
         f.write_all(head.as_bytes()).map(|()| f)
     });
     let sent = sim.records_to_root(0, (sim.global_len() as u64, 1 << 18), &records, |r| match &mut file {
@@ -532,9 +536,9 @@ fn dump_frame(t: &TensileTest, own: &Shown, e: &PerElement, dir: &Path) -> Resul
         _ => Ok(()),
     });
     let Some(file) = file else { return Ok(()) };
-    file.and_then(|f| {
+    file.and_then(|mut f| {
         sent?;
-        f.into_inner().map_err(|e| e.into_error())?.sync_data()
+        f.flush()
     })
     .map_err(|source| RunError::Io { path: path.display().to_string(), source })
 }

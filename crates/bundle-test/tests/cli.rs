@@ -293,7 +293,7 @@ fn assert_unit_style(v: &serde_json::Value, path: &str) {
 }
 
 #[test]
-fn a_forced_restart_keeps_nothing_of_the_earlier_run() {
+fn a_forced_restart_keeps_nothing_of_the_earlier_run_and_the_gsd_file_can_be_left_out() {
     let out = tmp("restart");
     let cfg = out.with_extension("toml");
     std::fs::write(&cfg, "[protocol]\nvtk_every_ps = 5\nlammps_dump = true\n").unwrap();
@@ -311,6 +311,10 @@ fn a_forced_restart_keeps_nothing_of_the_earlier_run() {
     let pvd = std::fs::read_to_string(out.join("vtk/elements.pvd")).unwrap();
     assert_eq!(pvd.matches("<DataSet").count(), 1, "{pvd}");
     assert!(!out.join("dump.lammpstrj").exists() && !out.join("trajectory.gsd").exists());
+    // Frames along the way without the GSD file.
+    std::fs::write(&cfg, "[protocol]\nvtk_every_ps = 5\ngsd_trajectory = false\n").unwrap();
+    assert!(o(&["--config", cfg.to_str().unwrap(), "--force"]).status.success());
+    assert!(frames(&out) > 6 && !out.join("trajectory.gsd").exists(), "{} files in vtk/, or a GSD file", frames(&out));
     std::fs::remove_dir_all(&out).ok();
     std::fs::remove_file(&cfg).ok();
 }

@@ -103,11 +103,17 @@ pub fn check_replaceable(path: &Path) -> std::io::Result<()> {
 /// that is not a regular file, as [`atomic_write`] does, and never opens
 /// through a link (also one planted after the check).
 pub fn append(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    open_append(path)?.write_all(bytes)
+}
+
+/// Opens `path` to append to (creating it), refusing a link as
+/// [`append`] does.
+pub fn open_append(path: &Path) -> std::io::Result<fs::File> {
     check_replaceable(path)?;
     let mut o = fs::OpenOptions::new();
     o.create(true).append(true);
     no_follow(&mut o);
-    o.open(path)?.write_all(bytes)
+    o.open(path)
 }
 
 /// Creates the folder `path` (and its parents) unless it is there; refuses
