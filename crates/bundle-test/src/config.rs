@@ -659,7 +659,25 @@ impl RunConfig {
         }
         self.validate_unloading()?;
         self.validate_duration()?;
+        self.validate_blocks(ranks)?;
         self.validate_memory(here.min(ranks), ranks.max(1))
+    }
+
+    /// A shared run gives every rank at least one block of
+    /// [`dem_core::BLOCK_ELEMENTS`] elements.
+    fn validate_blocks(&self, ranks: usize) -> Result<(), ConfigError> {
+        let blocks = self.elements().div_ceil(dem_core::BLOCK_ELEMENTS as u64);
+        if ranks <= 1 || ranks as u64 <= blocks {
+            return Ok(());
+        }
+        Err(err(
+            "bundle",
+            format!(
+                "{} elements make {blocks} blocks of {}, fewer than the run's {ranks} ranks (each rank owns whole blocks, at least one); allowed at most {blocks} ranks for this bundle, or a larger bundle",
+                self.elements(),
+                dem_core::BLOCK_ELEMENTS
+            ),
+        ))
     }
 
     /// Unloading must begin after at least 10 samples of loading: before
@@ -1045,6 +1063,17 @@ fn merge(base: &mut toml::Value, over: toml::Value, path: &str) -> Result<(), Co
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The small bundle's 140 elements are 3 blocks: 3 ranks share it, a
+    /// fourth would own nothing.
+    #[test]
+    fn a_share_gives_every_rank_a_block() {
+        let small = RunConfig::small();
+        small.validate_share(3, 3).unwrap();
+        let e = small.validate_share(4, 4).unwrap_err();
+        assert_eq!(e.key, "bundle");
+        assert!(e.msg.contains("140 elements make 3 blocks") && e.msg.contains("at most 3 ranks"), "{}", e.msg);
+    }
 
     #[test]
     fn step_counts_keep_the_physical_durations() {

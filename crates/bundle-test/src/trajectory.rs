@@ -495,8 +495,8 @@ fn dump_frame(t: &TensileTest, own: &Shown, e: &PerElement, dir: &Path) -> Resul
     let (length, radius) = t.specimen.element_shape();
     let diameter = 2.0 * radius;
     let tube = t.specimen.labels_of(&own.global).into_iter().find(|l| l.0 == "tube").map(|l| l.1);
-    let first = own.ids.first().map_or(Vec3::zeros(), |&l| el.pos[l]);
-    let (mut lo, mut hi) = (first, first);
+    // A rank without elements leaves the bounds to the others.
+    let (mut lo, mut hi) = (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY));
     for &l in &own.ids {
         lo = lo.inf(&el.pos[l]);
         hi = hi.sup(&el.pos[l]);
