@@ -8,7 +8,6 @@
 //! curves (negative while relaxing).
 
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
@@ -18,6 +17,7 @@ use dem_core::{Elements, Vec3};
 
 use crate::error::RunError;
 use crate::folder::write;
+use crate::results::Ordered;
 use crate::run::{nn, Observer, TensileTest};
 use crate::specimen::{Chain, OwnChains};
 
@@ -396,7 +396,9 @@ fn tubes_frame(t: &TensileTest) -> Option<PolyData> {
     };
     let (mut points, mut lines, mut ids) = (Vec::new(), Vec::new(), Vec::new());
     for members in order.chunk_by(|&a, &b| tube[a] == tube[b]) {
+        // The held elements just after and before position p along the tube.
         let next = |p: usize| members.get(p + 1).copied().filter(|&n| index[n] == index[members[p]] + 1);
+        let prev = |p: usize| p.checked_sub(1).map(|b| members[b]).filter(|&b| index[b] + 1 == index[members[p]]);
         let mut p = 0;
         while p < members.len() {
             if !sim.is_own(held[members[p]]) {
@@ -409,14 +411,10 @@ fn tubes_frame(t: &TensileTest) -> Option<PolyData> {
                 q += 1;
             }
             let first = points.len() as u32;
-            match p.checked_sub(1).filter(|&b| index[members[b]] + 1 == index[members[p]]) {
-                Some(b) => points.push(el.pos[held[members[b]]]),
-                None => points.push(end(members[p], next(p), -1.0)),
-            }
+            points.push(prev(p).map_or_else(|| end(members[p], next(p), -1.0), |b| el.pos[held[b]]));
             points.extend(members[p..=q].iter().map(|&k| el.pos[held[k]]));
             if next(q).is_none() {
-                let inner = q.checked_sub(1).filter(|&b| index[members[b]] + 1 == index[members[q]]);
-                points.push(end(members[q], inner.map(|b| members[b]), 1.0));
+                points.push(end(members[q], prev(q), 1.0));
             }
             lines.push((first..points.len() as u32).collect());
             ids.extend(std::iter::repeat_n(tube[members[p]], points.len() - first as usize));
@@ -526,21 +524,8 @@ fn dump_frame(t: &TensileTest, own: &Shown, e: &PerElement, dir: &Path) -> Resul
         );
         records.push((g as u64, line.into_bytes()));
     }
-    let path = dir.join("dump.lammpstrj");
-    let mut file = t.out_dir().map(|_| {
-        let mut f = std::io::BufWriter::with_capacity(1 << 20, dem_core::io::open_append(&path)?);
-        f.write_all(head.as_bytes()).map(|()| f)
-    });
-    let sent = sim.records_to_root(0, (sim.global_len() as u64, 1 << 18), &records, |r| match &mut file {
-        Some(Ok(f)) => f.write_all(r),
-        _ => Ok(()),
-    });
-    let Some(file) = file else { return Ok(()) };
-    file.and_then(|mut f| {
-        sent?;
-        f.flush()
-    })
-    .map_err(|source| RunError::Io { path: path.display().to_string(), source })
+    let path = t.out_dir().map(|_| dir.join("dump.lammpstrj"));
+    Ordered::new(head, records, sim.global_len() as u64, String::new()).append(sim, path.as_deref())
 }
 
 /// Drops the frames of `path` after `step` (written by a run killed after

@@ -10,6 +10,7 @@ use std::fs::{File, OpenOptions};
 use std::io::{self, Read, Seek, SeekFrom, Write};
 use std::path::Path;
 
+use crate::sim::RECORDS_PER_ROUND;
 use crate::{Simulation, Vec3};
 
 const MAGIC: u64 = 0x65DF_65DF_65DF_65DF;
@@ -505,10 +506,6 @@ macro_rules! value {
 }
 value!(u8 => Kind::U8, u32 => Kind::U32, u64 => Kind::U64, i32 => Kind::I32, f32 => Kind::F32, f64 => Kind::F64);
 
-/// Rows of a frame's chunk a rank sends per round: rank 0 holds about
-/// this many rows of one chunk at a time.
-const WINDOW_ROWS: u64 = 1 << 18;
-
 /// A frame of a run that may be shared by ranks, written at rank 0 chunk by
 /// chunk: a chunk of rows (one per element or bond) is made of every
 /// rank's own rows, which rank 0 receives in row order a window at a time
@@ -585,11 +582,11 @@ impl<'s, 'g> SharedFrame<'s, 'g> {
         let (sim, writing) = (self.sim, self.writer.is_some() && self.failed.is_none());
         if !writing {
             // Sends its rows (or, at a failed rank 0, drops what comes).
-            let _ = sim.records_to_root(0, (rows, WINDOW_ROWS), &records, |_| Ok::<(), ()>(()));
+            let _ = sim.records_to_root(0, (rows, RECORDS_PER_ROUND), &records, |_| Ok::<(), ()>(()));
             return self;
         }
         self.with_writer(|w| {
-            w.stream(name, T::KIND, m, |put| sim.records_to_root(0, (rows, WINDOW_ROWS), &records, put))
+            w.stream(name, T::KIND, m, |put| sim.records_to_root(0, (rows, RECORDS_PER_ROUND), &records, put))
         });
         self
     }

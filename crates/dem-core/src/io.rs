@@ -40,7 +40,7 @@ fn temporary_name(name: &str) -> String {
 /// device); a failed write (a full disk) leaves no temporary behind.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let mut f = AtomicFile::create(path)?;
-    f.write(bytes)?;
+    f.write_all(bytes)?;
     f.finish()
 }
 
@@ -65,11 +65,6 @@ impl AtomicFile {
         Ok(Self { path: path.to_path_buf(), tmp, file: Some(std::io::BufWriter::new(file)) })
     }
 
-    /// Appends `bytes`.
-    pub fn write(&mut self, bytes: &[u8]) -> std::io::Result<()> {
-        self.file.as_mut().expect("a file being written").write_all(bytes)
-    }
-
     /// Syncs the file and renames it over the target.
     pub fn finish(mut self) -> std::io::Result<()> {
         let f = self.file.take().expect("a file being written");
@@ -77,6 +72,17 @@ impl AtomicFile {
         fs::rename(&self.tmp, &self.path)?;
         self.tmp = PathBuf::new();
         Ok(())
+    }
+}
+
+/// Writes go to the temporary file.
+impl Write for AtomicFile {
+    fn write(&mut self, bytes: &[u8]) -> std::io::Result<usize> {
+        self.file.as_mut().expect("a file being written").write(bytes)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.file.as_mut().expect("a file being written").flush()
     }
 }
 

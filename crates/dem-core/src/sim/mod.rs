@@ -268,6 +268,10 @@ pub const MAX_CHUNK: usize = 32_768;
 /// loops' partial sums. Fixed, so every result is the same for any split of
 /// the blocks between threads or processes; a multiple of [`ROT_LANES`].
 pub const BLOCK_ELEMENTS: usize = 64;
+
+/// Keys per round of [`Simulation::records_to_root`] that the outputs use:
+/// rank 0 holds the records of at most this many keys at a time.
+pub const RECORDS_PER_ROUND: u64 = 1 << 18;
 const _: () = assert!(BLOCK_ELEMENTS.is_multiple_of(ROT_LANES));
 
 /// One block's sums of booked energies: (external work, local, interaction).
